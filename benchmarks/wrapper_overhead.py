@@ -6,6 +6,8 @@ AsyncVectorEnv sub-envs with the LAM batched across them. The LAM is the default
 
     python benchmarks/wrapper_overhead.py                      # default task, 8 sub-envs
     python benchmarks/wrapper_overhead.py --env latent_gym/AlohaTransferCube-v0 --steps 100
+    python benchmarks/wrapper_overhead.py --device cuda        # the LAM on a GPU
+    python benchmarks/wrapper_overhead.py --lam-width 8        # a 0.12 M-parameter LAM
 
 Prints a Markdown table: milliseconds per (vector) step of the bare env, with annotation, and
 with annotation + scoring (which reuses the annotator's latents), and the overhead in percent.
@@ -38,12 +40,12 @@ def default_env_id() -> str:
     return f"latent_gym/{tasks[0][0]}"
 
 
-def make_lam(directory: str | None, image_size: int):
+def make_lam(directory: str | None, image_size: int, width: int | None, device: str):
     from latent_gym.lam import LAMConfig, build, load
 
     if directory:
-        return load(directory)
-    return build(LAMConfig(image_size=image_size)).eval()
+        return load(directory, device=device).eval()
+    return build(LAMConfig(image_size=image_size, width=width)).to(device).eval()
 
 
 def timed_steps(env, steps: int, vector: bool, seed: int = 0) -> float:
@@ -91,6 +93,8 @@ def main() -> None:
     parser.add_argument("--env-kwargs", default='{"obs_type": "pixels"}', help="JSON keyword arguments for gym.make")
     parser.add_argument("--lam", help="LAM checkpoint folder (default: an untrained LAMConfig() model)")
     parser.add_argument("--lam-image-size", type=int, default=64, help="image side of the default LAM (default 64)")
+    parser.add_argument("--lam-width", type=int, help="base channel width of the default LAM (default: LAMConfig's 32)")
+    parser.add_argument("--device", default="cpu", help="torch device of the LAM, e.g. cuda (default cpu)")
     parser.add_argument("--steps", type=int, default=200, help="timed steps per configuration")
     parser.add_argument("--num-envs", type=int, default=8, help="AsyncVectorEnv sub-envs (0 skips the vector rows)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the LAM in the main process (default 1)")
@@ -100,7 +104,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     env_id = args.env or default_env_id()
     env_kwargs = json.loads(args.env_kwargs)
-    lam = make_lam(args.lam, args.lam_image_size)
+    lam = make_lam(args.lam, args.lam_image_size, args.lam_width, args.device)
 
     def make_single():
         import latent_gym.envs  # noqa: F401
@@ -115,9 +119,10 @@ def main() -> None:
 
         rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True)
 
-    print(f"env {env_id} {env_kwargs}, LAM {args.lam or f'LAMConfig(image_size={args.lam_image_size})'} "
-          f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters), torch threads {args.threads}, "
-          f"{os.cpu_count()} CPUs\n")
+    default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
+    print(f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
+          f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
+          f"torch threads {args.threads}, {os.cpu_count()} CPUs\n")
     print("| Setting | env ms/step | + annotate ms/step | + annotate + score ms/step | annotate overhead | annotate + score overhead | within 30% |")
     print("|---|---|---|---|---|---|---|")
     figures = {}
@@ -129,7 +134,8 @@ def main() -> None:
               f"{annotate:+.0%} | {both:+.0%} | {'yes' if both <= TARGET_OVERHEAD else 'no'} |")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "rows_ms": figures}, handle, indent=2)
+            json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device,
+                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "rows_ms": figures}, handle, indent=2)
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ def to_model_images(images, image_size: int, name: str, device: torch.device) ->
     """Return (float tensor (B, 3, H, W) in [0, 1] on ``device``, whether the input was numpy)."""
     if isinstance(images, np.ndarray):
         _check_channels_last(images.shape, image_size, name)
-        if images.dtype == np.uint8:
-            tensor = torch.from_numpy(np.ascontiguousarray(images)).to(device).permute(0, 3, 1, 2).float() / 255.0
-        elif np.issubdtype(images.dtype, np.floating):
+        if images.dtype == np.uint8:  # uint8 is always finite: no value check
+            return torch.from_numpy(np.ascontiguousarray(images)).to(device).permute(0, 3, 1, 2).float() / 255.0, True
+        if np.issubdtype(images.dtype, np.floating):
             tensor = torch.from_numpy(np.ascontiguousarray(images, dtype=np.float32)).to(device).permute(0, 3, 1, 2)
         else:
             raise ValueError(f"{name} must be uint8 or float in [0, 1], got dtype {images.dtype}")

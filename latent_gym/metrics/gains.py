@@ -68,24 +68,43 @@ def ssim_gain(obs, next_obs, pred_next_obs):
     the [0, 1] scale (the same value as data range 255 on raw uint8).
     """
     current, target, prediction, single = _check_triplet(obs, next_obs, pred_next_obs)
-    # Both SSIMs in one batched pass: (o_t, o_t+1) and (o_t+1, prediction).
-    both = ssim_of_tensors(torch.cat([current, target]), torch.cat([target, prediction]), data_range=1.0)
-    baseline, predicted = both.split(len(current))
-    same = (current == target).flatten(1).all(dim=1)
-    denominator = torch.where(same, torch.ones_like(baseline), 1.0 - baseline)
-    gains = torch.where(same, torch.full_like(baseline, float("nan")), (predicted - baseline) / denominator)
-    return to_output(gains, obs, single)
+    return to_output(_ssim_gain(current, target, prediction, _same_frames(current, target)), obs, single)
 
 
 def mse_gain(obs, next_obs, pred_next_obs):
     """Per-sample MSE gain of ``pred_next_obs`` over copying ``obs``; NaN where obs == next_obs."""
     current, target, prediction, single = _check_triplet(obs, next_obs, pred_next_obs)
+    return to_output(_mse_gain(current, target, prediction, _same_frames(current, target)), obs, single)
+
+
+def gains_of_unit_tensors(current: torch.Tensor, target: torch.Tensor, prediction: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(SSIM gains, MSE gains) of float64 (B, 3, H, W) batches on the [0, 1] scale that share a
+    device, already checked: the env-loop path, which skips the conversions of the public
+    functions and tests o_t == o_t+1 once for both gains."""
+    same = _same_frames(current, target)
+    return _ssim_gain(current, target, prediction, same), _mse_gain(current, target, prediction, same)
+
+
+def _same_frames(current: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    return (current == target).flatten(1).all(dim=1)
+
+
+def _normalized(improvement: torch.Tensor, scale: torch.Tensor, same: torch.Tensor) -> torch.Tensor:
+    """improvement / scale, NaN where the frames are identical (there scale is 0)."""
+    return torch.where(same, torch.full_like(improvement, float("nan")), improvement / torch.where(same, torch.ones_like(scale), scale))
+
+
+def _ssim_gain(current, target, prediction, same):
+    # Both SSIMs in one batched pass: (o_t, o_t+1) and (o_t+1, prediction).
+    both = ssim_of_tensors(torch.cat([current, target]), torch.cat([target, prediction]), data_range=1.0)
+    baseline, predicted = both.split(len(current))
+    return _normalized(predicted - baseline, 1.0 - baseline, same)
+
+
+def _mse_gain(current, target, prediction, same):
     baseline = ((current - target) ** 2).mean(dim=(1, 2, 3))
     predicted = ((target - prediction) ** 2).mean(dim=(1, 2, 3))
-    same = baseline == 0
-    denominator = torch.where(same, torch.ones_like(baseline), baseline)
-    gains = torch.where(same, torch.full_like(baseline, float("nan")), (baseline - predicted) / denominator)
-    return to_output(gains, obs, single)
+    return _normalized(baseline - predicted, baseline, same)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 
-from latent_gym.metrics import mse_gain, resize_frames, ssim_gain
+from latent_gym.metrics import resize_frames
+from latent_gym.metrics.gains import gains_of_unit_tensors
 
 
 def _is_image_space(space: spaces.Space) -> bool:
@@ -106,17 +107,40 @@ class TransitionBatch:
     """(B,) float64 MSE gains, NaN where o_t == o_t+1 (None when not scored)."""
 
 
+def _model_inputs(lam, frames: np.ndarray):
+    """What the LAM is handed: a torch module gets the uint8 (B, H, W, 3) frames as a tensor on
+    its device (copied there once, and uint8 needs no NaN check), any other LAM numpy frames."""
+    if not isinstance(lam, torch.nn.Module):
+        return frames
+    parameter = next(lam.parameters(), None)
+    device = torch.device("cpu") if parameter is None else parameter.device
+    return torch.from_numpy(np.ascontiguousarray(frames)).to(device)
+
+
+def _unit_float64(images, device: torch.device) -> torch.Tensor:
+    """uint8 (B, H, W, 3) frames, or a prediction (numpy (B, H, W, 3) or torch (B, 3, H, W)
+    in [0, 1]), as float64 (B, 3, H, W) on the [0, 1] scale on ``device``."""
+    tensor = torch.as_tensor(images)
+    is_uint8 = tensor.dtype == torch.uint8
+    if is_uint8 or isinstance(images, np.ndarray):
+        tensor = tensor.permute(0, 3, 1, 2)
+    tensor = tensor.to(device=device, dtype=torch.float64)
+    return (tensor / 255.0 if is_uint8 else tensor).contiguous()
+
+
 def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, score: bool, latents: np.ndarray | None = None) -> TransitionBatch:
     """One IDM call (skipped when ``latents`` are given) and, when scoring, one FDM call.
 
-    Frames are (B, H, W, 3) and are brought to the LAM's image size first.
+    Frames are (B, H, W, 3) and are brought to the LAM's image size first. A torch LAM gets
+    them on its device once; its prediction and the gains stay there, and only the latents and
+    the (B,) gains come back.
     """
     size = int(lam.image_size)
-    obs_frames = resize_frames(obs_frames, size)
-    next_frames = resize_frames(next_frames, size)
+    obs_input = _model_inputs(lam, resize_frames(obs_frames, size))
+    next_input = _model_inputs(lam, resize_frames(next_frames, size))
     with torch.no_grad():
-        if latents is None:
-            latents = np.asarray(lam.encode(obs_frames, next_frames), dtype=np.float32)
+        latent_output = lam.encode(obs_input, next_input) if latents is None else latents
+        latents = np.asarray(torch.as_tensor(latent_output).detach().cpu(), dtype=np.float32)
         expected = (len(obs_frames), int(lam.latent_dim))
         if latents.shape != expected:
             raise ValueError(f"the LAM's encode() returned latents of shape {latents.shape}, expected {expected}")
@@ -124,12 +148,16 @@ def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, scor
             raise ValueError("the LAM's encode() returned NaN or infinite latent actions")
         if not score:
             return TransitionBatch(latents=latents)
-        predicted = np.asarray(lam.predict(obs_frames, latents))
-    return TransitionBatch(
-        latents=latents,
-        ssim_gain=np.asarray(ssim_gain(obs_frames, next_frames, predicted)),
-        mse_gain=np.asarray(mse_gain(obs_frames, next_frames, predicted)),
-    )
+        if isinstance(obs_input, torch.Tensor):
+            latent_output = torch.as_tensor(latent_output).to(obs_input.device)
+        predicted = lam.predict(obs_input, latent_output)
+        device = obs_input.device if isinstance(obs_input, torch.Tensor) else torch.device("cpu")
+        current, target, prediction = (_unit_float64(images, device) for images in (obs_input, next_input, predicted))
+        if prediction.shape != current.shape:
+            raise ValueError(f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
+                             f"expected {tuple(current.shape)}")
+        ssim_gains, mse_gains = gains_of_unit_tensors(current, target, prediction)
+    return TransitionBatch(latents=latents, ssim_gain=ssim_gains.cpu().numpy(), mse_gain=mse_gains.cpu().numpy())
 
 
 def autoreset_mode(env: gym.vector.VectorEnv) -> AutoresetMode:

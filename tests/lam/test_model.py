@@ -176,3 +176,26 @@ def test_untrained_fdm_nearly_copies_and_stays_in_range(backbone, square_pairs):
         model.fdm.out.weight.normal_(std=5.0) if backbone == "conv" else model.fdm.head.weight.normal_(std=5.0)
         wild = model.fdm(obs, torch.randn(len(obs), 4))
     assert float(wild.min()) >= 0.0 and float(wild.max()) <= 1.0  # a convex blend never leaves [0, 1]
+
+
+def test_conv_models_keep_channels_last_weights_with_unchanged_outputs(square_pairs):
+    obs, next_obs, _ = square_pairs
+    model = build(tiny_config(regularizer="vae")).eval()
+    convs = [m.weight for m in model.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert convs and all(w.is_contiguous(memory_format=torch.channels_last) and not w.is_contiguous() for w in convs)
+    reference = build(tiny_config(regularizer="vae")).eval()
+    reference.load_state_dict(model.state_dict())
+    reference.to(memory_format=torch.contiguous_format)
+    assert all(m.weight.is_contiguous() for m in reference.modules() if isinstance(m, torch.nn.Conv2d))
+    z = model.encode(obs, next_obs)
+    np.testing.assert_allclose(z, reference.encode(obs, next_obs), atol=1e-5)
+    np.testing.assert_allclose(model.predict(obs, z), reference.predict(obs, z), atol=1e-5)
+
+
+def test_uint8_torch_frames_give_the_numpy_results(square_pairs):
+    obs, next_obs, _ = square_pairs
+    model = build(tiny_config(regularizer="vq")).eval()
+    z = model.encode(obs, next_obs)
+    np.testing.assert_allclose(model.encode(torch.from_numpy(obs), torch.from_numpy(next_obs)).numpy(), z, atol=1e-6)
+    np.testing.assert_allclose(model.predict(torch.from_numpy(obs), torch.from_numpy(z)).permute(0, 2, 3, 1).numpy(),
+                               model.predict(obs, z), atol=1e-6)

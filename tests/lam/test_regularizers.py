@@ -198,3 +198,15 @@ def test_vq_ema_moves_codes_toward_assigned_means():
     assert isinstance(module.codebook, torch.Tensor) and not isinstance(module.codebook, torch.nn.Parameter)
     moved = module.codebook[1]
     assert 0.0 < float(moved[1]) < 0.3 and float(moved[0]) == pytest.approx(1.0, abs=0.05)
+
+
+@pytest.mark.parametrize("name", ["ae", "vae", "vq", "sparsity", "sigreg"])
+def test_inference_latent_equals_the_eval_forward(name):
+    module = regularizers.build(name, latent_dim=4)
+    module(torch.randn(32, module.input_dim))  # a training step (VQ: codebook starts at these latents)
+    module.eval()
+    h = torch.randn(16, module.input_dim)
+    z, _ = module(h)
+    torch.testing.assert_close(module.latent(h), z, rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="expects raw latents"):
+        module.latent(torch.randn(3, module.input_dim + 1))

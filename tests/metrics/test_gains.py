@@ -91,3 +91,20 @@ def test_shape_mismatch_is_reported(triplet):
         ssim_gain(obs, next_obs, pred[:, :-1])
     with pytest.raises(ValueError, match="same shape"):
         mse_gain(obs[:2], next_obs, pred)
+
+
+def test_env_loop_gains_equal_the_public_functions(triplet):
+    from latent_gym.metrics.gains import gains_of_unit_tensors
+
+    obs, next_obs, pred = triplet
+    obs, next_obs = obs.copy(), next_obs.copy()
+    next_obs[1] = obs[1]  # one identical-frame transition
+
+    def unit(images, scale):
+        return torch.from_numpy(np.asarray(images, dtype=np.float64) / scale).permute(0, 3, 1, 2).contiguous()
+
+    ssim_values, mse_values = gains_of_unit_tensors(unit(obs, 255.0), unit(next_obs, 255.0), unit(pred, 1.0))
+    np.testing.assert_allclose(ssim_values.numpy(), ssim_gain(obs, next_obs, pred), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(mse_values.numpy(), mse_gain(obs, next_obs, pred), rtol=0, atol=1e-12)
+    ssim_values, mse_values = ssim_values.numpy(), mse_values.numpy()
+    assert np.isnan(ssim_values[1]) and np.isnan(mse_values[1]) and np.isfinite(ssim_values[[0, 2]]).all()

@@ -185,6 +185,21 @@ def test_real_lam_batched_in_a_vector_env_matches_the_single_env(tiny_lam):
                 np.testing.assert_allclose(infos[step]["lam_step_metrics"][key][index], info["lam_step_metrics"][key], atol=1e-5)
 
 
+def test_real_lam_step_gains_equal_the_metrics_on_its_own_prediction(tiny_lam):
+    # The wrapper hands a torch LAM tensors and keeps its prediction on the LAM's device; the
+    # gains must equal the public numpy route: encode, predict, ssim_gain / mse_gain.
+    env = ScoreLatentActions(PatchEnv(episode_length=5), tiny_lam)
+    frames, infos = run_episode(env, action_sequence(5, 1)[:, 0])
+    for before, after, info in zip(frames, frames[1:], infos):
+        obs, next_obs = resized(before), resized(after)
+        z = tiny_lam.encode(obs, next_obs)
+        np.testing.assert_allclose(info["latent_action"], z[0], atol=1e-6)
+        prediction = tiny_lam.predict(obs, z)
+        for key, gain in (("ssim_gain", ssim_gain), ("mse_gain", mse_gain)):
+            np.testing.assert_allclose(info["lam_step_metrics"][key], gain(obs, next_obs, prediction)[0], atol=1e-6)
+    assert sum(info["lam_step_metrics"]["identical_frames"] for info in infos) >= 1  # zero actions
+
+
 def test_real_lam_on_a_latent_gym_task(tiny_lam):
     import latent_gym.envs  # noqa: F401  (registers the ids)
     from latent_gym.envs.franka import FRANKA_TASKS

@@ -26,3 +26,9 @@ class Regularizer(nn.Module):
 
     def forward(self, h: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         raise NotImplementedError
+
+    def latent(self, h: torch.Tensor) -> torch.Tensor:
+        """The deterministic latent action of ``forward`` in eval mode, without L_reg or
+        statistics (the inference path of env loops)."""
+        self._check(h)
+        return h

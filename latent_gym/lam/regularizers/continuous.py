@@ -43,6 +43,10 @@ class VAERegularizer(Regularizer):
         kl = 0.5 * (mean.square() + log_var.exp() - log_var - 1.0).sum(dim=1).mean()
         return z, {"loss": kl, "kl": kl.detach(), "posterior_std": torch.exp(0.5 * log_var).mean().detach()}
 
+    def latent(self, h):
+        self._check(h)
+        return h[:, : self.latent_dim]
+
 
 class SparsityRegularizer(Regularizer):
     """Sparsity: L_reg = L_VCM + mean_i E(Z_i), with

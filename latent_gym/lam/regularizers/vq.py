@@ -51,6 +51,10 @@ class VQRegularizer(Regularizer):
         distances = h.detach().square().sum(1, keepdim=True) - 2 * h.detach() @ codebook.T + codebook.square().sum(1)
         return distances.argmin(dim=1)
 
+    def latent(self, h):
+        self._check(h)
+        return self.codebook[self.nearest_codes(h)]
+
     def forward(self, h):
         self._check(h)
         if self.training and not bool(self.initialized):

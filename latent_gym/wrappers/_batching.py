@@ -128,6 +128,20 @@ def _unit_float64(images, device: torch.device) -> torch.Tensor:
     return (tensor / 255.0 if is_uint8 else tensor).contiguous()
 
 
+def _checked_prediction(predicted, current: torch.Tensor, device: torch.device) -> torch.Tensor:
+    """The FDM's output as float64 (B, 3, H, W), refused with a clear message where it is not
+    a finite batch of frames like ``current`` (a NaN gain would pass for an identical frame)."""
+    if torch.as_tensor(predicted).ndim != 4:
+        raise ValueError(f"the LAM's predict() returned an array of shape {tuple(np.shape(predicted))}, expected a batch of frames")
+    prediction = _unit_float64(predicted, device)
+    if prediction.shape != current.shape:
+        raise ValueError(f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
+                         f"expected {tuple(current.shape)}")
+    if not torch.isfinite(prediction).all():
+        raise ValueError("the LAM's predict() returned NaN or infinite pixels")
+    return prediction
+
+
 def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, score: bool, latents: np.ndarray | None = None) -> TransitionBatch:
     """One IDM call (skipped when ``latents`` are given) and, when scoring, one FDM call.
 
@@ -152,11 +166,8 @@ def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, scor
             latent_output = torch.as_tensor(latent_output).to(obs_input.device)
         predicted = lam.predict(obs_input, latent_output)
         device = obs_input.device if isinstance(obs_input, torch.Tensor) else torch.device("cpu")
-        current, target, prediction = (_unit_float64(images, device) for images in (obs_input, next_input, predicted))
-        if prediction.shape != current.shape:
-            raise ValueError(f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
-                             f"expected {tuple(current.shape)}")
-        ssim_gains, mse_gains = gains_of_unit_tensors(current, target, prediction)
+        current, target = _unit_float64(obs_input, device), _unit_float64(next_input, device)
+        ssim_gains, mse_gains = gains_of_unit_tensors(current, target, _checked_prediction(predicted, current, device))
     return TransitionBatch(latents=latents, ssim_gain=ssim_gains.cpu().numpy(), mse_gain=mse_gains.cpu().numpy())
 
 

@@ -94,6 +94,29 @@ def test_bad_inputs_are_reported(fake_lam):
         env.step(np.zeros(2, np.float32))
 
 
+class BrokenFDM(FakeLAM):
+    """A fake LAM whose FDM returns ``output(prediction)`` instead of its prediction."""
+
+    def __init__(self, output):
+        super().__init__()
+        self.output = output
+
+    def predict(self, obs, z):
+        return self.output(super().predict(obs, z))
+
+
+@pytest.mark.parametrize(("output", "message"), [
+    (lambda p: np.where(p > 0.5, np.nan, p), "NaN or infinite pixels"),
+    (lambda p: p[:, :8], r"frames of shape \(1, 3, 8, 16\)"),
+    (lambda p: p[..., 0], "expected a batch of frames"),
+])
+def test_a_broken_fdm_output_is_named(output, message):
+    env = ScoreLatentActions(PatchEnv(), BrokenFDM(output))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(np.ones(2, np.float32))
+
+
 def test_an_inner_annotator_with_the_same_lam_is_reused():
     lam = FakeLAM()
     env = ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=3), lam), lam)

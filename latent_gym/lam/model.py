@@ -96,8 +96,13 @@ class LatentActionModelModule(nn.Module):
         raise ValueError(f"paradigm {self.config.paradigm!r} has no forward dynamics model, so it cannot "
                          "predict frames (can_predict is False); use lapo, laof or como")
 
-    def _device(self) -> torch.device:
+    @property
+    def device(self) -> torch.device:
+        """Where the weights live."""
         return next(self.parameters()).device
+
+    def _device(self) -> torch.device:
+        return self.device
 
 
 @contextlib.contextmanager

@@ -31,6 +31,17 @@ METRICS_FILE = "metrics.jsonl"
 CURVE_FILE = "training_curve.png"
 
 
+def _match_parameter_layouts(optimizer) -> None:
+    """Give restored moment tensors their parameter's memory layout (checkpoints store them
+    contiguous; channels-last conv weights would otherwise resume on a slower, mixed-stride
+    optimizer path than the uninterrupted run). Values are unchanged."""
+    for group in optimizer.param_groups:
+        for parameter in group["params"]:
+            for key, value in optimizer.state.get(parameter, {}).items():
+                if isinstance(value, torch.Tensor) and value.shape == parameter.shape and value.stride() != parameter.stride():
+                    optimizer.state[parameter][key] = torch.empty_like(parameter, dtype=value.dtype).copy_(value)
+
+
 @dataclass
 class Components:
     """The pieces the trainer builds on; defaults are the real latent_gym ones.
@@ -369,6 +380,7 @@ class Trainer:
         except (KeyError, ValueError, RuntimeError) as error:
             raise ckpt.CheckpointError(f"corrupt checkpoint: optimizer state in {out} does not "
                                        f"fit this model ({error})") from error
+        _match_parameter_layouts(optimizer)
         rng = ckpt.rng_state_of_rank(state, tensors, context.rank)
         if rng is not None and state.get("world_size") == context.world_size:
             ckpt.restore_rng_state(*rng)

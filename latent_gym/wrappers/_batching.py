@@ -17,6 +17,7 @@ import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 
+from latent_gym.lam.model import LatentActionModelModule
 from latent_gym.metrics import resize_frames
 from latent_gym.metrics.gains import gains_of_unit_tensors
 
@@ -108,18 +109,18 @@ class TransitionBatch:
 
 
 def _model_inputs(lam, frames: np.ndarray):
-    """What the LAM is handed: a torch module gets the uint8 (B, H, W, 3) frames as a tensor on
-    its device (copied there once, and uint8 needs no NaN check), any other LAM numpy frames."""
-    if not isinstance(lam, torch.nn.Module):
+    """What the LAM is handed. latent_gym's own models get the uint8 (B, H, W, 3) frames as a
+    tensor on their device (copied once, and uint8 needs no NaN check); any other LAM gets the
+    protocol's numpy uint8 frames."""
+    if not isinstance(lam, LatentActionModelModule):
         return frames
-    parameter = next(lam.parameters(), None)
-    device = torch.device("cpu") if parameter is None else parameter.device
-    return torch.from_numpy(np.ascontiguousarray(frames)).to(device)
+    return torch.from_numpy(np.ascontiguousarray(frames)).to(lam.device)
 
 
 def _unit_float64(images, device: torch.device) -> torch.Tensor:
-    """uint8 (B, H, W, 3) frames, or a prediction (numpy (B, H, W, 3) or torch (B, 3, H, W)
-    in [0, 1]), as float64 (B, 3, H, W) on the [0, 1] scale on ``device``."""
+    """uint8 (B, H, W, 3) frames, or a prediction (numpy (B, H, W, 3), or torch (B, 3, H, W)
+    from latent_gym's models) in [0, 1], as float64 (B, 3, H, W) on the [0, 1] scale on
+    ``device``."""
     tensor = torch.as_tensor(images)
     is_uint8 = tensor.dtype == torch.uint8
     if is_uint8 or isinstance(images, np.ndarray):
@@ -162,10 +163,10 @@ def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, scor
             raise ValueError("the LAM's encode() returned NaN or infinite latent actions")
         if not score:
             return TransitionBatch(latents=latents)
-        if isinstance(obs_input, torch.Tensor):
-            latent_output = torch.as_tensor(latent_output).to(obs_input.device)
-        predicted = lam.predict(obs_input, latent_output)
-        device = obs_input.device if isinstance(obs_input, torch.Tensor) else torch.device("cpu")
+        on_device = isinstance(obs_input, torch.Tensor)
+        device = obs_input.device if on_device else torch.device("cpu")
+        # The FDM reads the checked latents (on the model's device for latent_gym's models).
+        predicted = lam.predict(obs_input, torch.from_numpy(latents).to(device) if on_device else latents)
         current, target = _unit_float64(obs_input, device), _unit_float64(next_input, device)
         ssim_gains, mse_gains = gains_of_unit_tensors(current, target, _checked_prediction(predicted, current, device))
     return TransitionBatch(latents=latents, ssim_gain=ssim_gains.cpu().numpy(), mse_gain=mse_gains.cpu().numpy())

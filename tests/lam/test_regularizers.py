@@ -200,7 +200,7 @@ def test_vq_ema_moves_codes_toward_assigned_means():
     assert 0.0 < float(moved[1]) < 0.3 and float(moved[0]) == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("name", ["ae", "vae", "vq", "sparsity", "sigreg"])
+@pytest.mark.parametrize("name", sorted(regularizers.REGISTRY))
 def test_inference_latent_equals_the_eval_forward(name):
     module = regularizers.build(name, latent_dim=4)
     module(torch.randn(32, module.input_dim))  # a training step (VQ: codebook starts at these latents)
@@ -210,3 +210,16 @@ def test_inference_latent_equals_the_eval_forward(name):
     torch.testing.assert_close(module.latent(h), z, rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match="expects raw latents"):
         module.latent(torch.randn(3, module.input_dim + 1))
+
+
+def test_a_new_regularizer_gets_its_eval_forward_as_latent_by_default():
+    class Halving(regularizers.Regularizer):
+        def forward(self, h):
+            self._check(h)
+            scale = 1.0 if self.training else 0.5
+            return h * scale, {"loss": h.new_zeros(())}
+
+    module = Halving(latent_dim=3).train()
+    h = torch.randn(4, 3)
+    torch.testing.assert_close(module.latent(h), 0.5 * h)
+    assert module.training  # the flag is restored

@@ -147,3 +147,22 @@ def test_dataloader_workers_do_not_change_the_result(square_data, tmp_path):
     in_process = train(config(square_data, tmp_path / "w0", **quiet), TINY_LAM)
     with_workers = train(config(square_data, tmp_path / "w2", num_workers=2, **quiet), TINY_LAM)
     assert same_weights(weights(in_process.out), weights(with_workers.out))
+
+def test_restored_optimizer_moments_take_their_parameters_memory_layout():
+    from latent_gym.training.trainer import _match_parameter_layouts
+
+    conv = torch.nn.Conv2d(3, 4, 3).to(memory_format=torch.channels_last)
+    optimizer = torch.optim.AdamW(conv.parameters())
+    conv(torch.rand(2, 3, 8, 8)).sum().backward()
+    optimizer.step()
+    state = optimizer.state_dict()
+    for moments in state["state"].values():  # what a checkpoint holds: contiguous tensors
+        moments.update({key: value.contiguous() for key, value in moments.items()})
+    optimizer.load_state_dict(state)
+    weight_state = optimizer.state[conv.weight]
+    assert weight_state["exp_avg"].stride() != conv.weight.stride()
+    expected = {key: value.clone() for key, value in weight_state.items()}
+    _match_parameter_layouts(optimizer)
+    for key in ("exp_avg", "exp_avg_sq"):
+        assert weight_state[key].stride() == conv.weight.stride()
+        assert torch.equal(weight_state[key], expected[key])

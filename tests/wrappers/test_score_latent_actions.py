@@ -4,6 +4,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from fake_lam import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_vector
 
 from latent_gym.metrics import mse_gain, ssim_gain
@@ -221,6 +222,46 @@ def test_real_lam_step_gains_equal_the_metrics_on_its_own_prediction(tiny_lam):
         for key, gain in (("ssim_gain", ssim_gain), ("mse_gain", mse_gain)):
             np.testing.assert_allclose(info["lam_step_metrics"][key], gain(obs, next_obs, prediction)[0], atol=1e-6)
     assert sum(info["lam_step_metrics"]["identical_frames"] for info in infos) >= 1  # zero actions
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_a_lam_on_cuda_scores_like_the_same_lam_on_cpu(tiny_lam):
+    import copy
+
+    cuda_lam = copy.deepcopy(tiny_lam).to("cuda")
+    actions = action_sequence(5, 1)[:, 0]
+    _, on_cpu = run_episode(ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam), actions)
+    _, on_gpu = run_episode(ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), cuda_lam), cuda_lam), actions)
+    for cpu_info, gpu_info in zip(on_cpu, on_gpu):
+        np.testing.assert_allclose(gpu_info["latent_action"], cpu_info["latent_action"], atol=1e-4)
+        for key in ("ssim_gain", "mse_gain"):
+            np.testing.assert_allclose(gpu_info["lam_step_metrics"][key], cpu_info["lam_step_metrics"][key], atol=1e-4)
+
+
+class ProtocolModule(torch.nn.Module):
+    """A user's own torch LAM written to the protocol: numpy uint8 frames in, numpy out."""
+
+    def __init__(self):
+        super().__init__()
+        self.fake = FakeLAM()
+        self.latent_dim, self.image_size, self.can_predict = self.fake.latent_dim, self.fake.image_size, True
+        self.scale = torch.nn.Parameter(torch.ones(()))
+
+    def encode(self, obs, next_obs):
+        return self.fake.encode(obs, next_obs)
+
+    def predict(self, obs, z):
+        assert isinstance(z, np.ndarray) and z.dtype == np.float32
+        return self.fake.predict(obs, z)
+
+
+def test_a_foreign_torch_lam_gets_the_protocols_numpy_frames():
+    actions = action_sequence(4, 1)[:, 0]
+    _, infos = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), ProtocolModule()), actions)
+    _, expected = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), FakeLAM()), actions)
+    for info, reference in zip(infos, expected):
+        np.testing.assert_array_equal(info["latent_action"], reference["latent_action"])
+        np.testing.assert_array_equal(info["lam_step_metrics"]["mse_gain"], reference["lam_step_metrics"]["mse_gain"])
 
 
 def test_real_lam_on_a_latent_gym_task(tiny_lam):

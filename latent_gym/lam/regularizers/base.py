@@ -28,7 +28,22 @@ class Regularizer(nn.Module):
         raise NotImplementedError
 
     def latent(self, h: torch.Tensor) -> torch.Tensor:
-        """The deterministic latent action of ``forward`` in eval mode, without L_reg or
-        statistics (the inference path of env loops)."""
+        """The deterministic latent action of ``forward`` in eval mode (what ``encode`` uses).
+
+        This default runs the eval-mode forward; the built-in regularizers override it to skip
+        L_reg and the statistics on the inference path of env loops."""
+        was_training = self.training
+        self.eval()
+        try:
+            return self(h)[0]
+        finally:
+            self.train(was_training)
+
+
+class PassThroughLatent:
+    """Mixin for regularizers whose latent action is the raw IDM output itself (they only add
+    L_reg): the inference path returns h without computing the loss."""
+
+    def latent(self, h: torch.Tensor) -> torch.Tensor:
         self._check(h)
         return h

@@ -10,13 +10,13 @@ import math
 
 import torch
 
-from latent_gym.lam.regularizers.base import Regularizer
+from latent_gym.lam.regularizers.base import PassThroughLatent, Regularizer
 
 # Log-variance range of the VAE head: keeps exp() finite early in training.
 _LOGVAR_RANGE = (-30.0, 20.0)
 
 
-class AERegularizer(Regularizer):
+class AERegularizer(PassThroughLatent, Regularizer):
     """AE: the deterministic IDM output is the latent action; L_reg = 0."""
 
     def forward(self, h):
@@ -48,7 +48,7 @@ class VAERegularizer(Regularizer):
         return h[:, : self.latent_dim]
 
 
-class SparsityRegularizer(Regularizer):
+class SparsityRegularizer(PassThroughLatent, Regularizer):
     """Sparsity: L_reg = L_VCM + mean_i E(Z_i), with
     E(z) = l2 * max(sqrt(d_z) - ||z||_2^2, 0) + l1 * ||z||_1 and
     L_VCM = V/d_z sum_d max(1 - sqrt(Var Z_d), 0) + C/(d_z(d_z-1)) sum_{i!=j} Cov(Z)_ij^2
@@ -119,7 +119,7 @@ def epps_pulley(h: torch.Tensor, t_max: float = 3.0, num_points: int = 17) -> to
     return n * 2.0 * (squared_error * gaussian_cf) @ trapezoid
 
 
-class SIGRegRegularizer(Regularizer):
+class SIGRegRegularizer(PassThroughLatent, Regularizer):
     """SIGReg: L_reg = mean over M random unit directions u of T(Z u), T the Epps-Pulley
     statistic. Directions are drawn fresh every training step from a generator seeded by
     (seed, step), so runs are reproducible and data-parallel ranks agree."""

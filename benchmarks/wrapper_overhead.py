@@ -9,7 +9,7 @@ AsyncVectorEnv sub-envs with the LAM batched across them. The LAM is the default
     python benchmarks/wrapper_overhead.py --device cuda        # the LAM on a GPU
     python benchmarks/wrapper_overhead.py --lam-width 8        # a 0.12 M-parameter LAM
 
-Prints a Markdown table: milliseconds per (vector) step of the bare env, with annotation, and
+Prints a Markdown table (also written next to --json as .md): milliseconds per (vector) step of the bare env, with annotation, and
 with annotation + scoring (which reuses the annotator's latents), and the overhead in percent.
 """
 
@@ -68,7 +68,11 @@ def timed_steps(env, steps: int, vector: bool, seed: int = 0) -> float:
     return total / steps
 
 
-def measure(make_env, lam, steps: int, vector: bool) -> dict[str, float]:
+def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, float]:
+    """Median seconds per step of each wrapper stack over ``rounds`` rounds; the stacks take
+    turns within every round, so load from other processes hits them alike."""
+    import statistics
+
     from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
     from latent_gym.wrappers.score_latent_actions import ScoreLatentActions
 
@@ -77,14 +81,15 @@ def measure(make_env, lam, steps: int, vector: bool) -> dict[str, float]:
         "annotate": lambda env: AnnotateLatentActions(env, lam),
         "annotate+score": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
     }
-    times = {}
-    for name, wrap in stacks.items():
-        env = wrap(make_env())
-        try:
-            times[name] = timed_steps(env, steps, vector)
-        finally:
-            env.close()
-    return times
+    samples: dict[str, list[float]] = {name: [] for name in stacks}
+    for round_index in range(rounds):
+        for name, wrap in stacks.items():
+            env = wrap(make_env())
+            try:
+                samples[name].append(timed_steps(env, steps, vector, seed=round_index))
+            finally:
+                env.close()
+    return {name: statistics.median(values) for name, values in samples.items()}
 
 
 def main() -> None:
@@ -96,6 +101,7 @@ def main() -> None:
     parser.add_argument("--lam-width", type=int, help="base channel width of the default LAM (default: LAMConfig's 32)")
     parser.add_argument("--device", default="cpu", help="torch device of the LAM, e.g. cuda (default cpu)")
     parser.add_argument("--steps", type=int, default=200, help="timed steps per configuration")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per stack; medians are reported (default 3)")
     parser.add_argument("--num-envs", type=int, default=8, help="AsyncVectorEnv sub-envs (0 skips the vector rows)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the LAM in the main process (default 1)")
     parser.add_argument("--json", help="also write the figures here")
@@ -111,32 +117,35 @@ def main() -> None:
 
         return gym.make(env_id, **env_kwargs)
 
-    rows = {"single env": measure(make_single, lam, args.steps, vector=False)}
+    rows = {"single env": measure(make_single, lam, args.steps, vector=False, rounds=args.rounds)}
     if args.num_envs:
         def make_vector():
             # spawn, not fork: a child forked after this process opened an EGL context hangs.
             return gym.vector.AsyncVectorEnv([make_single] * args.num_envs, context="spawn")
 
-        rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True)
+        rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True, rounds=args.rounds)
 
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
-    print(f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
-          f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
-          f"torch threads {args.threads}, {os.cpu_count()} CPUs\n")
-    print("| Setting | env ms/step | + annotate ms/step | + annotate + score ms/step | annotate overhead | annotate + score overhead | within 30% |")
-    print("|---|---|---|---|---|---|---|")
+    lines = [f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
+             f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
+             f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds", "",
+             "| Setting | env ms/step | + annotate ms/step | + annotate + score ms/step | annotate overhead | annotate + score overhead | within 30% |",
+             "|---|---|---|---|---|---|---|"]
     figures = {}
     for name, times in rows.items():
         base = times["env"]
         annotate, both = times["annotate"] / base - 1, times["annotate+score"] / base - 1
         figures[name] = {**{key: value * 1e3 for key, value in times.items()}, "annotate_overhead": annotate, "annotate_score_overhead": both}
-        print(f"| {name} | {base * 1e3:.2f} | {times['annotate'] * 1e3:.2f} | {times['annotate+score'] * 1e3:.2f} | "
-              f"{annotate:+.0%} | {both:+.0%} | {'yes' if both <= TARGET_OVERHEAD else 'no'} |")
+        lines.append(f"| {name} | {base * 1e3:.2f} | {times['annotate'] * 1e3:.2f} | {times['annotate+score'] * 1e3:.2f} | "
+                     f"{annotate:+.0%} | {both:+.0%} | {'yes' if both <= TARGET_OVERHEAD else 'no'} |")
+    print("\n".join(lines))
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device,
+            json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device, "rounds": args.rounds,
                        "lam_parameters": sum(p.numel() for p in lam.parameters()), "rows_ms": figures}, handle, indent=2)
-
+        markdown = os.path.splitext(args.json)[0] + ".md"
+        with open(markdown, "w") as handle:
+            handle.write("\n".join(lines) + "\n")
 
 if __name__ == "__main__":
     main()

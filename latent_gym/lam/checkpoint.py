@@ -22,12 +22,19 @@ FORMAT = "latent_gym.lam"
 FORMAT_VERSION = 1
 
 
-def _saved_state(model: LatentActionModelModule) -> dict[str, torch.Tensor]:
+def _kept_state(model: LatentActionModelModule) -> dict[str, torch.Tensor]:
+    """The state a checkpoint holds: all of it except frozen DINOv2 weights (loaded from their
+    own file)."""
     state = model.state_dict()
     if model.config.effective_feature_encoder == "dinov2":
         state = {key: value for key, value in state.items() if ".features.vit." not in key}
-    # safetensors refuses shared or non-contiguous storage: store independent copies.
-    return {key: value.detach().cpu().contiguous().clone() for key, value in state.items()}
+    return state
+
+
+def _saved_state(model: LatentActionModelModule) -> dict[str, torch.Tensor]:
+    # safetensors refuses shared or non-contiguous storage: store independent contiguous copies.
+    return {key: value.detach().cpu().clone(memory_format=torch.contiguous_format)
+            for key, value in _kept_state(model).items()}
 
 
 def save(model: LatentActionModelModule, directory, extra: dict[str, Any] | None = None) -> Path:
@@ -93,7 +100,7 @@ def load(directory, device: str | torch.device = "cpu") -> LatentActionModelModu
     except (SafetensorError, OSError, ValueError, RuntimeError) as error:
         raise ValueError(f"{weights} is corrupt or not a safetensors file: {error}") from error
     model = build(config)
-    expected = _saved_state(model)
+    expected = _kept_state(model)
     missing = sorted(set(expected) - set(state))
     unexpected = sorted(set(state) - set(expected))
     mismatched = [f"{key}: saved {tuple(state[key].shape)}, config needs {tuple(expected[key].shape)}"

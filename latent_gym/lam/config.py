@@ -20,7 +20,7 @@ RECOMMENDED_REG_WEIGHTS = {"ae": 0.0, "vae": 1e-7, "vq": 1.0, "sparsity": 1e-5, 
 """The paper's recommended lambda_reg per regularizer (Section Q2 guidelines; AE has no L_reg)."""
 
 # backbone -> (width, depth) used when the config leaves them unset.
-_BACKBONE_DEFAULTS = {"conv": (32, 4), "st_transformer": (256, 8)}
+BACKBONE_DEFAULTS = {"conv": (32, 4), "st_transformer": (256, 8)}
 
 
 @dataclass
@@ -115,11 +115,11 @@ class LAMConfig:
 
     @property
     def effective_width(self) -> int:
-        return _BACKBONE_DEFAULTS[self.backbone][0] if self.width is None else self.width
+        return BACKBONE_DEFAULTS[self.backbone][0] if self.width is None else self.width
 
     @property
     def effective_depth(self) -> int:
-        return _BACKBONE_DEFAULTS[self.backbone][1] if self.depth is None else self.depth
+        return BACKBONE_DEFAULTS[self.backbone][1] if self.depth is None else self.depth
 
     @property
     def effective_delta(self) -> str | None:
@@ -138,10 +138,6 @@ class LAMConfig:
     def needs_flow(self) -> bool:
         """True where training targets include optical flow (laof, or cfd_ae on flow)."""
         return self.paradigm == "laof" or (self.paradigm == "cfd_ae" and self.effective_delta == "flow")
-
-    @property
-    def needs_features(self) -> bool:
-        return self.effective_delta == "dino"
 
     def regularizer_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``latent_gym.lam.regularizers.build(self.regularizer, ...)``."""

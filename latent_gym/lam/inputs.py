@@ -15,7 +15,7 @@ def to_model_images(images, image_size: int, name: str, device: torch.device) ->
     if isinstance(images, np.ndarray):
         _check_channels_last(images.shape, image_size, name)
         if images.dtype == np.uint8:  # uint8 is always finite: no value check
-            return torch.from_numpy(np.ascontiguousarray(images)).to(device).permute(0, 3, 1, 2).float() / 255.0, True
+            return torch.from_numpy(np.ascontiguousarray(images)).to(device).permute(0, 3, 1, 2).float().div_(255.0), True
         if np.issubdtype(images.dtype, np.floating):
             tensor = torch.from_numpy(np.ascontiguousarray(images, dtype=np.float32)).to(device).permute(0, 3, 1, 2)
         else:
@@ -24,7 +24,7 @@ def to_model_images(images, image_size: int, name: str, device: torch.device) ->
     if isinstance(images, torch.Tensor):
         if images.dtype == torch.uint8:
             _check_channels_last(tuple(images.shape), image_size, name)
-            return images.to(device).permute(0, 3, 1, 2).float() / 255.0, False
+            return images.to(device).permute(0, 3, 1, 2).float().div_(255.0), False
         if not images.is_floating_point():
             raise ValueError(f"{name} must be a float tensor in [0, 1] or uint8, got dtype {images.dtype}")
         if images.ndim != 4 or images.shape[1] != 3:

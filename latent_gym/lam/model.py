@@ -7,13 +7,12 @@ Every model is an ``nn.Module`` implementing ``latent_gym.lam.protocol.LatentAct
 
 from __future__ import annotations
 
-import contextlib
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from latent_gym.lam import regularizers
+from latent_gym.lam.regularizers.base import evaluating
 from latent_gym.lam.backbones import (
     ConvEncoder,
     ConvFDM,
@@ -21,7 +20,7 @@ from latent_gym.lam.backbones import (
     SpatioTemporalEncoder,
     SpatioTemporalFDM,
 )
-from latent_gym.lam.config import LAMConfig
+from latent_gym.lam.config import BACKBONE_DEFAULTS, LAMConfig
 from latent_gym.lam.deltas import DeltaExtractor, FlowEstimator
 from latent_gym.lam.deltas import flow_target as _flow_target
 from latent_gym.lam.inputs import check_pair, to_model_images, to_model_latents
@@ -62,13 +61,13 @@ class LatentActionModelModule(nn.Module):
         tensor and float statistics: ``loss``, ``method_loss``, the paradigm's terms
         (``recon_loss``, ``flow_loss``, ``delta_loss``), ``reg_loss``, ``reg_weight`` and the
         regularizer's statistics prefixed with its name (e.g. ``vq/perplexity``)."""
-        device = self._device()
+        device = self.device
         obs, _ = to_model_images(obs, self.image_size, "obs", device)
         next_obs, _ = to_model_images(next_obs, self.image_size, "next_obs", device)
         check_pair(obs, next_obs)
         method, terms, reg_info = self.loss_terms(obs, next_obs, flow)
         reg_loss = reg_info.pop("loss")
-        loss = method + self.reg_weight * reg_loss if self.reg_weight else method + 0.0 * reg_loss
+        loss = method + self.reg_weight * reg_loss
         stats = {"loss": loss, "method_loss": method, "reg_loss": reg_loss, **terms}
         stats.update({f"{self.config.regularizer}/{key}": value for key, value in reg_info.items()})
         floats = {key: float(value.detach()) if isinstance(value, torch.Tensor) else float(value)
@@ -84,11 +83,11 @@ class LatentActionModelModule(nn.Module):
     def encode(self, obs, next_obs):
         """Latent actions z (B, d_z) for frame pairs; deterministic (VAE mean, VQ code).
         numpy in -> numpy float32 out; torch in -> torch out."""
-        device = self._device()
+        device = self.device
         obs_tensor, from_numpy = to_model_images(obs, self.image_size, "obs", device)
         next_tensor, _ = to_model_images(next_obs, self.image_size, "next_obs", device)
         check_pair(obs_tensor, next_tensor)
-        with torch.no_grad(), _evaluating(self):
+        with torch.no_grad(), evaluating(self):
             z = self.regularizer.latent(self.encoder(self.encoder_input(obs_tensor, next_tensor)))
         return z.cpu().numpy().astype("float32") if from_numpy else z
 
@@ -100,22 +99,6 @@ class LatentActionModelModule(nn.Module):
     def device(self) -> torch.device:
         """Where the weights live."""
         return next(self.parameters()).device
-
-    def _device(self) -> torch.device:
-        return self.device
-
-
-@contextlib.contextmanager
-def _evaluating(module: nn.Module):
-    was_training = module.training
-    if not was_training:  # the common inference case; eval() walks every submodule
-        yield
-        return
-    module.eval()
-    try:
-        yield
-    finally:
-        module.train(was_training)
 
 
 def _at_frame_size(delta: torch.Tensor, image_size: int) -> torch.Tensor:
@@ -135,8 +118,8 @@ def _make_encoder(config: LAMConfig, frame_channels: list[int], out_dim: int) ->
 
 def _map_decoder(config: LAMConfig, channels: int, size: int) -> LatentToMapDecoder:
     # z-only decoders stay convolutional for both backbones; their width follows the conv default.
-    width = config.effective_width if config.backbone == "conv" else 32
-    depth = config.effective_depth if config.backbone == "conv" else 4
+    width, depth = ((config.effective_width, config.effective_depth) if config.backbone == "conv"
+                    else BACKBONE_DEFAULTS["conv"])
     return LatentToMapDecoder(config.latent_dim, channels, size, width, depth)
 
 
@@ -178,10 +161,10 @@ class IDMFDMModel(LatentActionModelModule):
 
     def predict(self, obs, z):
         """FDM: predicted next frames in [0, 1]; numpy in -> numpy (B, H, W, 3) float32."""
-        device = self._device()
+        device = self.device
         obs_tensor, from_numpy = to_model_images(obs, self.image_size, "obs", device)
         z_tensor = to_model_latents(z, self.latent_dim, obs_tensor.shape[0], device)
-        with torch.no_grad(), _evaluating(self):
+        with torch.no_grad(), evaluating(self):
             predicted = self.fdm(obs_tensor, z_tensor).clamp(0.0, 1.0)
         return predicted.permute(0, 2, 3, 1).cpu().numpy() if from_numpy else predicted
 

@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import torch
 
+from latent_gym.lam.config import FLOW_BACKENDS
 from latent_gym.lam.inputs import to_uint8_frames
 
-FLOW_BACKENDS = ("dis", "farneback", "raft")
 
 
 class FlowEstimator:

@@ -2,8 +2,24 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
 from torch import nn
+
+
+@contextlib.contextmanager
+def evaluating(module: nn.Module):
+    """Run the block with ``module`` in eval mode, restoring its train flag afterwards."""
+    was_training = module.training
+    if not was_training:  # the common inference case; eval() walks every submodule
+        yield
+        return
+    module.eval()
+    try:
+        yield
+    finally:
+        module.train(was_training)
 
 
 class Regularizer(nn.Module):
@@ -32,12 +48,8 @@ class Regularizer(nn.Module):
 
         This default runs the eval-mode forward; the built-in regularizers override it to skip
         L_reg and the statistics on the inference path of env loops."""
-        was_training = self.training
-        self.eval()
-        try:
+        with evaluating(self):
             return self(h)[0]
-        finally:
-            self.train(was_training)
 
 
 class PassThroughLatent:

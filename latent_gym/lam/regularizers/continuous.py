@@ -36,12 +36,10 @@ class VAERegularizer(Regularizer):
         self._check(h)
         mean, log_var = h.split(self.latent_dim, dim=1)
         log_var = log_var.clamp(*_LOGVAR_RANGE)
-        if self.training:
-            z = mean + torch.exp(0.5 * log_var) * torch.randn_like(mean)
-        else:
-            z = mean
+        std = torch.exp(0.5 * log_var)
+        z = mean + std * torch.randn_like(mean) if self.training else mean
         kl = 0.5 * (mean.square() + log_var.exp() - log_var - 1.0).sum(dim=1).mean()
-        return z, {"loss": kl, "kl": kl.detach(), "posterior_std": torch.exp(0.5 * log_var).mean().detach()}
+        return z, {"loss": kl, "kl": kl.detach(), "posterior_std": std.mean().detach()}
 
     def latent(self, h):
         self._check(h)
@@ -69,8 +67,9 @@ class SparsityRegularizer(PassThroughLatent, Regularizer):
         self._check(h)
         z = h
         n, d = z.shape
-        energy = (self.lambda_l2 * torch.relu(math.sqrt(d) - z.square().sum(dim=1))
-                  + self.lambda_l1 * z.abs().sum(dim=1)).mean()
+        magnitude = z.abs()
+        l1_norm = magnitude.sum(dim=1)
+        energy = (self.lambda_l2 * torch.relu(math.sqrt(d) - z.square().sum(dim=1)) + self.lambda_l1 * l1_norm).mean()
         zero = z.new_zeros(())
         variance_term = covariance_term = zero
         if n > 1:
@@ -91,8 +90,8 @@ class SparsityRegularizer(PassThroughLatent, Regularizer):
             "vcm_variance": variance_term.detach(),
             "vcm_covariance": covariance_term.detach(),
             "vcm_mean": mean_term.detach(),
-            "l1": z.abs().sum(dim=1).mean().detach(),
-            "active_fraction": (z.abs() > 1e-2).float().mean().detach(),
+            "l1": l1_norm.mean().detach(),
+            "active_fraction": (magnitude > 1e-2).float().mean().detach(),
         }
 
 

@@ -95,8 +95,8 @@ class VQRegularizer(Regularizer):
             picks = torch.randint(0, h.shape[0], (self.codebook_size,), device=h.device)
         start = h[picks] + 0.01 * h.std() * torch.randn_like(h[picks])
         if _distributed():
-            _broadcast(start)
-        codebook = self.codebook.data if isinstance(self.codebook, torch.nn.Parameter) else self.codebook
+            dist.broadcast(start, src=0)
+        codebook = self.codebook.data  # Parameter or buffer: write without autograd
         codebook.copy_(start)
         if self.ema_decay is not None:
             self.ema_embed_sum.copy_(start)
@@ -118,7 +118,7 @@ class VQRegularizer(Regularizer):
         if dead.numel() == 0:
             return 0
         replacements = h[torch.randint(0, h.shape[0], (dead.numel(),), device=h.device)]
-        codebook = self.codebook.data if isinstance(self.codebook, torch.nn.Parameter) else self.codebook
+        codebook = self.codebook.data  # Parameter or buffer: write without autograd
         codebook[dead] = replacements
         self.usage[dead] = 1.0
         if self.ema_decay is not None:
@@ -139,9 +139,4 @@ def _mean_over_ranks(tensor: torch.Tensor) -> torch.Tensor:
     if _distributed():
         dist.all_reduce(tensor)
         tensor /= dist.get_world_size()
-    return tensor
-
-
-def _broadcast(tensor: torch.Tensor) -> torch.Tensor:
-    dist.broadcast(tensor, src=0)
     return tensor

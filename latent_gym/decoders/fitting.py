@@ -9,7 +9,8 @@ import numpy as np
 import torch
 
 from latent_gym.decoders.config import DecoderConfig, FitConfig
-from latent_gym.decoders.modeling import LatentActionDecoder, frames_to_tensor
+from latent_gym.decoders.modeling import LatentActionDecoder
+from latent_gym.metrics import encode_transitions, resize_frames
 
 
 @dataclass
@@ -75,29 +76,18 @@ def encode_episode_pairs(
                 raise ValueError(f"episode {index}: pixels must have shape (T+1, H, W, 3), got {pixels.shape}")
             if len(pixels) != len(episode_actions) + 1:
                 raise ValueError(f"episode {index}: {len(pixels)} frames for {len(episode_actions)} actions (expected T+1 frames)")
-            if pixels.shape[1:3] != (lam.image_size, lam.image_size):
-                pixels = _resize_frames(pixels, lam.image_size)
-            for start in range(0, len(episode_actions), batch_size):
-                stop = min(start + batch_size, len(episode_actions))
-                z = np.asarray(lam.encode(pixels[start:stop], pixels[start + 1 : stop + 1]), dtype=np.float32)
-                latents.append(z)
-                bar.update(stop - start)
+            pixels = resize_frames(pixels, int(lam.image_size))
+            latents.append(encode_transitions(lam, pixels[:-1], pixels[1:], batch_size, bar.update))
             actions.append(episode_actions)
             episode_ids.append(np.full(len(episode_actions), index, dtype=np.int64))
             if frame_size is not None:
-                frames.append(_resize_frames(pixels[:-1], frame_size))
+                frames.append(resize_frames(pixels[:-1], frame_size))
     return LatentActionPairs(
         latents=np.concatenate(latents),
         actions=np.concatenate(actions),
         episode=np.concatenate(episode_ids),
         frames=np.concatenate(frames) if frame_size is not None else None,
     )
-
-
-def _resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
-    if frames.shape[1:3] == (size, size):
-        return frames
-    return (frames_to_tensor(frames, size).mul(255.0).round().byte().permute(0, 2, 3, 1).numpy())
 
 
 def split_by_episode(pairs: LatentActionPairs, val_fraction: float, seed: int) -> tuple[LatentActionPairs, LatentActionPairs]:

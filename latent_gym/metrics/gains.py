@@ -77,6 +77,14 @@ def mse_gain(obs, next_obs, pred_next_obs):
     return to_output(_mse_gain(current, target, prediction, _same_frames(current, target)), obs, single)
 
 
+def ssim_and_mse_gains(obs, next_obs, pred_next_obs):
+    """(SSIM gains, MSE gains) of the same inputs as :func:`ssim_gain`, converted and checked
+    once for both."""
+    current, target, prediction, single = _check_triplet(obs, next_obs, pred_next_obs)
+    ssim_values, mse_values = gains_of_unit_tensors(current, target, prediction)
+    return to_output(ssim_values, obs, single), to_output(mse_values, obs, single)
+
+
 def gains_of_unit_tensors(current: torch.Tensor, target: torch.Tensor, prediction: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """(SSIM gains, MSE gains) of float64 (B, 3, H, W) batches on the [0, 1] scale that share a
     device, already checked: the env-loop path, which skips the conversions of the public

@@ -14,7 +14,7 @@ import torch
 
 from latent_gym.metrics.composite import composite_score
 from latent_gym.metrics._images import resize_frames
-from latent_gym.metrics.gains import mse_gain, ssim_gain, summarize_gains
+from latent_gym.metrics.gains import ssim_and_mse_gains, summarize_gains
 from latent_gym.metrics.probes import fit_probes
 
 METRIC_COLUMNS = (
@@ -51,8 +51,9 @@ def gains_of_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, latents: np
         current, following = resize_frames(obs[part], size), resize_frames(next_obs[part], size)
         with torch.no_grad():
             predicted = np.asarray(lam.predict(current, latents[part]))
-        ssim_values.append(ssim_gain(current, following, predicted))
-        mse_values.append(mse_gain(current, following, predicted))
+        ssim_part, mse_part = ssim_and_mse_gains(current, following, predicted)
+        ssim_values.append(ssim_part)
+        mse_values.append(mse_part)
         if progress:
             progress(part.stop - part.start)
     return np.concatenate(ssim_values), np.concatenate(mse_values)

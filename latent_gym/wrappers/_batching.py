@@ -35,7 +35,7 @@ class FrameSource:
     """
 
     def __init__(self, env, pixels_key: str = "pixels", camera: str | None = None, vector: bool = False):
-        self.env, self.pixels_key, self.camera, self.vector = env, pixels_key, camera, vector
+        self.env, self.pixels_key, self.camera = env, pixels_key, camera
         space = env.single_observation_space if vector else env.observation_space
         self.kind = self._resolve(space)
 
@@ -190,16 +190,17 @@ def reset_mask(options: dict | None, num_envs: int) -> np.ndarray:
     return mask
 
 
-def final_frames(source: FrameSource, frames: np.ndarray, done: np.ndarray, infos: dict) -> np.ndarray:
+def final_frames(source: FrameSource, frames: np.ndarray, done: np.ndarray, infos: dict, image_size: int) -> np.ndarray:
     """Under AutoresetMode.SAME_STEP a done sub-env returns its reset frame; its real o_t+1 is
-    in ``infos["final_obs"]``. Returns ``frames`` with those final frames put back."""
+    in ``infos["final_obs"]``. Returns ``frames`` (already at ``image_size``) with those final
+    frames, resized the same way, put back; only the done sub-envs are touched."""
     if not done.any():
         return frames
     if source.kind == "render":
         raise ValueError("under AutoresetMode.SAME_STEP the final frame is only in info['final_obs']: use pixel observations")
     frames = frames.copy()
     for index in np.flatnonzero(done):
-        frames[index] = source.from_observation(infos["final_obs"][index])
+        frames[index] = resize_frames(source.from_observation(infos["final_obs"][index])[None], image_size)[0]
     return frames
 
 
@@ -228,15 +229,14 @@ class TransitionTracker:
         frames = self.source.frames(obs)
         return resize_frames(frames[None] if self.mode is None else frames, self.image_size)
 
-    def reset(self, obs: Any, mask: np.ndarray | None = None) -> np.ndarray:
-        """Record the first frames of the sub-envs in ``mask`` (all by default); returns the mask."""
+    def reset(self, obs: Any, mask: np.ndarray | None = None) -> None:
+        """Record the first frames of the sub-envs in ``mask`` (all by default)."""
         mask = np.ones(self.num_envs, dtype=bool) if mask is None else mask
         frames = self._frames(obs)
         if self.previous is None:
             self.previous = frames.copy()
         self.previous[mask] = frames[mask]
         self.pending_reset[mask] = False
-        return mask
 
     def check_started(self) -> None:
         """Raise ResetNeeded before the first reset (call it before stepping the env)."""
@@ -244,13 +244,13 @@ class TransitionTracker:
             raise gym.error.ResetNeeded("call reset() before step(): the wrapper needs the first frame o_0")
 
     def step(self, obs: Any, terminated, truncated, infos: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Returns (valid, obs_frames, next_frames, done): the frames of the valid sub-envs only."""
-        self.check_started()
+        """Returns (valid, obs_frames, next_frames, done): the frames of the valid sub-envs only.
+        The wrappers call ``check_started`` before stepping the env."""
         frames = self._frames(obs)
         done = np.logical_or(np.atleast_1d(terminated), np.atleast_1d(truncated))
         next_frames = frames
         if self.mode is AutoresetMode.SAME_STEP:
-            next_frames = resize_frames(final_frames(self.source, self.source.from_observation(obs), done, infos), self.image_size)
+            next_frames = final_frames(self.source, frames, done, infos, self.image_size)
         valid = ~self.pending_reset if self.mode is AutoresetMode.NEXT_STEP else np.ones(self.num_envs, dtype=bool)
         obs_frames = self.previous[valid]
         self.previous = frames

@@ -52,7 +52,6 @@ class _Scoring:
     def _set_up_scoring(self, env, lam, options: ScoreOptions, vector: bool) -> None:
         check_lam(lam, needs_fdm=True, wrapper=type(self).__name__)
         self.lam = lam
-        self.options = options
         self.frame_source = FrameSource(env, options.pixels_key, options.camera, vector=vector)
         num_envs, mode = (env.num_envs, autoreset_mode(env)) if vector else (1, None)
         self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode)

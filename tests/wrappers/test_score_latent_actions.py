@@ -182,6 +182,25 @@ def test_same_step_autoreset_scores_the_final_frame_from_info():
     assert infos[episode_length - 1]["lam_metrics"]["steps"][0] == episode_length
 
 
+def test_same_step_autoreset_with_rendered_frames_scores_until_a_done_names_the_limit():
+    # Rendered frames are fine on ordinary steps; only a done step needs info["final_obs"].
+    episode_length = 3
+    envs = gym.vector.SyncVectorEnv(
+        [lambda: PatchEnv(episode_length, obs_mode="state", render_mode="rgb_array") for _ in range(2)],
+        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+    )
+    wrapped = ScoreLatentActions(envs, FakeLAM())
+    wrapped.reset(seed=[0, 1])
+    actions = action_sequence(episode_length, 2)
+    try:
+        for step_actions in actions[:-1]:
+            assert wrapped.step(step_actions)[-1]["_lam_step_metrics"].all()
+        with pytest.raises(ValueError, match="use pixel observations"):
+            wrapped.step(actions[-1])
+    finally:
+        envs.close()
+
+
 # ----------------------------------------------------------------- with a real (tiny) LAM
 @pytest.fixture(scope="module")
 def tiny_lam():

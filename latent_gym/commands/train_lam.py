@@ -8,18 +8,14 @@ defaults, a resumed run (--resume) the values saved in its checkpoint.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import signal
 import sys
 
-# Flags named like their TrainConfig / LAMConfig field (dashes for underscores).
-_TRAIN_FIELDS = (
-    "data", "out", "steps", "batch_size", "lr", "weight_decay", "offsets", "val_offsets",
-    "val_fraction", "val_every", "val_samples", "save_every", "log_every", "seed", "num_workers",
-    "num_threads", "device", "max_minutes", "warmup_steps", "lr_schedule", "grad_clip",
-    "find_unused_parameters",
-)
+# Flags named like their LAMConfig field (dashes for underscores). TrainConfig flags are
+# likewise named like their field; build_configs reads them off dataclasses.fields(TrainConfig).
 _LAM_FIELDS = ("paradigm", "regularizer", "reg_weight", "latent_dim", "image_size", "backbone")
 
 
@@ -46,6 +42,7 @@ def _key_value(text: str) -> tuple[str, object]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from latent_gym.lam.config import BACKBONES, PARADIGMS, REGULARIZERS
+    from latent_gym.training.config import LR_SCHEDULES
 
     data = parser.add_argument_group("data and output")
     data.add_argument("--data", help="Minari frame-pair dataset folder (from `latent-gym collect`)")
@@ -70,7 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     optim.add_argument("--lr", type=float, help="AdamW learning rate (default 3e-4)")
     optim.add_argument("--weight-decay", type=float, help="AdamW weight decay (default 1e-2)")
     optim.add_argument("--warmup-steps", type=int, help="linear warmup steps (default 0)")
-    optim.add_argument("--lr-schedule", choices=("constant", "cosine"), help="default constant")
+    optim.add_argument("--lr-schedule", choices=LR_SCHEDULES, help="default constant")
     optim.add_argument("--grad-clip", type=float, help="gradient-norm clip, 0 off (default 1.0)")
     optim.add_argument("--seed", type=int, help="seed of init, data order, split and noise (default 0)")
 
@@ -97,13 +94,16 @@ def build_configs(args) -> tuple:
     """(TrainConfig, LAMConfig-or-dict) from the flags, over the saved run when resuming."""
     from latent_gym.lam import LAMConfig
     from latent_gym.training import TrainConfig
-    from latent_gym.training.checkpointing import read_checkpoint
+    from latent_gym.training.checkpointing import read_state_json
 
-    train_values = _given(args, _TRAIN_FIELDS)
+    # Fields without a flag (betas, min_lr_ratio, progress, extra) are absent from args and
+    # skipped; resume, progress and extra are set from the flags below in any case.
+    train_values = _given(args, tuple(f.name for f in dataclasses.fields(TrainConfig)))
     lam_values = _given(args, _LAM_FIELDS)
     lam_values.update(dict(args.lam_set))
     if args.resume:
-        state, _ = read_checkpoint(args.out)
+        # Only the saved configs are needed here: Trainer checks the files' integrity on resume.
+        state = read_state_json(args.out)
         base_train = dict(state["train_config"])
         base_lam = dict(state.get("lam_config") or {})
     else:

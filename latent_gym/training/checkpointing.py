@@ -135,8 +135,11 @@ def has_checkpoint(out_dir: Path) -> bool:
     return (Path(out_dir) / STATE_JSON).is_file()
 
 
-def read_checkpoint(out_dir: Path) -> tuple[dict, dict[str, torch.Tensor]]:
-    """(trainer state JSON, trainer state tensors) after checking both files' integrity."""
+def read_state_json(out_dir: Path) -> dict:
+    """The trainer state JSON of out_dir, after checking it parses and has this format version.
+
+    The files it lists are not read (nor their SHA-256 checked): see :func:`read_checkpoint`.
+    """
     out_dir = Path(out_dir)
     json_path = out_dir / STATE_JSON
     if not json_path.is_file():
@@ -150,6 +153,14 @@ def read_checkpoint(out_dir: Path) -> tuple[dict, dict[str, torch.Tensor]]:
             f"corrupt checkpoint: {json_path} has format_version "
             f"{state.get('format_version') if isinstance(state, dict) else None!r}, "
             f"expected {FORMAT_VERSION}")
+    return state
+
+
+def read_checkpoint(out_dir: Path) -> tuple[dict, dict[str, torch.Tensor]]:
+    """(trainer state JSON, trainer state tensors) after checking both files' integrity."""
+    out_dir = Path(out_dir)
+    json_path = out_dir / STATE_JSON
+    state = read_state_json(out_dir)
     for name, expected in state.get("sha256", {}).items():
         path = out_dir / name
         if not path.is_file():

@@ -18,8 +18,6 @@ class DistContext:
     """Global rank of this process (0 when not distributed)."""
     world_size: int = 1
     """Number of training processes."""
-    local_rank: int = 0
-    """Rank on this machine; picks the GPU under torchrun."""
     device: torch.device = torch.device("cpu")
     """Device this process trains on."""
     initialized_here: bool = False
@@ -66,7 +64,7 @@ def setup_distributed(device_name: str) -> DistContext:
         dist.init_process_group(backend=backend, timeout=datetime.timedelta(minutes=30))
         initialized_here = True
     return DistContext(rank=dist.get_rank(), world_size=dist.get_world_size(),
-                       local_rank=local_rank, device=device, initialized_here=initialized_here)
+                       device=device, initialized_here=initialized_here)
 
 
 def teardown_distributed(context: DistContext) -> None:

@@ -103,16 +103,25 @@ def learning_rate(config: TrainConfig, step: int) -> float:
     return config.lr * (config.min_lr_ratio + (1 - config.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress)))
 
 
+def optimizer_parameters(optimizer: torch.optim.Optimizer) -> list[torch.Tensor]:
+    """Every parameter the optimizer updates, in param_groups order (what gradient clipping sees)."""
+    return [p for group in optimizer.param_groups for p in group["params"]]
+
+
 def optimizer_step(forward: nn.Module, optimizer: torch.optim.Optimizer, lr: float,
-                   grad_clip: float, batch: dict) -> dict[str, torch.Tensor]:
-    """One AdamW step on the objective; returns the detached loss and its statistics."""
+                   grad_clip: float, batch: dict,
+                   clip_params: list[torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+    """One AdamW step on the objective; returns the detached loss and its statistics.
+
+    ``clip_params``: optimizer_parameters(optimizer), built once by the caller; None builds it.
+    """
     for group in optimizer.param_groups:
         group["lr"] = lr
     loss, stats = forward(batch)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     if grad_clip > 0:
-        params = [p for group in optimizer.param_groups for p in group["params"]]
+        params = optimizer_parameters(optimizer) if clip_params is None else clip_params
         torch.nn.utils.clip_grad_norm_(params, grad_clip)
     optimizer.step()
     return {"loss": loss.detach(), **stats}
@@ -239,6 +248,7 @@ class Trainer:
         if resume:
             step, history = self._restore(resume, model, optimizer, context)
             seconds_before = float(resume["state"].get("train_seconds", 0.0))
+        clip_params = optimizer_parameters(optimizer)  # load_state_dict keeps the same tensors
 
         objective = TrainingObjective(model, parts.compute_loss)
         forward = objective
@@ -322,7 +332,8 @@ class Trainer:
                     raise
                 lr = learning_rate(cfg, step)
                 stats = optimizer_step(forward, optimizer, lr, cfg.grad_clip,
-                                       prepare_batch(batch, context.device, lam_config.image_size))
+                                       prepare_batch(batch, context.device, lam_config.image_size),
+                                       clip_params)
                 step += 1
                 window_steps += 1
                 for name, value in stats.items():
@@ -331,9 +342,9 @@ class Trainer:
                 if step % cfg.log_every == 0 or step == cfg.steps:
                     seconds = time.perf_counter() - window_start
                     means = {k: float(v) / window_steps for k, v in window.items()}
-                    if context.is_distributed:
-                        means = {k: v / context.world_size
-                                 for k, v in sum_across_ranks(means, context).items()}
+                    # Alone, sum_across_ranks copies and v / 1 is exact: means are unchanged.
+                    means = {k: v / context.world_size
+                             for k, v in sum_across_ranks(means, context).items()}
                     if not math.isfinite(means["loss"]):
                         raise FloatingPointError(
                             f"training loss became {means['loss']} by step {step} (lr={lr:g}); "

@@ -33,7 +33,7 @@ def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
     model = objective.model
     was_training = model.training
     model.eval()
-    sums: dict[str, float] = {"samples": 0.0, "gain_scored": 0.0, "gain_excluded": 0.0,
+    sums: dict[str, float] = {"samples": 0.0, "gain_scored": 0.0,
                               "ssim_gain_sum": 0.0, "mse_gain_sum": 0.0}
     can_predict = bool(getattr(model, "can_predict", False))
     try:
@@ -52,13 +52,11 @@ def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
                     defined = ~torch.isnan(gains)
                     sums[f"{name}_sum"] += float(gains[defined].sum())
                 sums["gain_scored"] += float(defined.sum())
-                sums["gain_excluded"] += float((~defined).sum())
     finally:
         model.train(was_training)
     # Every rank must contribute the same keys to the all-reduce, even with an empty shard.
-    sums = sum_across_ranks(sums, context) if context.is_distributed else sums
-    samples = sums.pop("samples")
-    scored, excluded = sums.pop("gain_scored"), sums.pop("gain_excluded")
+    sums = sum_across_ranks(sums, context)
+    samples, scored = sums.pop("samples"), sums.pop("gain_scored")
     results: dict[str, float] = {"samples": int(samples)}
     for key, total in sums.items():
         name = key[: -len("_sum")]
@@ -68,5 +66,6 @@ def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
         else:
             results[name] = total / samples if samples else math.nan
     if can_predict:
-        results["gain_scored"], results["gain_excluded"] = int(scored), int(excluded)
+        # Every scored batch adds all its pairs to samples: the rest are the excluded ones.
+        results["gain_scored"], results["gain_excluded"] = int(scored), int(samples - scored)
     return results

@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from latent_gym.data.minari_io import clear_partial, recorded_episode_dirs, recorded_seeds
 from latent_gym.data.policies import POLICIES, env_family
-from latent_gym.data.sharding import Shard, differing_settings, read_collection, write_collection
+from latent_gym.data.sharding import COMPATIBLE_SETTINGS, Shard, differing_settings, read_collection, write_collection
 
 
 @dataclass
@@ -110,7 +110,7 @@ def collect(config: CollectConfig) -> CollectResult:
                disable=not config.show_progress)
     successes = 0
     try:
-        for i in todo:
+        for done_now, i in enumerate(todo, start=1):
             seed = config.seed + i
             obs, _ = family.reset(env, seed)
             policy = family.policy(config.policy, env, config.noise, seed)
@@ -122,7 +122,7 @@ def collect(config: CollectConfig) -> CollectResult:
                     break
             successes += success
             bar.update(1)
-            bar.set_postfix(success=f"{successes}/{bar.n - (len(indices) - len(todo))}")
+            bar.set_postfix(success=f"{successes}/{done_now}")
     finally:
         bar.close()
         env.close()
@@ -138,10 +138,8 @@ def _prepare_output(out: Path, config: CollectConfig) -> None:
     elif not config.resume:
         raise FileExistsError(f"--out {out} already holds a recording; pass --resume to continue it or choose a new folder")
     else:
-        differences = differing_settings(existing, settings)
-        if existing.get("shard") != settings["shard"]:
-            differences.append(f"shard: {existing.get('shard')!r} vs {settings['shard']!r}")
-        if differences:
+        # Resuming continues one shard, so unlike merging the shard must agree too.
+        if differences := differing_settings(existing, settings, keys=(*COMPATIBLE_SETTINGS, "shard")):
             raise ValueError(f"cannot resume {out}: it was collected with other settings ({'; '.join(differences)})")
     clear_partial(out)
     write_collection(out, settings)

@@ -19,7 +19,7 @@ def load_episodes(path: str | os.PathLike) -> list[dict]:
     infos: dict = {}
     for source, arrays in read_episodes(episode_sources(path)):
         if source.path not in infos:
-            infos[source.path] = episode_info(source.path)
+            infos[source.path] = episode_info(source.path, source)
         info = infos[source.path]
         arrays.update(seed=source.seed, task_id=info.task_id, camera=info.camera, env_id=info.env_id)
         episodes.append(arrays)

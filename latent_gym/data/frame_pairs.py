@@ -190,8 +190,11 @@ def _check_offsets(offsets: Sequence[int]) -> tuple[int, ...]:
 def _common_shapes(sources: list[EpisodeSource]) -> tuple[tuple[int, int, int], int]:
     """Image shape and action size shared by every source; a mismatch names both sides."""
     seen: dict = {}
-    for path in dict.fromkeys(s.path for s in sources):
-        info = episode_info(path)
+    first_of_path: dict = {}
+    for source in sources:
+        first_of_path.setdefault(source.path, source)
+    for path, source in first_of_path.items():
+        info = episode_info(path, source)
         shapes = (tuple(info.image_shape), info.action_dim)
         if seen and shapes != seen["shapes"]:
             raise ValueError(

@@ -29,7 +29,7 @@ import os
 import re
 import shutil
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -73,6 +73,10 @@ class EpisodeSource:
     """Reset seed of the episode, where it was seeded."""
     num_steps: int
     """Number of transitions (frames minus one)."""
+    # What episode_sources already read from the directory, so later readers need not read it
+    # again; not part of the source's identity.
+    record: dict | None = field(default=None, compare=False, repr=False)
+    """The directory's latent_gym.json (None for a plain Minari dataset or when not read)."""
 
 
 def episode_dir_name(seed: int | None, writer_token: str, counter: int) -> str:
@@ -260,7 +264,7 @@ def episode_sources(path: str | os.PathLike) -> list[EpisodeSource]:
     for dataset_dir in minari_dirs(path):
         record = read_episode_record(dataset_dir)
         if record is not None:
-            sources.append(EpisodeSource(dataset_dir, 0, record.get("seed"), int(record["num_steps"])))
+            sources.append(EpisodeSource(dataset_dir, 0, record.get("seed"), int(record["num_steps"]), record=record))
             continue
         storage = _open_storage(dataset_dir)
         for index, episode_meta in enumerate(storage.get_episode_metadata(range(storage.total_episodes))):
@@ -277,9 +281,13 @@ def _open_storage(dataset_dir: Path):
         raise ValueError(f"cannot open the Minari dataset at {dataset_dir}: {error}") from error
 
 
-def episode_info(dataset_dir: Path) -> EpisodeInfo:
-    """Provenance of the episodes in one Minari dataset directory, checked for pixels."""
-    record = read_episode_record(dataset_dir)
+def episode_info(dataset_dir: Path, source: EpisodeSource | None = None) -> EpisodeInfo:
+    """Provenance of the episodes in one Minari dataset directory, checked for pixels.
+
+    ``source``, one of :func:`episode_sources`' sources in ``dataset_dir``, lends the
+    latent_gym.json it already read, so the file is not read again.
+    """
+    record = source.record if source is not None and source.record is not None else read_episode_record(dataset_dir)
     if record is not None:
         return EpisodeInfo(
             env_id=record["env_id"],
@@ -297,19 +305,21 @@ def episode_info(dataset_dir: Path) -> EpisodeInfo:
     return EpisodeInfo(env_id, metadata.get("dataset_id", env_id), key, tuple(space.shape), int(np.prod(action_shape)))
 
 
-def _pixel_space(space: gym.Space, where: Path) -> tuple[str, gym.spaces.Box]:
-    def is_image(s) -> bool:
-        return isinstance(s, gym.spaces.Box) and s.dtype == np.uint8 and len(s.shape) == 3 and s.shape[-1] == 3
+def is_image_space(space: Any) -> bool:
+    """Whether ``space`` holds HxWx3 uint8 frames."""
+    return isinstance(space, gym.spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3 and space.shape[-1] == 3
 
-    if is_image(space):
+
+def _pixel_space(space: gym.Space, where: Path) -> tuple[str, gym.spaces.Box]:
+    if is_image_space(space):
         return "pixels", space
     if isinstance(space, gym.spaces.Dict) and "pixels" in space.spaces:
         pixels = space.spaces["pixels"]
-        if is_image(pixels):
+        if is_image_space(pixels):
             return "pixels", pixels
         if isinstance(pixels, gym.spaces.Dict):
             for name, sub in pixels.spaces.items():
-                if is_image(sub):
+                if is_image_space(sub):
                     return name, sub
     raise ValueError(
         f"the dataset at {where} has no pixel observations (HxWx3 uint8 under 'pixels'); "

@@ -9,17 +9,13 @@ from __future__ import annotations
 
 import copy
 import inspect
-from typing import Callable, Protocol
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
 
 POLICIES = ("expert", "random")
 METAWORLD_MT1 = "Meta-World/MT1"
-
-
-class Policy(Protocol):
-    def __call__(self, obs) -> np.ndarray: ...
 
 
 class RandomPolicy:

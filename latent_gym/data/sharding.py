@@ -61,8 +61,9 @@ def write_collection(path: str | os.PathLike, settings: dict) -> None:
     os.replace(staging, path / COLLECTION_FILE)
 
 
-def differing_settings(first: dict, second: dict) -> list[str]:
-    return [f"{key}: {first.get(key)!r} vs {second.get(key)!r}" for key in COMPATIBLE_SETTINGS if first.get(key) != second.get(key)]
+def differing_settings(first: dict, second: dict, keys: tuple[str, ...] = COMPATIBLE_SETTINGS) -> list[str]:
+    """``"key: first vs second"`` for each of ``keys`` whose values differ, in the order of ``keys``."""
+    return [f"{key}: {first.get(key)!r} vs {second.get(key)!r}" for key in keys if first.get(key) != second.get(key)]
 
 
 def _episode_signature(episode_dir: Path) -> tuple:

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import os
 import uuid
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from latent_gym.data.minari_io import EpisodeInfo, write_episode
+from latent_gym.data.minari_io import EpisodeInfo, is_image_space, write_episode
 
 PIXEL_SOURCES = ("auto", "observation", "render")
 
@@ -70,6 +69,9 @@ class RecordFramePairs(gym.Wrapper):
         spec = getattr(env, "spec", None)
         self.env_id = spec.id if spec is not None else type(env.unwrapped).__name__
         self.task_id = task_id or self.env_id
+        space = env.action_space
+        # Flattened once: executed actions are clipped to them every step.
+        self._action_bounds = (space.low.reshape(-1), space.high.reshape(-1)) if isinstance(space, gym.spaces.Box) else None
         self._writer_token = uuid.uuid4().hex[:8]
         self._episodes_written = 0
         self._episode: dict[str, list] | None = None
@@ -127,7 +129,8 @@ class RecordFramePairs(gym.Wrapper):
         if self.image_size is not None and frame.shape[:2] != (self.image_size, self.image_size):
             import cv2
 
-            frame = cv2.resize(frame, (self.image_size, self.image_size), interpolation=cv2.INTER_AREA)
+            # A new array: nothing the env may reuse.
+            return cv2.resize(frame, (self.image_size, self.image_size), interpolation=cv2.INTER_AREA)
         # Copy: some envs reuse their render buffer between frames.
         return np.array(frame, copy=True)
 
@@ -140,10 +143,9 @@ class RecordFramePairs(gym.Wrapper):
 
     def _executed_action(self, action) -> np.ndarray:
         array = np.asarray(action, dtype=np.float32).reshape(-1)
-        space = self.env.action_space
-        if isinstance(space, gym.spaces.Box):
+        if self._action_bounds is not None:
             # Envs clip to their bounds; the clipped action is what moved the robot.
-            array = np.clip(array, space.low.reshape(-1), space.high.reshape(-1)).astype(np.float32)
+            array = np.clip(array, *self._action_bounds).astype(np.float32)
         return array
 
     def _write(self) -> None:
@@ -177,7 +179,7 @@ def _choose_pixels(env: gym.Env, pixel_source: str, camera: str | None) -> tuple
     """(source, key inside obs["pixels"] or None, camera name) for this env."""
     space = env.observation_space
     pixels = space.spaces.get("pixels") if isinstance(space, gym.spaces.Dict) else None
-    if pixels is None and _is_image_space(space):
+    if pixels is None and is_image_space(space):
         pixels = space
     if pixel_source == "auto":
         pixel_source = "observation" if pixels is not None else "render"
@@ -198,7 +200,3 @@ def _choose_pixels(env: gym.Env, pixel_source: str, camera: str | None) -> tuple
         key = camera or names[0]
         return "observation", key, key
     return "observation", None, camera or (own_cameras[0] if own_cameras else "pixels")
-
-
-def _is_image_space(space: Any) -> bool:
-    return isinstance(space, gym.spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3 and space.shape[-1] == 3

@@ -83,6 +83,7 @@ class MujocoTaskEnv(gym.Env):
         self.high_quality_render = high_quality_render
 
         self._body_ids: dict[str, int] = {}
+        self._contact_pairs: set[tuple[int, int]] | None = None
         self.model = self._build_model(high_quality_render)
         if not high_quality_render:
             # The shadow map and multisampling dominate CPU (llvmpipe) render time.
@@ -140,6 +141,27 @@ class MujocoTaskEnv(gym.Env):
         """World position of ``body`` (as of the last forward pass)."""
         return self.data.xpos[self.body_id(body)].copy()
 
+    def body_geoms(self, body: str) -> frozenset[int]:
+        """Geom ids of a body (not its children)."""
+        return frozenset(np.flatnonzero(self.model.geom_bodyid == self.body_id(body)).tolist())
+
+    def contact_pairs(self) -> set[tuple[int, int]]:
+        """Geom id pairs (smaller id first) in contact now.
+
+        Computed once per physics state (success, reward and experts all ask); ``reset`` and
+        ``step`` drop it once the simulation has moved on.
+        """
+        if self._contact_pairs is None:
+            contact = self.data.contact  # already ``ncon`` long
+            first, second = contact.geom1, contact.geom2
+            self._contact_pairs = set(zip(np.minimum(first, second).tolist(), np.maximum(first, second).tolist()))
+        return self._contact_pairs
+
+    @staticmethod
+    def touching(pairs: set[tuple[int, int]], geoms_a, geoms_b) -> bool:
+        """Whether any geom of ``geoms_a`` touches any geom of ``geoms_b`` in ``pairs``."""
+        return any((min(a, b), max(a, b)) in pairs for a in geoms_a for b in geoms_b)
+
     # ------------------------------------------------------------------------ observations
     def _make_observation_space(self) -> spaces.Space:
         size = self.camera_config.image_size
@@ -185,6 +207,7 @@ class MujocoTaskEnv(gym.Env):
         mujoco.mj_resetData(self.model, self.data)
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
+        self._contact_pairs = None
         success = self._is_success()
         return self._observation(), {"is_success": bool(success), **self._task_info()}
 
@@ -200,6 +223,7 @@ class MujocoTaskEnv(gym.Env):
     def step(self, action):
         action = validate_action(action, self.action_space, self._action_bounds())
         self._apply_action(action)
+        self._contact_pairs = None
         success = bool(self._is_success())
         reward = float(self._reward())
         terminated = success and self.terminate_on_success

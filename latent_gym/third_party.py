@@ -21,8 +21,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-SUITES = ("metaworld", "franka_kitchen", "gym_aloha")
-
 
 def _import(module: str, package: str):
     import importlib
@@ -119,12 +117,20 @@ def make_gym_aloha(env_id: str = "gym_aloha/AlohaTransferCube-v0", image_size: i
     )  # fmt: skip
 
 
+_MAKERS: dict[str, Callable[..., gym.Env]] = {
+    "metaworld": make_metaworld,
+    "franka_kitchen": make_franka_kitchen,
+    "gym_aloha": make_gym_aloha,
+}
+SUITES = tuple(_MAKERS)
+"""Names :func:`make_third_party_env` accepts."""
+
+
 def make_third_party_env(suite: str, image_size: int = 64, **kwargs: Any) -> gym.Env:
     """``make_<suite>(image_size=..., **kwargs)`` for a suite in :data:`SUITES`."""
-    makers = {"metaworld": make_metaworld, "franka_kitchen": make_franka_kitchen, "gym_aloha": make_gym_aloha}
-    if suite not in makers:
+    if suite not in _MAKERS:
         raise ValueError(f"suite must be one of {SUITES}, got {suite!r}")
-    return makers[suite](image_size=image_size, **kwargs)
+    return _MAKERS[suite](image_size=image_size, **kwargs)
 
 
 def scripted_or_random_policy(suite: str, env: gym.Env, seed: int = 0, task: str = "pick-place-v3") -> Callable[[dict], np.ndarray]:

@@ -66,7 +66,6 @@ class AlohaTaskEnv(MujocoTaskEnv):
         return np.concatenate(positions + velocities)
 
     def _reset_task(self) -> None:
-        self._contact_cache = None
         self.elapsed_steps = 0
         self.episode_index += 1
         for arm in self.arms:
@@ -87,7 +86,6 @@ class AlohaTaskEnv(MujocoTaskEnv):
     def _apply_action(self, action: np.ndarray) -> None:
         self._apply_targets(action)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
-        self._contact_cache = None
         self.elapsed_steps += 1
 
     # ------------------------------------------------------------------- hooks for tasks
@@ -110,28 +108,6 @@ class AlohaTaskEnv(MujocoTaskEnv):
         return WaypointExpert(self, noise=noise, seed=seed)
 
     # ------------------------------------------------------------------ helpers for tasks
-    _contact_cache: set[tuple[int, int]] | None = None
-
-    def contact_pairs(self) -> set[tuple[int, int]]:
-        """Geom id pairs (smaller id first) in contact now (computed once per step: success and
-        reward both ask)."""
-        if self._contact_cache is None:
-            contact = self.data.contact
-            count = self.data.ncon
-            first, second = contact.geom1[:count], contact.geom2[:count]
-            self._contact_cache = set(zip(np.minimum(first, second).tolist(), np.maximum(first, second).tolist()))
-        return self._contact_cache
-
-    @staticmethod
-    def touching(pairs: set[tuple[int, int]], geoms_a, geoms_b) -> bool:
-        """Whether any geom of ``geoms_a`` touches any geom of ``geoms_b`` in ``pairs``."""
-        return any((min(a, b), max(a, b)) in pairs for a in geoms_a for b in geoms_b)
-
-    def body_geoms(self, body: str) -> frozenset[int]:
-        """Geom ids of a body (not its children)."""
-        body_id = self.model.body(body).id
-        return frozenset(np.flatnonzero(self.model.geom_bodyid == body_id).tolist())
-
     def gripper_opening(self, side: str) -> float:
         arm = self.arms[SIDES.index(side)]
         return float(finger_to_gripper(self.data.qpos[arm.finger_qpos[0]]))

@@ -26,7 +26,6 @@ FINGER_CLOSED, FINGER_OPEN = 0.021, 0.057
 HOME_ARM_QPOS = np.array([0.0, -0.96, 1.16, 0.0, -0.3, 0.0])
 HOME_GRIPPER = 1.0
 CAMERA_NAMES = ("top", "angle", "front_close", "left_wrist", "right_wrist")
-TABLE_TOP_Z = 0.0
 # The software renderer's time goes with the triangle count, and the gripper housing and its bar
 # alone carry more than half of an arm's 30k. Fast rendering draws the convex hulls of the parts
 # that are close to convex (the fingers' hulls are also what they collide with): 6k triangles

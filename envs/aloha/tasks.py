@@ -144,7 +144,7 @@ class AlohaLiftPotEnv(AlohaTaskEnv):
         return tuple(self.touching(pairs, handle, arm.finger_geoms) for handle, arm in zip(self._handles, self.arms))
 
     def _pot_lift_and_tilt(self) -> tuple[float, float]:
-        body = self.model.body("pot").id
+        body = self.body_id("pot")
         up = self.data.xmat[body].reshape(3, 3)[:, 2]
         return float(self.data.xpos[body][2]), float(np.arccos(np.clip(up[2], -1.0, 1.0)))
 
@@ -212,7 +212,7 @@ class AlohaPressStaplerEnv(AlohaTaskEnv):
     def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         side = self.stapler_side
         # Press near the front end of the top, with closed fingers pointing almost straight down.
-        top = self.data.xpos[self.model.body("stapler_top").id]
+        top = self.data.xpos[self.body_id("stapler_top")]
         press = self.body_position("stapler") + [0, -0.045, 0.0]
         quat = _top_grasp(side, steepness=3.0)
         above = press + [0, 0, top[2] + 0.07]
@@ -279,7 +279,7 @@ class AlohaInsertionEnv(AlohaTaskEnv):
 
     def _part_end(self, body: str, sign: float) -> np.ndarray:
         """World position of the centre of a part's end face at local x = sign * half length."""
-        body_id = self.model.body(body).id
+        body_id = self.body_id(body)
         return self.data.xpos[body_id] + self.data.xmat[body_id].reshape(3, 3)[:, 0] * sign * self.PART_HALF_LENGTH
 
     def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
@@ -314,7 +314,7 @@ class AlohaInsertionEnv(AlohaTaskEnv):
         # the commanded pinch point, so each new plan (every 5 steps) cancels what the last left.
         start = self.ALIGN_STEP
         mouth, tip = self._part_end("socket", 1), self._part_end("peg", -1)
-        socket_axis = self.data.xmat[self.model.body("socket").id].reshape(3, 3)[:, 0]
+        socket_axis = self.data.xmat[self.body_id("socket")].reshape(3, 3)[:, 0]
         pinch = self.pinch_position("right")
         aligned = pinch + (mouth - tip)
         if commanded is not None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -76,7 +76,6 @@ class FrankaTaskEnv(MujocoTaskEnv):
         self._finger_slice = contiguous_index(self._finger_qpos)  # a view per step instead of a fancy-indexed copy
         self._pad_geoms = (model.geom("left_pad").id, model.geom("right_pad").id)
         self._geom_body = model.geom_bodyid.tolist()  # Python ints: the contact scan below is a plain loop
-        self._grasp_cache: dict[str, bool] = {}
         return model
 
     def _state_vector(self) -> np.ndarray:
@@ -95,13 +94,11 @@ class FrankaTaskEnv(MujocoTaskEnv):
         self.data.qpos[self._finger_qpos] = FINGER_TRAVEL
         self._place_objects()
         mujoco.mj_forward(self.model, self.data)
-        self._grasp_cache.clear()
         self.controller.reset(self.data, gripper=-1.0)
 
     def _apply_action(self, action: np.ndarray) -> None:
         self.controller.apply(self.data, action)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
-        self._grasp_cache.clear()
 
     # ------------------------------------------------------------------ helpers for tasks and experts
     def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -121,18 +118,12 @@ class FrankaTaskEnv(MujocoTaskEnv):
         return float(self.data.qpos[self._finger_slice].sum())
 
     def grasping(self, body_name: str) -> bool:
-        """Both finger pads touch ``body_name`` (cached until the next physics step: success,
-        reward and expert all ask)."""
-        if body_name not in self._grasp_cache:
-            self._grasp_cache[body_name] = self._pads_touch(body_name)
-        return self._grasp_cache[body_name]
-
-    def _pads_touch(self, body_name: str) -> bool:
+        """Both finger pads touch ``body_name`` (from the base's per-step cached contact pairs)."""
         # A plain loop over the (few) contacts is cheaper than building numpy masks every step.
         body, geom_body = self.body_id(body_name), self._geom_body
         left, right = self._pad_geoms
         touching_left = touching_right = False
-        for geom1, geom2 in self.data.contact.geom.tolist():
+        for geom1, geom2 in self.contact_pairs():
             # A contact counts when one side is the pad and the other belongs to the body.
             if geom_body[geom2] == body:
                 touching_left |= geom1 == left
@@ -146,6 +137,3 @@ class FrankaTaskEnv(MujocoTaskEnv):
         from latent_gym.envs.franka.experts import make_franka_expert
 
         return make_franka_expert(self, noise=noise, seed=seed)
-
-    def _task_info(self) -> dict[str, Any]:
-        return {}

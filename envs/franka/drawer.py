@@ -26,8 +26,7 @@ class _DrawerTask(FrankaTaskEnv):
     def _build_model(self, high_quality_render: bool):
         model = super()._build_model(high_quality_render)
         self._slide_qpos = model.joint("cabinet_drawer_slide").qposadr[0]
-        # Ids looked up once: reward, success and info read these every step.
-        self._cabinet_body = model.body("cabinet").id
+        # Looked up once: reward, success and info read it every step.
         self._handle_site = model.site("cabinet_handle_site").id
         return model
 
@@ -37,11 +36,11 @@ class _DrawerTask(FrankaTaskEnv):
 
     def pull_direction(self) -> np.ndarray:
         """Unit vector (base frame) along which the drawer opens."""
-        return -self.data.xmat[self._cabinet_body].reshape(3, 3)[:, 0]
+        return -self.data.xmat[self.body_id("cabinet")].reshape(3, 3)[:, 0]
 
     def closed_handle_position(self) -> np.ndarray:
         """Where the handle centre is when the drawer is shut (fixed once the cabinet is placed)."""
-        centre = self.data.xpos[self._cabinet_body]
+        centre = self.data.xpos[self.body_id("cabinet")]
         position = centre + (CABINET_HALF[0] + HANDLE_STANDOFF) * self.pull_direction()
         return np.array([position[0], position[1], HANDLE_HEIGHT])
 
@@ -49,7 +48,7 @@ class _DrawerTask(FrankaTaskEnv):
         return self.data.site_xpos[self._handle_site].copy()
 
     def _place_objects(self) -> None:
-        self.model.body_pos[self._cabinet_body] = (
+        self.model.body_pos[self.body_id("cabinet")] = (
             self.np_random.uniform(*CABINET_X),
             self.np_random.uniform(*CABINET_Y),
             CABINET_HALF[2],

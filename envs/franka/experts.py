@@ -50,7 +50,7 @@ Plan = Callable[["FrankaTaskEnv", int], "Waypoint | None"]
 
 def body_yaw(env: FrankaTaskEnv, body: str, symmetry: float = np.pi / 2) -> float:
     """Yaw of ``body`` about z, folded into [-symmetry/2, symmetry/2) (a cube looks the same every 90 deg)."""
-    rotation = env.data.body(body).xmat.reshape(3, 3)
+    rotation = env.data.xmat[env.body_id(body)].reshape(3, 3)
     yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
     return float((yaw + symmetry / 2) % symmetry - symmetry / 2)
 
@@ -160,10 +160,10 @@ PLANS: dict[str, Plan] = {
 class WaypointExpert:
     """Follows a task plan; ``noise`` is the std of Gaussian noise on the normalized action."""
 
-    def __init__(self, env: FrankaTaskEnv, plan: Plan, noise: float = 0.0, seed: int | None = None, gain: float = 1.0):
+    def __init__(self, env: FrankaTaskEnv, plan: Plan, noise: float = 0.0, seed: int | None = None):
         if not (np.isfinite(noise) and noise >= 0):
             raise ValueError(f"noise must be a non-negative number, got {noise!r}")
-        self.env, self.plan, self.noise, self.gain = env, plan, float(noise), gain
+        self.env, self.plan, self.noise = env, plan, float(noise)
         if seed is None:
             # Derive the noise seed from (a copy of) the env's generator: reproducible after a
             # seeded env reset, without consuming the env's own random stream.
@@ -190,25 +190,28 @@ class WaypointExpert:
         self._lost_steps += 1
         return self._lost_steps >= 2  # contacts flicker for a step now and then
 
-    def _current_waypoint(self) -> Waypoint | None:
-        """The waypoint to track now, advancing past those already reached."""
-        if self._should_restart(self.plan(self.env, self.phase)):
+    def _current_waypoint(self) -> tuple[Waypoint, np.ndarray] | tuple[None, None]:
+        """The waypoint to track now and its tool rotation, advancing past those already reached."""
+        waypoint = self.plan(self.env, self.phase)
+        if self._should_restart(waypoint):
             self.phase, self._settled, self._lost_steps = 0, 0, 0
-        while (waypoint := self.plan(self.env, self.phase)) is not None:
+            waypoint = self.plan(self.env, self.phase)
+        while waypoint is not None:
             position, rotation = self.env.tool_pose()
-            if np.linalg.norm(waypoint.position - position) > waypoint.tolerance + self._noise_slack:
-                return waypoint
             target_rotation = _yaw_rotation(waypoint.yaw) @ DOWN
+            if np.linalg.norm(waypoint.position - position) > waypoint.tolerance + self._noise_slack:
+                return waypoint, target_rotation
             if np.linalg.norm(rotation_vector(target_rotation @ rotation.T)) > ROTATION_TOLERANCE + 5 * self._noise_slack:
-                return waypoint
+                return waypoint, target_rotation
             if self._settled < waypoint.settle_steps:
                 self._settled += 1
-                return waypoint
+                return waypoint, target_rotation
             self.phase, self._settled = self.phase + 1, 0
-        return None
+            waypoint = self.plan(self.env, self.phase)
+        return None, None
 
     def __call__(self, obs=None) -> np.ndarray:
-        waypoint = self._current_waypoint()
+        waypoint, target_rotation = self._current_waypoint()
         config = self.env.controller.config
         action = np.zeros(7)
         if waypoint is None:  # plan finished: hold still with the last gripper command
@@ -218,8 +221,7 @@ class WaypointExpert:
             # Steer the controller's goal pose, not the measured one: the goal already leads the
             # tool by the servo lag, and correcting the measured error again would oscillate.
             controller = self.env.controller
-            target_rotation = _yaw_rotation(waypoint.yaw) @ DOWN
-            action[:3] = self.gain * (waypoint.position - controller.goal_position) / config.max_translation
+            action[:3] = (waypoint.position - controller.goal_position) / config.max_translation
             action[3:6] = rotation_vector(target_rotation @ controller.goal_rotation.T) / config.max_rotation
             action[6] = waypoint.gripper
         if self.noise > 0:

@@ -78,7 +78,7 @@ class FrankaPlaceBlock(_PickTask):
     def _place_objects(self) -> None:
         block_xy, bowl_xy = self._sample_positions(2, 0.16)
         self.set_free_body("block", (*block_xy, CUBE_HALF), self._sample_yaw())
-        self.model.body_pos[self.model.body("bowl").id] = (*bowl_xy, 0.0)
+        self.model.body_pos[self.body_id("bowl")] = (*bowl_xy, 0.0)
 
     def block_in_bowl(self) -> bool:
         offset = self._body_xpos("block") - self._body_xpos("bowl")

@@ -20,7 +20,6 @@ import numpy as np
 MESH_NAMES = ("link0", "link1", "link2", "link3", "link4", "link5", "link6", "link7", "hand")
 # The kitchen_franka finger mesh is the collision one stretched to the long fingers of that model.
 FINGER_MESH_SCALE = "1.75 1 1.75"
-TABLE_TOP_Z = 0.0
 
 # name -> (position, look-at target); all cameras are fixed in the world except "wrist".
 WORLD_CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {

@@ -35,15 +35,11 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.latent_envs import task_ids  # noqa: E402  (suites added later show up without editing this)
 
 METAWORLD = "metaworld pick-place-v3"
 ALOHA = "gym_aloha AlohaTransferCube-v0"
 RESULTS = Path(__file__).parent / "results" / "env_throughput.md"
-
-
-def latent_gym_ids() -> list[str]:
-    """Registered task ids, so suites added later show up without editing this script."""
-    return sorted(i for i in gym.registry if i.startswith("latent_gym/") and not i.startswith("latent_gym/Latent-"))
 
 
 def _timed(steps: int, step: Callable[[int], None]) -> float:
@@ -152,9 +148,13 @@ def time_peer_in_subprocess(name: str, size: int, steps: int) -> float:
     return float(result.stdout.strip().splitlines()[-1])
 
 
+def _row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+    lines = [_row(header), "|" + "|".join("---" for _ in header) + "|"]
+    return "\n".join(lines + [_row(row) for row in rows])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -174,10 +174,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.steps < 10 or any(size < 16 for size in args.sizes):
         parser.error(f"--steps must be >= 10 and sizes >= 16, got steps={args.steps} sizes={args.sizes}")
-    ids = args.ids or latent_gym_ids()
+    ids = args.ids or task_ids()
     unknown = [i for i in ids if i not in gym.registry]
     if unknown:
-        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {latent_gym_ids()}")
+        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
     peer_steps = args.peer_steps or args.steps
 
     jobs: list[tuple[str, int]] = [(i, s) for i in ids for s in args.sizes]

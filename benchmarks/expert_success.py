@@ -11,7 +11,6 @@ needed). Prints a Markdown table and writes it to ``benchmarks/results/expert_su
 from __future__ import annotations
 
 import argparse
-import inspect
 import os
 import sys
 import time
@@ -24,8 +23,10 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
-from env_throughput import latent_gym_ids  # noqa: E402  (same folder; this runs as a script)
+from env_throughput import _row, _table  # noqa: E402  (same folder; this runs as a script)
+from latent_gym.data.policies import seed_expert  # noqa: E402
 from latent_gym.envs import make_expert  # noqa: E402
+from latent_gym.latent_envs import task_ids  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "expert_success.md"
 
@@ -38,11 +39,7 @@ def run_episodes(env_id: str, episodes: int, noise: float, seed: int, obs_type: 
     try:
         for episode in tqdm(range(episodes), desc=f"{env_id} noise={noise:g}", unit="ep", leave=False):
             obs, info = env.reset(seed=seed + episode)
-            expert = make_expert(env, noise=noise)
-            if "seed" in inspect.signature(expert.reset).parameters:
-                expert.reset(seed=seed + episode)  # seeds the expert's action noise
-            else:
-                expert.reset()
+            expert = seed_expert(make_expert(env, noise=noise), seed + episode)  # seeds its action noise
             steps, done = 0, False
             while not done:
                 obs, _, terminated, truncated, info = env.step(expert(obs))
@@ -72,27 +69,21 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1 or any(not np.isfinite(n) or n < 0 for n in args.noise):
         parser.error(f"--episodes must be >= 1 and noise >= 0, got {args.episodes} and {args.noise}")
-    ids = args.ids or latent_gym_ids()
+    ids = args.ids or task_ids()
     unknown = [i for i in ids if i not in gym.registry]
     if unknown:
-        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {latent_gym_ids()}")
+        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
 
     rows = []
     for env_id in ids:
         for noise in args.noise:
             result = run_episodes(env_id, args.episodes, noise, args.seed)
-            rows.append(
-                f"| {env_id} | {noise:g} | {args.episodes} | {100 * result['success']:.0f}% | "
-                f"{result['mean_steps']:.1f} | {result['mean_steps_success']:.1f} | {result['seconds']:.0f} |"
-            )
-            print(rows[-1], flush=True)
-    table = "\n".join(
-        [
-            "| env | noise | episodes | success | mean steps | mean steps (successes) | wall s |",
-            "|---|---|---|---|---|---|---|",
-            *rows,
-        ]
-    )
+            rows.append([
+                env_id, f"{noise:g}", str(args.episodes), f"{100 * result['success']:.0f}%",
+                f"{result['mean_steps']:.1f}", f"{result['mean_steps_success']:.1f}", f"{result['seconds']:.0f}",
+            ])  # fmt: skip
+            print(_row(rows[-1]), flush=True)
+    table = _table(["env", "noise", "episodes", "success", "mean steps", "mean steps (successes)", "wall s"], rows)
     print("\n" + table)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/expert_success.py " + " ".join(argv)

@@ -22,13 +22,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 RESULTS = Path(__file__).resolve().parent / "results"
 ENV_ID = "latent_gym/FrankaLiftCube-v0"
 TARGETS = {"ssim_gain": 0.3, "mse_gain": 0.5}
 LONG_PROBE_STEPS = 2000
+BATCH = 256  # frame pairs per encode/predict call when scoring
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -54,7 +54,7 @@ def collect_episodes(args, data_dir: Path) -> None:
 
     config = CollectConfig(env_id=ENV_ID, out=str(data_dir), episodes=args.episodes, policy="expert",
                            noise=args.noise, seed=args.seed, image_size=args.image_size,
-                           resume=data_dir.exists())
+                           resume=True)
     started = time.perf_counter()
     result = collect(config)
     print(f"collect: {result.total} episodes in {data_dir} ({result.recorded} new, "
@@ -84,21 +84,14 @@ def train_model(args, data_dir: Path, run_dir: Path):
     return lam_config, result
 
 
-def encode_all(model, obs: np.ndarray, next_obs: np.ndarray, batch: int = 256) -> np.ndarray:
-    return np.concatenate([model.encode(obs[i:i + batch], next_obs[i:i + batch])
-                           for i in range(0, len(obs), batch)])
-
-
 def proxy_metrics(model, train_pairs, val_pairs, seed: int) -> dict:
     """SSIM/MSE gain on held-out (o_t, o_t+1) and probe losses (train z -> held-out z)."""
-    from latent_gym.metrics import fit_probe, mse_gain, ssim_gain, summarize_gains
+    from latent_gym.metrics import encode_transitions, fit_probe, gains_of_transitions, summarize_gains
 
-    z_val = encode_all(model, val_pairs.obs, val_pairs.next_obs)
-    z_train = encode_all(model, train_pairs.obs, train_pairs.next_obs)
-    predicted = np.concatenate([model.predict(val_pairs.obs[i:i + 256], z_val[i:i + 256])
-                                for i in range(0, len(z_val), 256)])
-    ssim = summarize_gains(ssim_gain(val_pairs.obs, val_pairs.next_obs, predicted))
-    mse = summarize_gains(mse_gain(val_pairs.obs, val_pairs.next_obs, predicted))
+    z_val = encode_transitions(model, val_pairs.obs, val_pairs.next_obs, batch_size=BATCH)
+    z_train = encode_transitions(model, train_pairs.obs, train_pairs.next_obs, batch_size=BATCH)
+    ssim_values, mse_values = gains_of_transitions(model, val_pairs.obs, val_pairs.next_obs, z_val, batch_size=BATCH)
+    ssim, mse = summarize_gains(ssim_values), summarize_gains(mse_values)
     probes = {}
     for kind in ("linear", "mlp"):
         # The paper's 50-step protocol, plus a long fit: 50 steps at lr 1e-3 leave a linear
@@ -148,14 +141,15 @@ def main(argv=None) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     train_pairs = load_transitions(data_dir, split="train", seed=args.seed)
-    val_pairs = load_transitions(data_dir, split="val", seed=args.seed)
+    val_split = FramePairDataset(data_dir, offsets=(1,), split="val", seed=args.seed)  # what load_transitions builds
+    val_pairs = val_split.transitions()
     torch.manual_seed(args.seed)
     mean_action_mse = float(((val_pairs.actions - train_pairs.actions.mean(axis=0)) ** 2).mean())
     report = {
         "mean_action_mse": mean_action_mse, "episodes": args.episodes, "noise": args.noise, "image_size": args.image_size,
         "latent_dim": args.latent_dim, "train_steps": result.step, "train_minutes": train_minutes,
         "stop_reason": result.stop_reason, "batch_size": args.batch_size, "lr": args.lr,
-        "val_episodes": FramePairDataset(data_dir, offsets=(1,), split="val", seed=args.seed).num_episodes,
+        "val_episodes": val_split.num_episodes,
         "device": f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
                   f"{torch.get_num_threads()} torch threads)",
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),

@@ -50,7 +50,7 @@ def recording(args) -> str:
 
     out = Path(args.work_dir) / f"franka_lift_{args.episodes}ep_{args.image_size}px"
     collect(CollectConfig(env_id=ENV_ID, out=str(out), episodes=args.episodes, noise=0.1,
-                          image_size=args.image_size, resume=out.exists(), show_progress=False))
+                          image_size=args.image_size, resume=True, show_progress=False))
     return str(out)
 
 

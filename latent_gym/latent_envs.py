@@ -31,17 +31,21 @@ def latent_env_id(task_id: str) -> str:
     return f"{NAMESPACE}/{LATENT_PREFIX}{name}"
 
 
+def task_ids() -> list[str]:
+    """The registered ``latent_gym/`` task ids, sorted, without the ``latent_gym/Latent-`` ones."""
+    return sorted(
+        env_id for env_id, spec in list(gym.registry.items())
+        if spec.namespace == NAMESPACE and not spec.name.startswith(LATENT_PREFIX)
+    )  # fmt: skip
+
+
 def register_latent_envs() -> list[str]:
     """Register a latent id for every ``latent_gym/`` task id registered so far (idempotent).
 
     Returns the latent ids that are registered after the call.
     """
-    task_ids = [
-        env_id for env_id, spec in list(gym.registry.items())
-        if spec.namespace == NAMESPACE and not spec.name.startswith(LATENT_PREFIX)
-    ]  # fmt: skip
     latent_ids = []
-    for task_id in sorted(task_ids):
+    for task_id in task_ids():
         latent_id = latent_env_id(task_id)
         if latent_id not in gym.registry:
             # No time limit here: the inner gym.make(task_id) already applies the task's own.
@@ -82,6 +86,12 @@ def _load_lam_and_decoder(what: str, lam: Any, decoder: Any):
     return lam_model, decoder_model
 
 
+def _render_if_state(task_kwargs: dict, needs_frames: bool) -> None:
+    """Default ``render_mode="rgb_array"`` for ``obs_type="state"`` tasks when frames are needed."""
+    if needs_frames and task_kwargs.get("obs_type") == "state":
+        task_kwargs.setdefault("render_mode", "rgb_array")
+
+
 def make_latent_env(
     task_id: str,
     lam: Any = None,
@@ -106,8 +116,7 @@ def make_latent_env(
     from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
     lam_model, decoder_model = _load_lam_and_decoder(f"gym.make({latent_env_id(task_id)!r})", lam, decoder)
-    if (annotate or score or decoder_model.condition_on_obs) and task_kwargs.get("obs_type") == "state":
-        task_kwargs.setdefault("render_mode", "rgb_array")
+    _render_if_state(task_kwargs, annotate or score or decoder_model.condition_on_obs)
     env = gym.make(task_id, **task_kwargs)
     if annotate or score:
         from latent_gym import wrappers
@@ -136,7 +145,6 @@ def make_latent_vec_env(
     from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
     _, decoder_model = _load_lam_and_decoder(f"make_latent_vec_env({task_id!r})", lam, decoder)
-    if decoder_model.condition_on_obs and task_kwargs.get("obs_type") == "state":
-        task_kwargs.setdefault("render_mode", "rgb_array")
+    _render_if_state(task_kwargs, decoder_model.condition_on_obs)
     envs = gym.make_vec(task_id, num_envs=num_envs, vectorization_mode=vectorization_mode, **task_kwargs)
     return LatentActionSpace(envs, decoder_model)  # a vector env gets VectorLatentActionSpace

@@ -174,7 +174,7 @@ def build_tiny_pipeline(
     data, lam_dir, decoder_path = out / "data", out / "lam", out / "decoder.safetensors"
     collect(CollectConfig(
         env_id=env_id, out=str(data), episodes=episodes, policy="expert", noise=noise, seed=seed,
-        image_size=image_size, resume=data.exists(), show_progress=progress,
+        image_size=image_size, resume=True, show_progress=progress,
     ))  # fmt: skip
     train(
         TrainConfig(data=str(data), out=str(lam_dir), steps=lam_steps, batch_size=16, val_every=0, seed=seed,
@@ -202,12 +202,10 @@ class SuccessRateCallback(BaseCallback):
         super().__init__(verbose)
         self.recent: deque[float] = deque(maxlen=window)
         self.curve: list[tuple[int, float]] = []
-        self.episodes = 0
 
     def _on_step(self) -> bool:
         for info, done in zip(self.locals["infos"], self.locals["dones"]):
             if done:
-                self.episodes += 1
                 self.recent.append(float(bool(info.get("is_success", False))))
                 self.curve.append((self.num_timesteps, sum(self.recent) / len(self.recent)))
         if self.recent:

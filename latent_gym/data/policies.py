@@ -93,11 +93,16 @@ class EnvFamily:
             expert = make_expert(env, noise)
         except TypeError as error:
             raise ValueError(f"{error}; use --policy random for {self.env_id}") from None
-        reset = getattr(expert, "reset", None)
-        if reset is not None:
-            # Seeding the expert's noise per episode makes reruns and --resume reproduce it.
-            reset(seed=seed) if "seed" in inspect.signature(reset).parameters else reset()
-        return expert
+        return seed_expert(expert, seed)
+
+
+def seed_expert(expert: Callable, seed: int) -> Callable:
+    """Reset ``expert`` for a new episode, seeding its action noise where its reset takes a seed
+    (so reruns and --resume reproduce the episode); returns it."""
+    reset = getattr(expert, "reset", None)
+    if reset is not None:
+        reset(seed=seed) if "seed" in inspect.signature(reset).parameters else reset()
+    return expert
 
 
 class MetaworldFamily(EnvFamily):

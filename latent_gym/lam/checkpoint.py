@@ -13,6 +13,7 @@ from typing import Any
 
 import torch
 
+from latent_gym.atomic_files import write_files_together
 from latent_gym.lam.config import LAMConfig
 from latent_gym.lam.model import LatentActionModelModule, build
 
@@ -46,23 +47,24 @@ def save(model: LatentActionModelModule, directory, extra: dict[str, Any] | None
         raise TypeError(f"save() needs a latent_gym.lam model, got {type(model).__name__}")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    # resolved_components: what "auto" became (e.g. a random-conv stand-in for DINOv2), for readers.
     document = {"format": FORMAT, "format_version": FORMAT_VERSION, "config": model.config.to_dict(),
-                "extra": extra or {}}
+                "resolved_components": model.resolved_components, "extra": extra or {}}
     try:
         text = json.dumps(document, indent=2, sort_keys=True)
     except TypeError as error:
         raise ValueError(f"extra must be JSON-serializable: {error}") from error
-    # Write to temporary names, then rename, so an interrupted save never leaves a torn pair.
-    weights_tmp, config_tmp = directory / (WEIGHTS_FILE + ".tmp"), directory / (CONFIG_FILE + ".tmp")
-    save_file(_saved_state(model), str(weights_tmp), metadata={"format": FORMAT})
-    config_tmp.write_text(text)
-    weights_tmp.replace(directory / WEIGHTS_FILE)
-    config_tmp.replace(directory / CONFIG_FILE)
+    state = _saved_state(model)
+    write_files_together({
+        directory / WEIGHTS_FILE: lambda path: save_file(state, str(path), metadata={"format": FORMAT}),
+        directory / CONFIG_FILE: lambda path: path.write_text(text),
+    })
     return directory
 
 
 def read_checkpoint_info(directory) -> dict[str, Any]:
-    """The parsed config.json of a checkpoint: {"config": {...}, "extra": {...}, ...}."""
+    """The parsed config.json of a checkpoint: {"config": {...}, "resolved_components": {...},
+    "extra": {...}, ...}."""
     path = Path(directory) / CONFIG_FILE
     if not Path(directory).is_dir():
         raise FileNotFoundError(f"checkpoint directory not found: {directory}")

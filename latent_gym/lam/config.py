@@ -19,6 +19,9 @@ FEATURE_ENCODERS = ("auto", "dinov2", "random_conv")
 RECOMMENDED_REG_WEIGHTS = {"ae": 0.0, "vae": 1e-7, "vq": 1.0, "sparsity": 1e-5, "sigreg": 1e-3}
 """The paper's recommended lambda_reg per regularizer (Section Q2 guidelines; AE has no L_reg)."""
 
+STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
+"""Frozen components that need no weights, standing in for the pretrained one named here."""
+
 # backbone -> (width, depth) used when the config leaves them unset.
 BACKBONE_DEFAULTS = {"conv": (32, 4), "st_transformer": (256, 8)}
 
@@ -139,6 +142,19 @@ class LAMConfig:
         """True where training targets include optical flow (laof, or cfd_ae on flow)."""
         return self.paradigm == "laof" or (self.paradigm == "cfd_ae" and self.effective_delta == "flow")
 
+    def resolved_components(self) -> dict[str, str]:
+        """The frozen components this model really runs, "auto" resolved: ``feature_encoder``
+        ("dinov2" or "random_conv") where a "dino" delta is used, ``flow_backend`` ("raft",
+        "dis" or "farneback") where optical flow is; empty when neither is (lapo, rgb deltas).
+        Saved in checkpoints and shown in score tables (see :func:`describe_components`), so a
+        random-conv "dino" model is never reported as a DINOv2 one."""
+        components = {}
+        if self.paradigm in ("como", "cfd_ae") and self.effective_delta == "dino":
+            components["feature_encoder"] = self.effective_feature_encoder
+        if self.needs_flow:
+            components["flow_backend"] = self.flow_backend
+        return components
+
     def regularizer_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``latent_gym.lam.regularizers.build(self.regularizer, ...)``."""
         kwargs: dict[str, Any] = {"latent_dim": self.latent_dim}
@@ -231,6 +247,18 @@ class LAMConfig:
         except json.JSONDecodeError as error:
             raise ValueError(f"LAMConfig JSON does not parse: {error}") from error
         return cls.from_dict(data)
+
+
+def describe_components(components: dict[str, str] | None) -> str:
+    """A score-table cell for :meth:`LAMConfig.resolved_components`: e.g.
+    "feature_encoder=random_conv (stand-in for DINOv2)"; "none" for no frozen components, "n/a"
+    for a LAM that does not say (``None``)."""
+    if components is None:
+        return "n/a"
+    if not components:
+        return "none"
+    return ", ".join(f"{key}={value}" + (f" (stand-in for {STAND_INS[value]})" if value in STAND_INS else "")
+                     for key, value in components.items())
 
 
 def _choice(name: str, value: Any, options: tuple[str, ...]) -> None:

@@ -96,6 +96,12 @@ class LatentActionModelModule(nn.Module):
                          "predict frames (can_predict is False); use lapo, laof or como")
 
     @property
+    def resolved_components(self) -> dict[str, str]:
+        """The frozen feature encoder / flow backend this model runs
+        (:meth:`LAMConfig.resolved_components`)."""
+        return self.config.resolved_components()
+
+    @property
     def device(self) -> torch.device:
         """Where the weights live."""
         return next(self.parameters()).device

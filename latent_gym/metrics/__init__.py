@@ -1,19 +1,34 @@
 """Latent-action quality metrics: SSIM, SSIM/MSE gain, action probes, correlation helpers.
 
 Images are numpy or torch batches (B, H, W, 3), uint8 or float in [0, 1]; results are one
-value per sample, NaN where a gain is undefined (o_t == o_t+1).
+value per sample, NaN where a gain is undefined (o_t == o_t+1). Aggregates lead with the pooled
+gain (summed numerators over summed denominators) and give the per-pair mean and median beside
+it: see :mod:`latent_gym.metrics.gains` for why.
 """
 
 from latent_gym.metrics._images import resize_frames
 from latent_gym.metrics.composite import composite_score
 from latent_gym.metrics.correlation import average_ranks, pearson, spearman
-from latent_gym.metrics.gains import GainSummary, identical_frames, mse, mse_gain, ssim_gain, summarize_gains
-from latent_gym.metrics.probes import PROBE_KINDS, build_probe, fit_probe, fit_probes, split_indices
-from latent_gym.metrics.proxy import encode_transitions, gains_of_transitions, markdown_table, proxy_metrics
+from latent_gym.metrics.gains import (
+    GAIN_KEYS,
+    GainSummary,
+    PairGains,
+    gain_aggregates,
+    identical_frames,
+    mse,
+    mse_gain,
+    ssim_and_mse_gains,
+    ssim_gain,
+    summarize_gains,
+)
+from latent_gym.metrics.probes import PROBE_KINDS, build_probe, fit_probe, fit_probes
+from latent_gym.metrics.proxy import encode_transitions, gains_of_transitions, lam_components, markdown_table, proxy_metrics
 from latent_gym.metrics.ssim import ssim
 
 __all__ = [
+    "GAIN_KEYS",
     "GainSummary",
+    "PairGains",
     "PROBE_KINDS",
     "average_ranks",
     "build_probe",
@@ -21,8 +36,10 @@ __all__ = [
     "encode_transitions",
     "fit_probe",
     "fit_probes",
+    "gain_aggregates",
     "gains_of_transitions",
     "identical_frames",
+    "lam_components",
     "markdown_table",
     "mse",
     "mse_gain",
@@ -30,8 +47,8 @@ __all__ = [
     "proxy_metrics",
     "resize_frames",
     "spearman",
-    "split_indices",
     "ssim",
+    "ssim_and_mse_gains",
     "ssim_gain",
     "summarize_gains",
 ]

@@ -131,14 +131,3 @@ def fit_probe(
 def fit_probes(z_train, a_train, z_val, a_val, seed: int = 0) -> dict[str, float]:
     """Both probes: {"linear_probe": ..., "mlp_probe": ...} held-out MSE."""
     return {f"{kind}_probe": fit_probe(z_train, a_train, z_val, a_val, kind=kind, seed=seed) for kind in PROBE_KINDS}
-
-
-def split_indices(count: int, val_fraction: float = 0.2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Seeded random split of ``count`` items into (train, val) index arrays, both non-empty."""
-    if not 0 < val_fraction < 1:
-        raise ValueError(f"val_fraction must be in (0, 1), got {val_fraction!r}")
-    if count < 2:
-        raise ValueError(f"need at least 2 pairs to split into train and held-out, got {count}")
-    order = np.random.default_rng(seed).permutation(count)
-    n_val = min(max(1, int(round(count * val_fraction))), count - 1)
-    return np.sort(order[n_val:]), np.sort(order[:n_val])

@@ -1,7 +1,10 @@
 """The paper's four proxy metrics of a LAM on recorded transitions, and their Markdown table.
 
 Probes are fitted on the latents of the training transitions and reported on the held-out
-ones; SSIM gain and MSE gain are averaged over the held-out transitions whose frames differ.
+ones; SSIM gain and MSE gain are aggregated over the held-out transitions whose frames differ:
+the tables lead with the pooled gain (summed numerators over summed denominators, which one
+near-static pair cannot wreck) and give the per-pair mean and median beside it (see
+:mod:`latent_gym.metrics.gains`).
 """
 
 from __future__ import annotations
@@ -14,21 +17,32 @@ import torch
 
 from latent_gym.metrics.composite import composite_score
 from latent_gym.metrics._images import resize_frames
-from latent_gym.metrics.gains import ssim_and_mse_gains, summarize_gains
+from latent_gym.metrics.gains import GAIN_KEYS, PairGains, gain_aggregates, ssim_and_mse_gains
 from latent_gym.metrics.probes import fit_probes
 
 METRIC_COLUMNS = (
     ("linear_probe", "Linear probe ↓"),
     ("mlp_probe", "MLP probe ↓"),
     ("ssim_gain", "SSIM gain ↑"),
+    (("ssim_gain_mean", "ssim_gain_median"), "SSIM gain per-pair mean / median"),
     ("mse_gain", "MSE gain ↑"),
+    (("mse_gain_mean", "mse_gain_median"), "MSE gain per-pair mean / median"),
     ("composite", "Composite ↑"),
 )
+"""(result key, or keys shown as "a / b" in one cell; column title). "SSIM gain" and "MSE gain"
+are the pooled gains, which the composite is made of."""
 
 
 def _batches(count: int, batch_size: int):
     for start in range(0, count, batch_size):
         yield slice(start, min(start + batch_size, count))
+
+
+def lam_components(lam) -> dict[str, str] | None:
+    """The LAM's resolved frozen components (``resolved_components``, e.g. a random-conv
+    stand-in for DINOv2), or None for a LAM that does not say."""
+    components = getattr(lam, "resolved_components", None)
+    return None if components is None else dict(components)
 
 
 def encode_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, batch_size: int = 64, progress: Callable | None = None) -> np.ndarray:
@@ -43,20 +57,21 @@ def encode_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, batch_size: i
     return np.concatenate(latents) if latents else np.zeros((0, int(lam.latent_dim)), np.float32)
 
 
-def gains_of_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, latents: np.ndarray, batch_size: int = 64, progress: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-transition (SSIM gain, MSE gain) of the LAM's FDM prediction; NaN where o_t == o_t+1."""
+def gains_of_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, latents: np.ndarray, batch_size: int = 64, progress: Callable | None = None) -> PairGains:
+    """Per-transition SSIM and MSE gains of the LAM's FDM prediction (NaN where o_t == o_t+1),
+    with their denominators, as numpy :class:`~latent_gym.metrics.gains.PairGains`."""
     size = int(lam.image_size)
-    ssim_values, mse_values = [], []
+    parts = []
     for part in _batches(len(obs), batch_size):
         current, following = resize_frames(obs[part], size), resize_frames(next_obs[part], size)
         with torch.no_grad():
             predicted = np.asarray(lam.predict(current, latents[part]))
-        ssim_part, mse_part = ssim_and_mse_gains(current, following, predicted)
-        ssim_values.append(ssim_part)
-        mse_values.append(mse_part)
+        parts.append(ssim_and_mse_gains(current, following, predicted))
         if progress:
             progress(part.stop - part.start)
-    return np.concatenate(ssim_values), np.concatenate(mse_values)
+    if not parts:
+        return PairGains(*(np.zeros(0) for _ in PairGains._fields))
+    return PairGains(*(np.concatenate(values) for values in zip(*parts)))
 
 
 def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress: Callable | None = None) -> dict:
@@ -75,13 +90,14 @@ def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress
     train_latents = encode_transitions(lam, train.obs, train.next_obs, batch_size, progress)
     val_latents = encode_transitions(lam, val.obs, val.next_obs, batch_size, progress)
     result: dict = dict(fit_probes(train_latents, train.actions, val_latents, val.actions, seed=seed))
-    result.update(train_pairs=int(len(train.obs)), val_pairs=int(len(val.obs)))
+    result.update(train_pairs=int(len(train.obs)), val_pairs=int(len(val.obs)), components=lam_components(lam))
     if not getattr(lam, "can_predict", False):
-        result.update(ssim_gain=None, mse_gain=None, composite=None, identical_frame_pairs=None)
+        result.update(dict.fromkeys(GAIN_KEYS), composite=None, identical_frame_pairs=None)
         return result
-    ssim_values, mse_values = gains_of_transitions(lam, val.obs, val.next_obs, val_latents, batch_size, progress)
-    ssim_summary, mse_summary = summarize_gains(ssim_values), summarize_gains(mse_values)
-    result.update(ssim_gain=ssim_summary.mean, mse_gain=mse_summary.mean, identical_frame_pairs=ssim_summary.excluded)
+    aggregates = gain_aggregates(gains_of_transitions(lam, val.obs, val.next_obs, val_latents, batch_size, progress))
+    aggregates.pop("scored")
+    result["identical_frame_pairs"] = aggregates.pop("excluded")
+    result.update(aggregates)
     result["composite"] = composite_score(result["ssim_gain"], result["mse_gain"], result["mlp_probe"], result["linear_probe"])
     return result
 
@@ -92,14 +108,24 @@ def _cell(value) -> str:
     return f"{value:.4f}"
 
 
+def metric_cell(result: dict, key) -> str:
+    """One table cell: ``key`` of ``result``, or keys (a tuple) shown as "a / b"."""
+    keys = key if isinstance(key, tuple) else (key,)
+    return " / ".join(_cell(result.get(name)) for name in keys)
+
+
 def markdown_table(results: dict[str, dict]) -> str:
-    """One row per checkpoint (name -> proxy_metrics result), the paper's four metrics + composite."""
-    header = "| Checkpoint | " + " | ".join(title for _, title in METRIC_COLUMNS) + " | Held-out pairs (identical) |"
-    rule = "|" + "---|" * (len(METRIC_COLUMNS) + 2)
+    """One row per checkpoint (name -> proxy_metrics result): the paper's four metrics, the gains'
+    per-pair mean / median beside the pooled gains, the composite, the held-out pairs and the
+    frozen components the LAM ran (so a random-conv "dino" model is never read as DINOv2)."""
+    from latent_gym.lam.config import describe_components
+
+    header = "| Checkpoint | " + " | ".join(title for _, title in METRIC_COLUMNS) + " | Held-out pairs (identical) | Frozen components |"
+    rule = "|" + "---|" * (len(METRIC_COLUMNS) + 3)
     rows = [header, rule]
     for name, result in results.items():
-        cells = [_cell(result.get(key)) for key, _ in METRIC_COLUMNS]
+        cells = [metric_cell(result, key) for key, _ in METRIC_COLUMNS]
         identical = result.get("identical_frame_pairs")
         pairs = f"{result.get('val_pairs', 'n/a')} ({'n/a' if identical is None else identical})"
-        rows.append(f"| {name} | " + " | ".join(cells) + f" | {pairs} |")
+        rows.append(f"| {name} | " + " | ".join(cells) + f" | {pairs} | {describe_components(result.get('components'))} |")
     return "\n".join(rows)

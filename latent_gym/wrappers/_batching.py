@@ -19,7 +19,8 @@ from gymnasium.vector import AutoresetMode
 
 from latent_gym.lam.model import LatentActionModelModule
 from latent_gym.metrics import resize_frames
-from latent_gym.metrics.gains import gains_of_unit_tensors
+from latent_gym.metrics.gains import PairGains, gains_of_unit_tensors
+from latent_gym.wrappers._constant_frames import ConstantFrameWatch
 
 
 def _is_image_space(space: spaces.Space) -> bool:
@@ -102,10 +103,9 @@ class TransitionBatch:
 
     latents: np.ndarray
     """(B, d_z) float32 latent actions z_t = IDM(o_t, o_t+1)."""
-    ssim_gain: np.ndarray | None = None
-    """(B,) float64 SSIM gains, NaN where o_t == o_t+1 (None when not scored)."""
-    mse_gain: np.ndarray | None = None
-    """(B,) float64 MSE gains, NaN where o_t == o_t+1 (None when not scored)."""
+    gains: PairGains | None = None
+    """(B,) float64 SSIM and MSE gains (NaN where o_t == o_t+1) and their denominators, the
+    copy baseline's errors (None when not scored)."""
 
 
 def _model_inputs(lam, frames: np.ndarray):
@@ -168,8 +168,8 @@ def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, scor
         # The FDM reads the checked latents (on the model's device for latent_gym's models).
         predicted = lam.predict(obs_input, torch.from_numpy(latents).to(device) if on_device else latents)
         current, target = _unit_float64(obs_input, device), _unit_float64(next_input, device)
-        ssim_gains, mse_gains = gains_of_unit_tensors(current, target, _checked_prediction(predicted, current, device))
-    return TransitionBatch(latents=latents, ssim_gain=ssim_gains.cpu().numpy(), mse_gain=mse_gains.cpu().numpy())
+        gains = gains_of_unit_tensors(current, target, _checked_prediction(predicted, current, device))
+    return TransitionBatch(latents=latents, gains=PairGains(*(values.cpu().numpy() for values in gains)))
 
 
 def autoreset_mode(env: gym.vector.VectorEnv) -> AutoresetMode:
@@ -218,16 +218,22 @@ class TransitionTracker:
     ``step`` says which sub-envs made a real transition: under ``AutoresetMode.NEXT_STEP`` the
     step after a done is a reset whose action was ignored, so it is not one. A single env is
     tracked as one sub-env whose episodes end with an explicit ``reset()`` (``mode=None``).
+    A constant frame after real ones is warned about once (:class:`ConstantFrameWatch`), in
+    the name of ``wrapper``.
     """
 
-    def __init__(self, source: FrameSource, image_size: int, num_envs: int = 1, mode: AutoresetMode | None = None):
+    def __init__(self, source: FrameSource, image_size: int, num_envs: int = 1, mode: AutoresetMode | None = None,
+                 wrapper: str = "a latent_gym wrapper"):
         self.source, self.image_size, self.num_envs, self.mode = source, int(image_size), num_envs, mode
         self.previous: np.ndarray | None = None
         self.pending_reset = np.zeros(num_envs, dtype=bool)
+        self.constant_frames = ConstantFrameWatch(source.env, wrapper, num_envs)
 
     def _frames(self, obs: Any) -> np.ndarray:
         frames = self.source.frames(obs)
-        return resize_frames(frames[None] if self.mode is None else frames, self.image_size)
+        frames = frames[None] if self.mode is None else frames
+        self.constant_frames.check(frames)  # before resizing, which could flatten a near-constant frame
+        return resize_frames(frames, self.image_size)
 
     def reset(self, obs: Any, mask: np.ndarray | None = None) -> None:
         """Record the first frames of the sub-envs in ``mask`` (all by default)."""

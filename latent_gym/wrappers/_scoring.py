@@ -7,68 +7,84 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from latent_gym.metrics import fit_probes, split_indices, summarize_gains
+from latent_gym.data.frame_pairs import split_episodes
+from latent_gym.metrics import PairGains, fit_probes, gain_aggregates
 
 
 class EpisodeScores:
-    """Per-transition gains of one running episode."""
+    """Per-transition gains, and their denominators, of one running episode."""
 
     def __init__(self):
-        self.ssim_gains: list[float] = []
-        self.mse_gains: list[float] = []
+        self.columns: tuple[list[float], ...] = tuple([] for _ in PairGains._fields)
 
-    def add(self, ssim_gain: float, mse_gain: float) -> None:
-        self.ssim_gains.append(float(ssim_gain))
-        self.mse_gains.append(float(mse_gain))
+    def add(self, gains: tuple[float, float, float, float]) -> None:
+        """One step's (ssim_gain, mse_gain, ssim_copy_error, mse_copy_error)."""
+        for column, value in zip(self.columns, gains):
+            column.append(float(value))
 
     def clear(self) -> None:
-        self.ssim_gains.clear()
-        self.mse_gains.clear()
+        for column in self.columns:
+            column.clear()
 
     def summary(self) -> dict[str, float | int]:
-        """Means and spreads of the gains, with the identical-frame steps counted and excluded.
+        """The pooled gains (``ssim_gain``, ``mse_gain``), their per-pair mean, median and std,
+        and the step counts, the identical-frame steps counted and excluded.
 
         Both gains are undefined at exactly the steps where o_t == o_t+1, so one count serves.
         """
-        ssim_summary = summarize_gains(self.ssim_gains)
-        mse_summary = summarize_gains(self.mse_gains)
-        return {
-            "ssim_gain": ssim_summary.mean,
-            "mse_gain": mse_summary.mean,
-            "ssim_gain_std": ssim_summary.std,
-            "mse_gain_std": mse_summary.std,
-            "steps": len(self.ssim_gains),
-            "scored_steps": ssim_summary.scored,
-            "identical_frame_steps": ssim_summary.excluded,
-        }
+        aggregates = gain_aggregates(PairGains(*(np.asarray(column, dtype=np.float64) for column in self.columns)))
+        scored, excluded = aggregates.pop("scored"), aggregates.pop("excluded")
+        return {**aggregates, "steps": len(self.columns[0]), "scored_steps": scored, "identical_frame_steps": excluded}
 
 
 class ProbePairs:
-    """The last ``max_pairs`` (latent action, physical action) pairs, for the probe metrics."""
+    """The last ``max_pairs`` (latent action, physical action) pairs with the episode of each,
+    for the probe metrics."""
 
     def __init__(self, max_pairs: int):
         self.latents: deque[np.ndarray] = deque(maxlen=max_pairs)
         self.actions: deque[np.ndarray] = deque(maxlen=max_pairs)
+        self.episodes: deque[int] = deque(maxlen=max_pairs)
 
     def __len__(self) -> int:
         return len(self.latents)
 
-    def add(self, latents: np.ndarray, actions: np.ndarray) -> None:
+    @property
+    def episode_count(self) -> int:
+        """Episodes (or the kept parts of them) the pairs come from."""
+        return len(set(self.episodes))
+
+    def add(self, latents: np.ndarray, actions: np.ndarray, episodes: np.ndarray) -> None:
         actions = np.asarray(actions, dtype=np.float32).reshape(len(latents), -1)
         self.latents.extend(np.asarray(latents, dtype=np.float32))
         self.actions.extend(actions)
+        self.episodes.extend(int(episode) for episode in episodes)
 
     def fit(self, val_fraction: float, seed: int) -> dict[str, float | int]:
-        """Fit both probes on a seeded random part of the pairs; report MSE on the rest."""
+        """Fit both probes on the pairs of some episodes; report MSE on the other episodes'.
+
+        Whole episodes are held out, with the seeded episode splitter of ``latent-gym score``
+        and ``train-lam`` (:func:`latent_gym.data.split_episodes`): neighbouring steps of one
+        episode are nearly the same pair, and on both sides of a split they would let the
+        probes score on what they were fitted on.
+        """
         if len(self) < 2:
             raise ValueError(f"probes need at least 2 collected (z, a) pairs, have {len(self)}: step the env first")
+        episode_ids = np.fromiter(self.episodes, dtype=np.int64, count=len(self))
+        episodes = np.unique(episode_ids)
+        if len(episodes) < 2:
+            raise ValueError(f"probes hold out whole episodes, so they need (z, a) pairs of at least 2 episodes; the "
+                             f"{len(self)} pairs collected come from {len(episodes)}: run more episodes first")
         latents, actions = np.stack(self.latents), np.stack(self.actions)
         if not np.isfinite(actions).all():
             raise ValueError("the collected physical actions contain NaN or infinite values")
-        train, val = split_indices(len(latents), val_fraction, seed)
+        _, val_episodes = split_episodes(len(episodes), val_fraction, seed)
+        held_out = np.isin(episode_ids, episodes[val_episodes])
+        train, val = ~held_out, held_out
         results: dict[str, float | int] = dict(fit_probes(latents[train], actions[train], latents[val], actions[val], seed=seed))
-        results["probe_train_pairs"] = int(len(train))
-        results["probe_held_out_pairs"] = int(len(val))
+        results["probe_train_pairs"] = int(train.sum())
+        results["probe_held_out_pairs"] = int(val.sum())
+        results["probe_held_out_episodes"] = int(len(val_episodes))
         return results
 
 
@@ -82,9 +98,10 @@ class ScoreOptions:
     max_probe_pairs: int = 100_000
     """Most recent (z, a) pairs kept for the probes."""
     probe_val_fraction: float = 0.2
-    """Share of the pairs held out to report the probes on (seeded random split)."""
+    """Share of the episodes whose pairs are held out to report the probes on (a seeded split
+    by episode, the one ``latent-gym score`` uses; at least one episode on each side)."""
     probe_seed: int = 0
-    """Seed of the held-out split and of the probes' initialization and batches."""
+    """Seed of the held-out episode split and of the probes' initialization and batches."""
     buffer_length: int = 100
     """Finished-episode summaries kept in ``metrics_queue``."""
     pixels_key: str = "pixels"
@@ -111,34 +128,47 @@ class ScoreBook:
         self.episodes = [EpisodeScores() for _ in range(num_envs)]
         self.pairs = ProbePairs(options.max_probe_pairs)
         self.episode_count = 0
+        # An id per running episode of each sub-env, new at every reset and done: the probes
+        # split the (z, a) pairs by it.
+        self.episode_ids = np.arange(num_envs)
+        self._next_episode_id = num_envs
         self.metrics_queue: deque[dict] = deque(maxlen=options.buffer_length)
         """Summaries of the last ``buffer_length`` finished episodes (like RecordEpisodeStatistics)."""
 
+    def _new_episodes(self, mask: np.ndarray) -> None:
+        indices = np.flatnonzero(mask)
+        self.episode_ids[indices] = self._next_episode_id + np.arange(len(indices))
+        self._next_episode_id += len(indices)
+
     def clear(self, mask: np.ndarray) -> None:
+        """The sub-envs in ``mask`` were reset: they start new episodes."""
         for index in np.flatnonzero(mask):
             self.episodes[index].clear()
+        self._new_episodes(mask)
 
-    def record(self, valid: np.ndarray, ssim_gains: np.ndarray, mse_gains: np.ndarray, latents: np.ndarray, actions: np.ndarray | None) -> None:
-        for index, ssim_value, mse_value in zip(np.flatnonzero(valid), ssim_gains, mse_gains):
-            self.episodes[index].add(ssim_value, mse_value)
+    def record(self, valid: np.ndarray, gains: PairGains, latents: np.ndarray, actions: np.ndarray | None) -> None:
+        """One step's gains, latents and actions of the ``valid`` sub-envs (in their order)."""
+        for index, step_gains in zip(np.flatnonzero(valid), zip(*gains)):
+            self.episodes[index].add(step_gains)
         if actions is not None:
-            self.pairs.add(latents, actions)
+            self.pairs.add(latents, actions, self.episode_ids[valid])
 
     def finish(self, done: np.ndarray) -> dict[int, dict]:
         """Close the episodes of the ``done`` sub-envs; their summaries by sub-env index.
 
         With ``probe_every`` set, every probe_every-th finished episode also carries the probe
-        metrics fitted on all pairs collected so far.
+        metrics fitted on all pairs collected so far, once they come from 2 episodes or more.
         """
         summaries = {}
         for index in np.flatnonzero(done):
             summary = self.episodes[index].summary()
             self.episode_count += 1
-            if self.probe_every and self.episode_count % self.probe_every == 0 and len(self.pairs) >= 2:
+            if self.probe_every and self.episode_count % self.probe_every == 0 and self.pairs.episode_count >= 2:
                 summary.update(self.fit_probes())
             self.metrics_queue.append(summary)
             self.episodes[index].clear()
             summaries[int(index)] = summary
+        self._new_episodes(done)
         return summaries
 
     def fit_probes(self) -> dict[str, float | int]:

@@ -35,6 +35,8 @@ class AnnotateLatentActions(gym.Wrapper):
 
     Frames whose size differs from ``lam.image_size`` are resized with ``cv2.INTER_AREA``.
     ``info["latent_action"]`` is a float32 array of shape ``(lam.latent_dim,)``.
+    A constant frame (every pixel equal) after frames that were not is warned about once
+    (``ConstantFrameWarning``, naming the env): black frames are never data.
     Passing a ``gymnasium.vector.VectorEnv`` returns a :class:`VectorAnnotateLatentActions`.
     """
 
@@ -48,7 +50,7 @@ class AnnotateLatentActions(gym.Wrapper):
         check_lam(lam, needs_fdm=False, wrapper=type(self).__name__)
         self.lam = lam
         self.frame_source = FrameSource(env, pixels_key, camera)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size)
+        self._tracker = TransitionTracker(self.frame_source, lam.image_size, wrapper=type(self).__name__)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -78,7 +80,8 @@ class VectorAnnotateLatentActions(VectorWrapper):
         check_lam(lam, needs_fdm=False, wrapper=type(self).__name__)
         self.lam = lam
         self.frame_source = FrameSource(env, pixels_key, camera, vector=True)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size, self.num_envs, autoreset_mode(env))
+        self._tracker = TransitionTracker(self.frame_source, lam.image_size, self.num_envs, autoreset_mode(env),
+                                          wrapper=type(self).__name__)
 
     def reset(self, *, seed=None, options: dict | None = None):
         mask = reset_mask(options, self.num_envs)

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from latent_gym.data.minari_io import EpisodeInfo, is_image_space, write_episode
+from latent_gym.wrappers._constant_frames import ConstantFrameWatch
 
 PIXEL_SOURCES = ("auto", "observation", "render")
 
@@ -21,7 +22,9 @@ class RecordFramePairs(gym.Wrapper):
     ``render_mode="rgb_array"``. Each episode is written when it terminates or is truncated, as
     its own Minari dataset under ``path/episodes`` (see :mod:`latent_gym.data.minari_io`), so
     finished episodes survive an interruption. An episode cut short by ``reset()`` is saved as
-    truncated; one still running at ``close()`` is dropped.
+    truncated; one still running at ``close()`` is dropped. A constant frame (every pixel equal)
+    after frames that were not is warned about once (``ConstantFrameWarning``, naming the env):
+    black frames are never data.
 
     Under a vector env, wrap each sub-env (``SyncVectorEnv([lambda: RecordFramePairs(...)])``):
     the autoreset step of ``AutoresetMode.NEXT_STEP`` reaches the sub-env as ``reset()``, so it
@@ -72,6 +75,7 @@ class RecordFramePairs(gym.Wrapper):
         space = env.action_space
         # Flattened once: executed actions are clipped to them every step.
         self._action_bounds = (space.low.reshape(-1), space.high.reshape(-1)) if isinstance(space, gym.spaces.Box) else None
+        self._constant_frames = ConstantFrameWatch(env, type(self).__name__)
         self._writer_token = uuid.uuid4().hex[:8]
         self._episodes_written = 0
         self._episode: dict[str, list] | None = None
@@ -126,6 +130,7 @@ class RecordFramePairs(gym.Wrapper):
         frame = np.asarray(frame)
         if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[-1] != 3:
             raise ValueError(f"RecordFramePairs expects HxWx3 uint8 frames, got {frame.dtype} {frame.shape}")
+        self._constant_frames.check(frame[None])
         if self.image_size is not None and frame.shape[:2] != (self.image_size, self.image_size):
             import cv2
 

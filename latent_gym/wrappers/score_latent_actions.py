@@ -2,10 +2,11 @@
 
 Per step, the LAM infers z_t = IDM(o_t, o_t+1), predicts o_t+1 with its FDM and the wrapper
 reports the SSIM gain and MSE gain of that prediction (see :mod:`latent_gym.metrics.gains`).
-At the end of an episode the gains are aggregated in ``info["lam_metrics"]``, the way
-``RecordEpisodeStatistics`` reports returns. The (z_t, a_t) pairs are kept so the linear and
-MLP action probes can be fitted and reported on held-out pairs, on request
-(:meth:`fit_probes`) or every ``probe_every`` episodes.
+At the end of an episode the gains are aggregated in ``info["lam_metrics"]`` (pooled, with the
+per-pair mean and median beside it), the way ``RecordEpisodeStatistics`` reports returns. The
+(z_t, a_t) pairs are kept so the linear and MLP action probes can be fitted and reported on
+the pairs of held-out episodes, on request (:meth:`fit_probes`) or every ``probe_every``
+episodes.
 
 :class:`ScoreLatentActions` wraps a single env; given a vector env it returns a
 :class:`VectorScoreLatentActions`, which makes one batched IDM and one batched FDM call per
@@ -21,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
+from latent_gym.metrics import PairGains
 from latent_gym.wrappers._batching import (
     FrameSource,
     TransitionTracker,
@@ -54,7 +56,7 @@ class _Scoring:
         self.lam = lam
         self.frame_source = FrameSource(env, options.pixels_key, options.camera, vector=vector)
         num_envs, mode = (env.num_envs, autoreset_mode(env)) if vector else (1, None)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode)
+        self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode, wrapper=type(self).__name__)
         self._book = ScoreBook(num_envs, options)
         action_space = env.single_action_space if vector else env.action_space
         self._collects_actions = isinstance(action_space, spaces.Box)
@@ -95,11 +97,18 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
             ``probe_seed`` (0), ``buffer_length`` (100), ``pixels_key`` ("pixels"), ``camera``.
 
     Each step's info gets ``"latent_action"`` (as AnnotateLatentActions gives it) and
-    ``"lam_step_metrics"`` = {"ssim_gain", "mse_gain", "identical_frames"}; the gains are NaN
-    when o_t == o_t+1. The episode's last step gets ``"lam_metrics"`` = {"ssim_gain",
-    "mse_gain" (means over scored steps), "ssim_gain_std", "mse_gain_std", "steps",
-    "scored_steps", "identical_frame_steps"} plus, on probe episodes, "linear_probe",
-    "mlp_probe" (held-out MSE), "probe_train_pairs", "probe_held_out_pairs".
+    ``"lam_step_metrics"`` = {"ssim_gain", "mse_gain", "ssim_copy_error", "mse_copy_error",
+    "identical_frames"}; the gains are NaN when o_t == o_t+1, and the copy errors are their
+    denominators (1 - SSIM(o_t, o_t+1), MSE(o_t, o_t+1)), for pooling over any set of steps.
+    The episode's last step gets ``"lam_metrics"`` = {"ssim_gain", "mse_gain" (pooled over the
+    scored steps: summed numerators over summed denominators, the figure to lead with, as one
+    near-static step cannot wreck it), "ssim_gain_mean", "ssim_gain_median", "ssim_gain_std"
+    (the per-pair statistics, likewise for MSE), "steps", "scored_steps",
+    "identical_frame_steps"} plus, on probe episodes, "linear_probe", "mlp_probe" (held-out
+    MSE), "probe_train_pairs", "probe_held_out_pairs", "probe_held_out_episodes". The probes
+    hold out whole episodes (the seeded episode split of ``latent-gym score``).
+    A constant frame (every pixel equal) after frames that were not is warned about once
+    (``ConstantFrameWarning``, naming the env): black frames are never data.
     Passing a ``gymnasium.vector.VectorEnv`` returns a :class:`VectorScoreLatentActions`.
     """
 
@@ -125,13 +134,12 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
         given = np.asarray(info["latent_action"], dtype=np.float32)[None] if self._reuse_latents else None
         transitions = infer_transitions(self.lam, obs_frames, next_frames, score=True, latents=given)
         actions = np.asarray(action, dtype=np.float32).reshape(1, -1) if self._collects_actions else None
-        self._book.record(valid, transitions.ssim_gain, transitions.mse_gain, transitions.latents, actions)
+        self._book.record(valid, transitions.gains, transitions.latents, actions)
         info = dict(info)
         info["latent_action"] = transitions.latents[0]
         info["lam_step_metrics"] = {
-            "ssim_gain": float(transitions.ssim_gain[0]),
-            "mse_gain": float(transitions.mse_gain[0]),
-            "identical_frames": bool(np.isnan(transitions.ssim_gain[0])),
+            **{key: float(values[0]) for key, values in transitions.gains._asdict().items()},
+            "identical_frames": bool(np.isnan(transitions.gains.ssim_gain[0])),
         }
         if done[0]:
             info["lam_metrics"] = self._book.finish(done)[0]
@@ -170,16 +178,15 @@ class VectorScoreLatentActions(_Scoring, VectorWrapper):
             given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents else None
             transitions = infer_transitions(self.lam, obs_frames, next_frames, score=True, latents=given)
             batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
-            self._book.record(valid, transitions.ssim_gain, transitions.mse_gain, transitions.latents, batch_actions)
-            latents, ssim_gains, mse_gains = transitions.latents, transitions.ssim_gain, transitions.mse_gain
+            self._book.record(valid, transitions.gains, transitions.latents, batch_actions)
+            latents, gains = transitions.latents, transitions.gains
         else:
-            latents, ssim_gains, mse_gains = np.zeros((0, latent_dim), np.float32), np.zeros(0), np.zeros(0)
+            latents, gains = np.zeros((0, latent_dim), np.float32), PairGains(*(np.zeros(0) for _ in PairGains._fields))
         infos["latent_action"] = masked_array(latents, valid, (latent_dim,), np.float32)
         infos["_latent_action"] = valid
         infos["lam_step_metrics"] = {
-            "ssim_gain": masked_array(ssim_gains, valid),
-            "mse_gain": masked_array(mse_gains, valid),
-            "identical_frames": masked_array(np.isnan(ssim_gains), valid, dtype=bool),
+            **{key: masked_array(values, valid) for key, values in gains._asdict().items()},
+            "identical_frames": masked_array(np.isnan(gains.ssim_gain), valid, dtype=bool),
         }
         infos["_lam_step_metrics"] = valid
         if done.any():

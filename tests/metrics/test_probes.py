@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from latent_gym.metrics import build_probe, fit_probe, fit_probes, split_indices
+from latent_gym.data import split_episodes
+from latent_gym.metrics import build_probe, fit_probe, fit_probes
 
 
 @pytest.fixture
@@ -33,7 +34,7 @@ def test_probe_scale_of_latents_does_not_penalize_information(latent_pairs, kind
     # The same information at 10x the scale must not probe worse than it does at scale 1
     # by more than noise (a random readout would start 100x further off).
     z, actions = latent_pairs
-    train, val = split_indices(len(z), seed=0)
+    train, val = split_episodes(len(z), 0.2, seed=0)  # i.i.d. pairs: one per "episode"
     unit = fit_probe(z[train], actions[train], z[val], actions[val], kind=kind)
     scaled = fit_probe(10 * z[train], actions[train], 10 * z[val], actions[val], kind=kind)
     assert scaled < 1.5 * unit
@@ -42,7 +43,7 @@ def test_probe_scale_of_latents_does_not_penalize_information(latent_pairs, kind
 @pytest.mark.parametrize("kind", ["linear", "mlp"])
 def test_probe_recovers_a_learnable_map_better_than_random_targets(latent_pairs, rng, kind):
     z, actions = latent_pairs
-    train, val = split_indices(len(z), seed=0)
+    train, val = split_episodes(len(z), 0.2, seed=0)  # i.i.d. pairs: one per "episode"
     learnable = fit_probe(z[train], actions[train], z[val], actions[val], kind=kind)
     # Same target distribution, but no relation to z: nothing to learn.
     shuffled = actions[rng.permutation(len(actions))]
@@ -56,7 +57,7 @@ def test_probe_recovers_a_learnable_map_better_than_random_targets(latent_pairs,
 
 def test_longer_training_fits_the_linear_map(latent_pairs):
     z, actions = latent_pairs
-    train, val = split_indices(len(z), seed=0)
+    train, val = split_episodes(len(z), 0.2, seed=0)  # i.i.d. pairs: one per "episode"
     error = fit_probe(z[train], actions[train], z[val], actions[val], kind="linear", steps=1500, lr=1e-2)
     assert error < 0.05 * actions.var(axis=0).mean()
 
@@ -93,15 +94,3 @@ def test_bad_inputs_name_the_problem(latent_pairs):
         fit_probe(bad, actions, z, actions)
     with pytest.raises(ValueError, match="non-empty"):
         fit_probe(z[:0], actions[:0], z, actions)
-
-
-def test_split_indices_is_a_seeded_partition():
-    train, val = split_indices(50, val_fraction=0.2, seed=1)
-    assert len(val) == 10 and len(train) == 40
-    assert sorted(np.r_[train, val].tolist()) == list(range(50))
-    again_train, _ = split_indices(50, val_fraction=0.2, seed=1)
-    assert np.array_equal(train, again_train)
-    with pytest.raises(ValueError, match="at least 2"):
-        split_indices(1)
-    with pytest.raises(ValueError, match="val_fraction"):
-        split_indices(10, val_fraction=1.5)

@@ -139,3 +139,23 @@ def run_vector(wrap, vector_class, num_envs: int, episode_length: int, steps: in
         envs.close()
     assert isinstance(wrapped, gym.vector.VectorWrapper)
     return wrapped, actions, infos
+
+
+BLACKOUT_ENV_ID = "BlackoutPatch-v0"
+
+
+class BlackoutPatchEnv(PatchEnv):
+    """A PatchEnv whose frames (observations and ``render()``) turn all black from step
+    ``black_after`` on, as a renderer that lost its GL context does: no error, just zeros."""
+
+    def __init__(self, black_after: int = 2, **kwargs):
+        super().__init__(**kwargs)
+        self.black_after = black_after
+
+    def _frame(self, flip: bool = False) -> np.ndarray:
+        frame = super()._frame(flip)
+        return np.zeros_like(frame) if self.steps >= self.black_after else frame
+
+
+if BLACKOUT_ENV_ID not in gym.registry:
+    gym.register(BLACKOUT_ENV_ID, entry_point=BlackoutPatchEnv)

@@ -129,3 +129,33 @@ def test_vector_env_frames_can_come_from_render():
     pixel_env.reset(seed=1)
     *_, expected = pixel_env.step(np.ones(2, np.float32))
     np.testing.assert_array_equal(infos["latent_action"][1], expected["latent_action"])
+
+
+def test_a_frame_gone_black_is_warned_about_once_naming_the_env(fake_lam):
+    from fake_lam import BLACKOUT_ENV_ID
+
+    from latent_gym.wrappers._constant_frames import ConstantFrameWarning
+
+    env = AnnotateLatentActions(gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6), fake_lam)
+    env.reset(seed=0)
+    with pytest.warns(ConstantFrameWarning, match=f"AnnotateLatentActions: env {BLACKOUT_ENV_ID} .*constant frame") as caught:
+        for _ in range(6):
+            env.step(np.full(2, 0.5, np.float32))
+    assert sum(issubclass(warning.category, ConstantFrameWarning) for warning in caught) == 1
+
+
+def test_a_sub_env_gone_black_is_warned_about_naming_it(fake_lam):
+    from fake_lam import BlackoutPatchEnv
+
+    from latent_gym.wrappers._constant_frames import ConstantFrameWarning
+
+    envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length=6), lambda: BlackoutPatchEnv(black_after=3, episode_length=6)])
+    try:
+        env = AnnotateLatentActions(envs, fake_lam)
+        env.reset(seed=0)
+        env.step(np.full((2, 2), 0.5, np.float32))
+        with pytest.warns(ConstantFrameWarning, match=r"VectorAnnotateLatentActions: env SyncVectorEnv of PatchEnv \(sub-env 1\)"):
+            env.step(np.full((2, 2), 0.5, np.float32))
+            env.step(np.full((2, 2), 0.5, np.float32))
+    finally:
+        envs.close()

@@ -170,3 +170,20 @@ def test_sub_envs_may_share_one_folder(tmp_path):
     assert len(episodes) == finished > 3
     assert [e["seed"] for e in episodes[:3]] == [20, 21, 22]  # seeded first, the unseeded autoresets after
     assert all(e["seed"] is None for e in episodes[3:])
+
+
+def test_a_frame_gone_black_is_warned_about_once_naming_the_env(tmp_path):
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from fake_lam import BLACKOUT_ENV_ID
+
+    from latent_gym.wrappers._constant_frames import ConstantFrameWarning
+
+    env = RecordFramePairs(gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6), tmp_path / "rec")
+    env.reset(seed=0)
+    with pytest.warns(ConstantFrameWarning, match=f"RecordFramePairs: env {BLACKOUT_ENV_ID} .*constant frame") as caught:
+        for _ in range(6):
+            env.step(np.full(2, 0.5, np.float32))
+        env.reset(seed=1)
+        env.step(np.full(2, 0.5, np.float32))
+    assert sum(issubclass(warning.category, ConstantFrameWarning) for warning in caught) == 1
+    env.close()

@@ -61,9 +61,17 @@ def test_episode_end_aggregates_exclude_and_count_identical_frames():
     assert identical >= 2, "every third action is zero: those steps leave the frame unchanged"
     assert summary["identical_frame_steps"] == identical
     assert summary["scored_steps"] == 6 - identical and summary["steps"] == 6
-    assert summary["ssim_gain"] == pytest.approx(np.nanmean(gains[:, 0]))
-    assert summary["mse_gain"] == pytest.approx(np.nanmean(gains[:, 1]))
+    assert summary["ssim_gain_mean"] == pytest.approx(np.nanmean(gains[:, 0]))
+    assert summary["mse_gain_mean"] == pytest.approx(np.nanmean(gains[:, 1]))
+    assert summary["mse_gain_median"] == pytest.approx(np.nanmedian(gains[:, 1]))
     assert summary["mse_gain_std"] == pytest.approx(np.nanstd(gains[:, 1]))
+    # The headline gains are pooled: summed numerators over summed denominators (the copy errors).
+    for name in ("ssim", "mse"):
+        step_gains = np.array([info["lam_step_metrics"][f"{name}_gain"] for info in infos])
+        copy_errors = np.array([info["lam_step_metrics"][f"{name}_copy_error"] for info in infos])
+        scored = ~np.isnan(step_gains)
+        numerators = step_gains[scored] * copy_errors[scored]
+        assert summary[f"{name}_gain"] == pytest.approx(numerators.sum() / copy_errors[scored].sum())
     assert env.episode_count == 1 and list(env.metrics_queue) == [summary]
 
 
@@ -292,23 +300,24 @@ def test_real_lam_on_a_latent_gym_task(tiny_lam):
     env = gym.make(f"latent_gym/{FRANKA_TASKS[0][0]}", obs_type="pixels", image_size=32)
     env = ScoreLatentActions(AnnotateLatentActions(env, tiny_lam), tiny_lam, probe_every=1)
     try:
-        env.reset(seed=0)
         env.action_space.seed(0)
-        for _ in range(3):
-            _, _, _, _, info = env.step(env.action_space.sample())
-            assert info["latent_action"].shape == (4,)
-            assert np.isfinite(info["lam_step_metrics"]["mse_gain"]) or info["lam_step_metrics"]["identical_frames"]
+        for episode in range(2):  # the probes hold out whole episodes: two short ones
+            env.reset(seed=episode)
+            for _ in range(2):
+                _, _, _, _, info = env.step(env.action_space.sample())
+                assert info["latent_action"].shape == (4,)
+                assert np.isfinite(info["lam_step_metrics"]["mse_gain"]) or info["lam_step_metrics"]["identical_frames"]
         probes = env.fit_probes()
-        assert probes["probe_train_pairs"] + probes["probe_held_out_pairs"] == 3
+        assert (probes["probe_train_pairs"], probes["probe_held_out_pairs"]) == (2, 2)
     finally:
         env.close()
 
 
 def test_real_lam_on_metaworld_frames_from_render(tiny_lam):
     pytest.importorskip("metaworld")
-    from latent_gym.data.policies import UprightRender
+    from latent_gym.data.policies import MetaworldConventions
 
-    env = UprightRender(gym.make("Meta-World/MT1", env_name="reach-v3", render_mode="rgb_array", width=32, height=32))
+    env = MetaworldConventions(gym.make("Meta-World/MT1", env_name="reach-v3", render_mode="rgb_array", width=32, height=32))
     env = ScoreLatentActions(env, tiny_lam)
     try:
         assert env.frame_source.kind == "render"
@@ -316,6 +325,96 @@ def test_real_lam_on_metaworld_frames_from_render(tiny_lam):
         env.action_space.seed(0)
         for _ in range(2):
             _, _, _, _, info = env.step(env.action_space.sample())
-        assert info["latent_action"].shape == (4,) and set(info["lam_step_metrics"]) == {"ssim_gain", "mse_gain", "identical_frames"}
+        assert info["latent_action"].shape == (4,) and set(info["lam_step_metrics"]) == {
+            "ssim_gain", "mse_gain", "ssim_copy_error", "mse_copy_error", "identical_frames"}
     finally:
         env.close()
+
+
+def test_a_rendered_frame_gone_black_is_warned_about_once_naming_the_env():
+    from fake_lam import BLACKOUT_ENV_ID
+
+    from latent_gym.wrappers._constant_frames import ConstantFrameWarning
+
+    env = gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6, obs_mode="state", render_mode="rgb_array")
+    env = ScoreLatentActions(env, FakeLAM())
+    assert env.frame_source.kind == "render"
+    env.reset(seed=0)
+    with pytest.warns(ConstantFrameWarning, match=f"ScoreLatentActions: env {BLACKOUT_ENV_ID} .*constant frame") as caught:
+        for _ in range(6):
+            env.step(np.full(2, 0.5, np.float32))
+    assert sum(issubclass(warning.category, ConstantFrameWarning) for warning in caught) == 1
+
+
+@pytest.fixture
+def probe_split(monkeypatch):
+    """The (z_train, z_val) every probe fit of the score wrappers is given."""
+    import latent_gym.wrappers._scoring as scoring
+
+    calls, real = [], scoring.fit_probes
+
+    def spy(z_train, a_train, z_val, a_val, seed=0):
+        calls.append((np.asarray(z_train), np.asarray(z_val)))
+        return real(z_train, a_train, z_val, a_val, seed=seed)
+
+    monkeypatch.setattr(scoring, "fit_probes", spy)
+    return calls
+
+
+def sides_of_episodes(latents_by_episode: dict, z_train: np.ndarray, z_val: np.ndarray) -> dict:
+    """episode -> the set of sides ("train", "val") its latents landed on (zero latents, of
+    identical frames, say nothing about their episode and are skipped)."""
+    sides = {}
+    for episode, latents in latents_by_episode.items():
+        for z in latents:
+            if not z.any():
+                continue
+            for side, part in (("train", z_train), ("val", z_val)):
+                if (part == z).all(axis=1).any():
+                    sides.setdefault(episode, set()).add(side)
+    return sides
+
+
+def test_probes_hold_out_whole_episodes(probe_split):
+    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM(), probe_val_fraction=0.3)
+    rng = np.random.default_rng(0)
+    latents_by_episode = {}
+    for episode in range(8):
+        _, infos = run_episode(env, rng.uniform(0.2, 1.0, (6, 2)).astype(np.float32) * rng.choice([-1, 1], 2), seed=episode)
+        latents_by_episode[episode] = [info["latent_action"] for info in infos]
+    probes = env.fit_probes()
+    z_train, z_val = probe_split[-1]
+    sides = sides_of_episodes(latents_by_episode, z_train, z_val)
+    assert len(sides) == 8 and all(len(side) == 1 for side in sides.values()), f"an episode on both sides: {sides}"
+    held_out = sorted(episode for episode, side in sides.items() if side == {"val"})
+    from latent_gym.data import split_episodes
+
+    assert held_out == split_episodes(8, 0.3, 0)[1].tolist(), "the episode splitter of latent-gym score"
+    assert probes["probe_held_out_episodes"] == len(held_out) == 2
+    assert probes["probe_held_out_pairs"] == len(z_val) and probes["probe_train_pairs"] == len(z_train)
+
+
+def test_vector_probes_hold_out_whole_sub_env_episodes(probe_split):
+    num_envs, episode_length, steps = 3, 4, 30
+    wrapped, _, infos = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM()), gym.vector.SyncVectorEnv,
+                                   num_envs, episode_length, steps)
+    latents_by_episode = {}
+    for step, info in enumerate(infos):
+        for index in np.flatnonzero(info["_latent_action"]):
+            # NEXT_STEP: each episode is episode_length steps, then one reset step.
+            latents_by_episode.setdefault((index, step // (episode_length + 1)), []).append(info["latent_action"][index])
+    wrapped.fit_probes()
+    z_train, z_val = probe_split[-1]
+    sides = sides_of_episodes(latents_by_episode, z_train, z_val)
+    assert len(sides) == len(latents_by_episode) and all(len(side) == 1 for side in sides.values()), sides
+    assert {"train"} in sides.values() and {"val"} in sides.values()
+
+
+def test_probes_need_two_episodes():
+    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM(), probe_every=1)
+    _, infos = run_episode(env, np.full((6, 2), 0.5, np.float32))
+    assert "linear_probe" not in infos[-1]["lam_metrics"], "one episode cannot be split by episode"
+    with pytest.raises(ValueError, match="at least 2 episodes"):
+        env.fit_probes()
+    _, infos = run_episode(env, np.full((6, 2), -0.5, np.float32), seed=1)
+    assert infos[-1]["lam_metrics"]["probe_held_out_episodes"] == 1

@@ -7,8 +7,9 @@ from torch import nn
 
 from latent_gym.lam.deltas.features import RandomConvFeatures, build_feature_encoder
 from latent_gym.lam.deltas.flow import FlowEstimator
+from latent_gym.lam.deltas.stand_ins import StandInWarning
 
-__all__ = ["DeltaExtractor", "FlowEstimator", "RandomConvFeatures", "build_feature_encoder"]
+__all__ = ["DeltaExtractor", "FlowEstimator", "RandomConvFeatures", "StandInWarning", "build_feature_encoder"]
 
 
 class DeltaExtractor(nn.Module):

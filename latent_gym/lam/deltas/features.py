@@ -8,6 +8,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from latent_gym.lam.deltas.stand_ins import announce_stand_in
+
 
 class RandomConvFeatures(nn.Module):
     """No-download stand-in for DINOv2: a frozen three-layer conv net with seeded He-normal
@@ -35,9 +37,11 @@ class RandomConvFeatures(nn.Module):
 
 
 def build_feature_encoder(config) -> nn.Module:
-    """The frozen encoder a LAMConfig selects (``effective_feature_encoder``)."""
+    """The frozen encoder a LAMConfig selects (``effective_feature_encoder``); the random-conv
+    stand-in is announced once per process (:func:`announce_stand_in`)."""
     if config.effective_feature_encoder == "dinov2":
         from latent_gym.lam.deltas.dinov2 import DinoV2Features
 
         return DinoV2Features(config.dinov2_weights, config.dinov2_model, config.dinov2_input_size)
+    announce_stand_in("random_conv")
     return RandomConvFeatures(config.image_size, config.feature_dim, config.seed)

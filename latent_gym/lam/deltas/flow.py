@@ -10,18 +10,22 @@ import numpy as np
 import torch
 
 from latent_gym.lam.config import FLOW_BACKENDS
+from latent_gym.lam.deltas.stand_ins import announce_stand_in
 from latent_gym.lam.inputs import to_uint8_frames
 
 
 
 class FlowEstimator:
     """Callable (obs, next_obs) -> flow. Inputs: float torch (B, 3, H, W) in [0, 1] or numpy
-    uint8 (B, H, W, 3); output: torch float32 (B, 2, H, W) in pixels on the input's device."""
+    uint8 (B, H, W, 3); output: torch float32 (B, 2, H, W) in pixels on the input's device.
+    The OpenCV backends stand in for RAFT and are announced once per process."""
 
     def __init__(self, backend: str = "dis", raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
         if backend not in FLOW_BACKENDS:
             raise ValueError(f"flow backend must be one of {list(FLOW_BACKENDS)}, got {backend!r}")
         self.backend = backend
+        if backend != "raft":
+            announce_stand_in(backend)
         self._raft = _load_raft(raft_weights, raft_model) if backend == "raft" else None
         self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if backend == "dis" else None
 

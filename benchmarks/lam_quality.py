@@ -3,10 +3,11 @@
 1. collects ``--episodes`` noisy-expert episodes (reused when the recording already exists),
 2. trains the model on the CPU for at most ``--minutes`` (time-budgeted; rerunning resumes),
 3. scores held-out episodes with the paper's proxy metrics (SSIM gain, MSE gain on (o_t, o_t+1),
-   linear and MLP probe losses) for the trained model and the same model with untrained weights,
+   pooled, with the per-pair mean and median; linear and MLP probe losses) for the trained model
+   and the same model with untrained weights,
 4. prints a Markdown table and writes it with a JSON twin under benchmarks/results/.
 
-Targets: SSIM gain >= 0.3, MSE gain >= 0.5, probes clearly below the untrained ones.
+Targets: pooled SSIM gain >= 0.3, pooled MSE gain >= 0.5, probes clearly below the untrained ones.
 
     python benchmarks/lam_quality.py                                   # the full 20-minute run
     python benchmarks/lam_quality.py --episodes 30 --minutes 3 --image-size 64   # a quick one
@@ -86,12 +87,12 @@ def train_model(args, data_dir: Path, run_dir: Path):
 
 def proxy_metrics(model, train_pairs, val_pairs, seed: int) -> dict:
     """SSIM/MSE gain on held-out (o_t, o_t+1) and probe losses (train z -> held-out z)."""
-    from latent_gym.metrics import encode_transitions, fit_probe, gains_of_transitions, summarize_gains
+    from latent_gym.metrics import encode_transitions, fit_probe, gain_aggregates, gains_of_transitions, lam_components
 
     z_val = encode_transitions(model, val_pairs.obs, val_pairs.next_obs, batch_size=BATCH)
     z_train = encode_transitions(model, train_pairs.obs, train_pairs.next_obs, batch_size=BATCH)
-    ssim_values, mse_values = gains_of_transitions(model, val_pairs.obs, val_pairs.next_obs, z_val, batch_size=BATCH)
-    ssim, mse = summarize_gains(ssim_values), summarize_gains(mse_values)
+    gains = gain_aggregates(gains_of_transitions(model, val_pairs.obs, val_pairs.next_obs, z_val, batch_size=BATCH))
+    scored, excluded = gains.pop("scored"), gains.pop("excluded")
     probes = {}
     for kind in ("linear", "mlp"):
         # The paper's 50-step protocol, plus a long fit: 50 steps at lr 1e-3 leave a linear
@@ -99,14 +100,19 @@ def proxy_metrics(model, train_pairs, val_pairs, seed: int) -> dict:
         for suffix, steps in (("", 50), ("_long", LONG_PROBE_STEPS)):
             probes[f"{kind}_probe{suffix}"] = fit_probe(z_train, train_pairs.actions, z_val, val_pairs.actions,
                                                         kind=kind, seed=seed, steps=steps)
-    return {"ssim_gain": ssim.mean, "mse_gain": mse.mean, **probes,
-            "scored_pairs": ssim.scored, "excluded_pairs": ssim.excluded}
+    return {**gains, **probes, "scored_pairs": scored, "excluded_pairs": excluded, "components": lam_components(model)}
 
 
 def markdown(report: dict) -> str:
     trained, untrained = report["trained"], report["untrained"]
-    rows = [("SSIM gain (higher is better, target >= 0.3)", "ssim_gain"),
-            ("MSE gain (higher is better, target >= 0.5)", "mse_gain"),
+    from latent_gym.lam.config import describe_components
+
+    rows = [("SSIM gain, pooled (higher is better, target >= 0.3)", "ssim_gain"),
+            ("SSIM gain, per-pair mean", "ssim_gain_mean"),
+            ("SSIM gain, per-pair median", "ssim_gain_median"),
+            ("MSE gain, pooled (higher is better, target >= 0.5)", "mse_gain"),
+            ("MSE gain, per-pair mean", "mse_gain_mean"),
+            ("MSE gain, per-pair median", "mse_gain_median"),
             ("Linear probe MSE (lower is better)", "linear_probe"),
             ("MLP probe MSE (lower is better)", "mlp_probe"),
             (f"Linear probe MSE, {LONG_PROBE_STEPS} steps (supplementary)", "linear_probe_long"),
@@ -115,7 +121,9 @@ def markdown(report: dict) -> str:
              f"{report['episodes']} noisy-expert episodes of {ENV_ID} (noise {report['noise']}); "
              f"{report['train_steps']} steps in {report['train_minutes']:.1f} min on {report['device']}; "
              f"held-out: {trained['scored_pairs']} pairs of {report['val_episodes']} episodes "
-             f"({trained['excluded_pairs']} with o_t == o_t+1 excluded).", "",
+             f"({trained['excluded_pairs']} with o_t == o_t+1 excluded). Pooled gain: summed numerators over summed "
+             f"denominators of the paper's formula (robust to near-static pairs). Frozen components: "
+             f"{describe_components(trained['components'])}.", "",
              "| metric | trained | untrained |", "|---|---|---|"]
     lines += [f"| {label} | {trained[key]:.4f} | {untrained[key]:.4f} |" for label, key in rows]
     lines += ["", f"Predicting the mean training action gives a held-out MSE of {report['mean_action_mse']:.4f}."]

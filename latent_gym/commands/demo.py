@@ -86,7 +86,8 @@ def score_in_env_loop(config: DemoConfig, lam) -> list[dict]:
                 if terminated or truncated:
                     summaries.append({**info["lam_metrics"], "is_success": bool(info["is_success"])})
                     break
-        summaries.append({"probes": env.fit_probes()})
+        # The probes hold out whole episodes, so they need two at least.
+        summaries.append({"probes": env.fit_probes() if config.score_episodes >= 2 else None})
     finally:
         env.close()
     return summaries
@@ -124,14 +125,22 @@ def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) 
 
 
 def _summary_markdown(config: DemoConfig, table: str, loop: list[dict], decoder_report: dict) -> str:
+    from latent_gym.metrics.proxy import metric_cell
+
     episodes = [entry for entry in loop if "probes" not in entry]
     probes = next(entry["probes"] for entry in loop if "probes" in entry)
-    rows = ["| Episode | Steps | Scored | Identical frames | SSIM gain | MSE gain | Success |", "|---|---|---|---|---|---|---|"]
+    gain_columns = ("ssim_gain", ("ssim_gain_mean", "ssim_gain_median"), "mse_gain", ("mse_gain_mean", "mse_gain_median"))
+    rows = ["| Episode | Steps | Scored | Identical frames | SSIM gain | SSIM gain per-pair mean / median | MSE gain | "
+            "MSE gain per-pair mean / median | Success |", "|---|---|---|---|---|---|---|---|---|"]
     for number, entry in enumerate(episodes):
-        rows.append(
-            f"| {number} | {entry['steps']} | {entry['scored_steps']} | {entry['identical_frame_steps']} | "
-            f"{entry['ssim_gain']:.4f} | {entry['mse_gain']:.4f} | {entry['is_success']} |"
-        )
+        gains = " | ".join(metric_cell(entry, key) for key in gain_columns)
+        rows.append(f"| {number} | {entry['steps']} | {entry['scored_steps']} | {entry['identical_frame_steps']} | "
+                    f"{gains} | {entry['is_success']} |")
+    probe_line = ("Probes on the loop's own (z, a) pairs: need 2 scored episodes or more (whole episodes are held out)."
+                  if probes is None else
+                  f"Probes on the loop's own (z, a) pairs ({probes['probe_train_pairs']} to fit, {probes['probe_held_out_pairs']} "
+                  f"of {probes['probe_held_out_episodes']} held-out episode(s); few pairs, so a rough figure): "
+                  f"linear {probes['linear_probe']:.4f}, MLP {probes['mlp_probe']:.4f} (held-out MSE).")
     val = decoder_report.get("val") or {}
     return "\n".join([
         f"# latent-gym demo: {config.env}",
@@ -141,14 +150,16 @@ def _summary_markdown(config: DemoConfig, table: str, loop: list[dict], decoder_
         "",
         "## Proxy metrics on held-out episodes (`latent-gym score`)",
         "",
+        "SSIM gain and MSE gain are pooled (summed numerators over summed denominators, robust to near-static "
+        "pairs; the composite uses them), with the per-pair mean / median beside them.",
+        "",
         table,
         "",
         "## Scored inside the env loop (`ScoreLatentActions`)",
         "",
         *rows,
         "",
-        f"Probes on the loop's own (z, a) pairs ({probes['probe_train_pairs']} to fit, {probes['probe_held_out_pairs']} held out; "
-        f"few pairs, so a rough figure): linear {probes['linear_probe']:.4f}, MLP {probes['mlp_probe']:.4f} (held-out MSE).",
+        probe_line,
         "",
         "## Latent-to-action decoder (`latent-gym fit-decoder`)",
         "",

@@ -2,8 +2,10 @@
 
 Probes are fitted on the latents of the dataset's training episodes and reported on its
 held-out episodes (the same seeded episode split as `latent-gym train-lam`); SSIM gain and
-MSE gain are averaged over the held-out transitions. Prints a Markdown table with one row per
-checkpoint and, with --json, writes the numbers; a rerun with the same --json skips the
+MSE gain are pooled over the held-out transitions (summed numerators over summed denominators,
+which one near-static pair cannot wreck), with the per-pair mean and median beside them.
+Prints a Markdown table with one row per checkpoint, the frozen components each LAM ran
+included, and, with --json, writes the numbers; a rerun with the same --json skips the
 checkpoints already scored with the same settings (unless --force).
 """
 
@@ -93,6 +95,7 @@ def _score_all(args) -> dict[str, dict]:
         "val_fraction": args.val_fraction,
         "split_seed": args.split_seed,
         "max_pairs": args.max_pairs,
+        "gains": "pooled+mean+median",  # results of older versions (ssim_gain = per-pair mean) are scored again
         "probe_seed": args.probe_seed,
     }
     json_path = Path(args.json) if args.json else None

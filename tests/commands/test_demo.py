@@ -8,7 +8,7 @@ from latent_gym.cli import main
 from latent_gym.commands.demo import DemoConfig
 
 TINY = ["--episodes", "3", "--steps", "4", "--batch-size", "4", "--image-size", "32", "--latent-dim", "4",
-        "--score-episodes", "1", "--no-progress"]
+        "--score-episodes", "2", "--no-progress"]  # the in-loop probes hold out whole episodes: 2 at least
 
 
 @pytest.mark.slow

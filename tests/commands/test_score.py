@@ -97,3 +97,29 @@ def test_bad_inputs_are_reported(recording, checkpoints, tmp_path, capsys):
     assert "dataset not found" in capsys.readouterr().err
     assert main(["score", "--lam", checkpoints["lapo"], "--data", str(recording), "--val-fraction", "1.5"]) == 2
     assert "--val-fraction must be in (0, 1), got 1.5" in capsys.readouterr().err
+
+
+def test_the_table_leads_with_pooled_gains_and_names_the_frozen_components(recording, checkpoints, tmp_path, capsys):
+    import warnings
+
+    from latent_gym.lam import LAMConfig, build, save
+    from latent_gym.lam.deltas import StandInWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StandInWarning)
+        como = str(save(build(LAMConfig(paradigm="como", regularizer="ae", latent_dim=4, image_size=16, width=4, depth=2)),
+                        tmp_path / "como"))
+    out = tmp_path / "scores.json"
+    assert main(["score", "--lam", checkpoints["lapo"], como, "--data", str(recording), "--json", str(out), "--no-progress"]) == 0
+    header, _, lapo_row, como_row = capsys.readouterr().out.strip().splitlines()
+    titles = [cell.strip() for cell in header.strip("|").split("|")]
+    assert titles[3:7] == ["SSIM gain ↑", "SSIM gain per-pair mean / median", "MSE gain ↑", "MSE gain per-pair mean / median"]
+    assert titles[-1] == "Frozen components"
+    assert como_row.rstrip(" |").endswith("feature_encoder=random_conv (stand-in for DINOv2)")
+    assert lapo_row.rstrip(" |").endswith("none")
+    results = json.loads(out.read_text())["results"]
+    lapo = results[checkpoints["lapo"]]
+    assert results[como]["components"] == {"feature_encoder": "random_conv"} and lapo["components"] == {}
+    for name in ("ssim_gain", "mse_gain"):
+        assert math.isfinite(lapo[f"{name}_mean"]) and math.isfinite(lapo[f"{name}_median"])
+        assert f"| {lapo[name]:.4f} | {lapo[name + '_mean']:.4f} / {lapo[name + '_median']:.4f} |" in lapo_row

@@ -14,6 +14,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from latent_gym.envs.rendering import TaskRenderer
+
 OBS_TYPES = ("pixels", "pixels_state", "state")
 
 
@@ -93,7 +95,7 @@ class MujocoTaskEnv(gym.Env):
         self.n_substeps = int(round(self.control_dt / self.model.opt.timestep))
         if abs(self.n_substeps * self.model.opt.timestep - self.control_dt) > 1e-9:
             raise ValueError(f"control_dt {self.control_dt} is not a multiple of timestep {self.model.opt.timestep}")
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: TaskRenderer | None = None
         self.observation_space = self._make_observation_space()
 
     # ----------------------------------------------------------------- hooks for subclasses
@@ -182,10 +184,8 @@ class MujocoTaskEnv(gym.Env):
     def render_camera(self, camera: str) -> np.ndarray:
         """Render one camera as an HxWx3 uint8 image (top row first)."""
         if self._renderer is None:
-            size = self.camera_config.image_size
-            self._renderer = mujoco.Renderer(self.model, height=size, width=size)
-        self._renderer.update_scene(self.data, camera=camera)
-        return self._renderer.render()
+            self._renderer = TaskRenderer(self.model, self.camera_config.image_size)
+        return self._renderer.render(self.data, camera)
 
     def _pixels(self):
         names = self.camera_config.names

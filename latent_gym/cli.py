@@ -27,18 +27,35 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
     return parser, parsers
 
 
+def known_errors() -> tuple[type[BaseException], ...]:
+    """Errors that mean bad input or a bad environment, not a bug: one line and exit 2, no traceback.
+
+    ValueError covers bad values, corrupt JSON/metadata and mismatched shapes; OSError missing,
+    existing or unwritable paths; ImportError a module an env id or option needs.
+    """
+    import gymnasium as gym
+
+    from latent_gym.training.checkpointing import CheckpointError
+
+    return ValueError, OSError, ImportError, gym.error.Error, CheckpointError
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser, parsers = build_parser()
     command = next((arg for arg in argv if not arg.startswith("-")), None)
-    if command in SUBCOMMANDS:
-        module = importlib.import_module(f"latent_gym.commands.{SUBCOMMANDS[command][0]}")
-        module.add_arguments(parsers[command])
-        args = parser.parse_args(argv)
+    if command not in SUBCOMMANDS:
+        parser.parse_args(argv)
+        parser.print_help()
+        return 2
+    module = importlib.import_module(f"latent_gym.commands.{SUBCOMMANDS[command][0]}")
+    module.add_arguments(parsers[command])
+    args = parser.parse_args(argv)
+    try:
         return int(module.run(args) or 0)
-    parser.parse_args(argv)
-    parser.print_help()
-    return 2
+    except known_errors() as error:
+        print(f"latent-gym {command}: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -136,15 +136,23 @@ def make_latent_vec_env(
     lam: Any = None,
     decoder: Any = None,
     vectorization_mode: str = "sync",
+    vector_kwargs: dict[str, Any] | None = None,
     **task_kwargs: Any,
 ) -> gym.vector.VectorEnv:
     """A vector env of ``task_id`` whose latent actions are decoded for all sub-envs in one batch.
 
+    ``vector_kwargs`` go to the vector env class; ``"async"`` starts its workers with
+    ``context="spawn"`` unless they say otherwise, because a worker forked after this process
+    has rendered hangs on its first frame (see ``latent_gym.envs.rendering``).
     (``gym.make_vec("latent_gym/Latent-...", ...)`` also works; it decodes inside each sub-env.)
     """
+    from latent_gym.envs.rendering import fork_safe_vector_kwargs
     from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
     _, decoder_model = _load_lam_and_decoder(f"make_latent_vec_env({task_id!r})", lam, decoder)
     _render_if_state(task_kwargs, decoder_model.condition_on_obs)
-    envs = gym.make_vec(task_id, num_envs=num_envs, vectorization_mode=vectorization_mode, **task_kwargs)
+    if vectorization_mode == "async":
+        vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
+    envs = gym.make_vec(task_id, num_envs=num_envs, vectorization_mode=vectorization_mode,
+                        vector_kwargs=vector_kwargs, **task_kwargs)  # fmt: skip
     return LatentActionSpace(envs, decoder_model)  # a vector env gets VectorLatentActionSpace

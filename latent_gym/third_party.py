@@ -5,8 +5,9 @@ image_size, "state": the suite's own observation}`` and whose info has a bool
 ``"is_success"``, so ``AnnotateLatentActions``, ``ScoreLatentActions``, ``LatentActionSpace``
 and ``RecordFramePairs`` treat it like a latent_gym task:
 
-- :func:`make_metaworld`: Meta-World ``Meta-World/MT1`` (frames flipped upright; success from
-  ``info["success"]``); its scripted policies are ``metaworld.policies.ENV_POLICY_MAP``.
+- :func:`make_metaworld`: Meta-World ``Meta-World/MT1`` (frames flipped upright; ``reset(seed=s)``
+  gives the same initial state whatever ran before; success from ``info["success"]``); its
+  scripted policies are ``metaworld.policies.ENV_POLICY_MAP``.
 - :func:`make_franka_kitchen`: gymnasium-robotics ``FrankaKitchen-v1`` (success when every
   task in ``tasks_to_complete`` is done; fast render settings).
 - :func:`make_gym_aloha`: gym-aloha ``gym_aloha/AlohaTransferCube-v0`` (its 480x640 ``top``
@@ -20,6 +21,8 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from latent_gym.envs.rendering import gymnasium_render
 
 
 def _import(module: str, package: str):
@@ -40,6 +43,16 @@ def _square(frame: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(frame, (size, size), interpolation=cv2.INTER_AREA)
 
 
+def _check_arguments(maker: str, image_size: Any, **named: tuple[Any, type | tuple[type, ...]]) -> None:
+    """Name a bad argument of ``maker`` here, before the suite fails on it somewhere deep inside."""
+    if isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < 8:
+        raise ValueError(f"{maker}: image_size must be an integer >= 8, got {image_size!r}")
+    for name, (value, kind) in named.items():
+        if isinstance(value, bool) or not isinstance(value, kind):
+            expected = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+            raise TypeError(f"{maker}: {name} must be {expected}, got {value!r} ({type(value).__name__})")
+
+
 class SquarePixelObservation(gym.Wrapper):
     """Observation -> ``{"pixels": square uint8 frame, "state": state}``, info gains ``is_success``.
 
@@ -54,8 +67,7 @@ class SquarePixelObservation(gym.Wrapper):
     def __init__(self, env: gym.Env, image_size: int, frame: Callable[[Any], np.ndarray], state: Callable[[Any], Any],
                  state_space: spaces.Space, success: Callable[[dict], bool]):  # fmt: skip
         super().__init__(env)
-        if not isinstance(image_size, int) or image_size < 8:
-            raise ValueError(f"image_size must be an integer >= 8, got {image_size!r}")
+        _check_arguments("SquarePixelObservation", image_size)
         self.image_size = image_size
         self._frame, self._state, self._success = frame, state, success
         pixels = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
@@ -81,18 +93,23 @@ class SquarePixelObservation(gym.Wrapper):
 
 def make_metaworld(task: str = "pick-place-v3", image_size: int = 64, camera: str = "corner", seed: int = 0) -> gym.Env:
     """Meta-World MT1 ``task``; ``seed`` fixes MT1's 50 task variations (see data.policies)."""
+    _check_arguments("make_metaworld", image_size, task=(task, str), camera=(camera, str), seed=(seed, int))
     _import("metaworld", "metaworld==3.1.1")
-    env = gym.make("Meta-World/MT1", env_name=task, seed=seed, render_mode="rgb_array", camera_name=camera,
-                   width=image_size, height=image_size)  # fmt: skip
-    # Meta-World renders upside down.
+    from latent_gym.data.policies import MetaworldConventions
+
+    env = MetaworldConventions(gym.make("Meta-World/MT1", env_name=task, seed=seed, render_mode="rgb_array",
+                                        camera_name=camera, width=image_size, height=image_size))  # fmt: skip
     return SquarePixelObservation(
-        env, image_size, frame=lambda _: env.render()[::-1], state=lambda obs: np.array(obs, copy=True),
+        env, image_size, frame=lambda _: env.render(), state=lambda obs: np.array(obs, copy=True),
         state_space=env.observation_space, success=lambda info: bool(info.get("success", 0.0)),
     )  # fmt: skip
 
 
 def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int = 64) -> gym.Env:
     """gymnasium-robotics FrankaKitchen-v1 with ``tasks_to_complete=tasks``."""
+    _check_arguments("make_franka_kitchen", image_size, tasks=(tasks, (tuple, list)))
+    if not tasks or not all(isinstance(task, str) for task in tasks):
+        raise TypeError(f"make_franka_kitchen: tasks must be a non-empty sequence of task names, got {tasks!r}")
     robotics = _import("gymnasium_robotics", "gymnasium-robotics==1.4.2")
     gym.register_envs(robotics)
     env = gym.make("FrankaKitchen-v1", tasks_to_complete=list(tasks), render_mode="rgb_array",
@@ -101,7 +118,7 @@ def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int
     env.unwrapped.model.vis.quality.shadowsize = 0
     env.unwrapped.model.vis.quality.offsamples = 0
     return SquarePixelObservation(
-        env, image_size, frame=lambda _: env.render(), state=lambda obs: np.array(obs["observation"], copy=True),
+        env, image_size, frame=lambda _: gymnasium_render(env), state=lambda obs: np.array(obs["observation"], copy=True),
         state_space=env.observation_space["observation"],
         success=lambda info: "tasks_to_complete" in info and len(info["tasks_to_complete"]) == 0,
     )  # fmt: skip
@@ -109,6 +126,7 @@ def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int
 
 def make_gym_aloha(env_id: str = "gym_aloha/AlohaTransferCube-v0", image_size: int = 64) -> gym.Env:
     """gym-aloha with its ``top`` camera as square pixels and the 14 joint positions as state."""
+    _check_arguments("make_gym_aloha", image_size, env_id=(env_id, str))
     _import("gym_aloha", "gym-aloha==0.1.5")
     env = gym.make(env_id, obs_type="pixels_agent_pos")
     return SquarePixelObservation(

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
-
-import gymnasium as gym
 
 from latent_gym.data.collection import CollectConfig, collect
 from latent_gym.data.policies import POLICIES
@@ -36,15 +33,11 @@ def shard_argument(text: str) -> Shard:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        config = CollectConfig(
-            env_id=args.env, out=args.out, episodes=args.episodes, policy=args.policy, noise=args.noise,
-            seed=args.seed, image_size=args.image_size, camera=args.camera, task=args.task, shard=args.shard,
-            resume=args.resume, max_steps=args.max_steps, show_progress=not args.no_progress,
-        )
-        result = collect(config)
-    except (ValueError, FileExistsError, FileNotFoundError, gym.error.Error) as error:
-        print(f"latent-gym collect: error: {error}", file=sys.stderr)
-        return 1
+    config = CollectConfig(
+        env_id=args.env, out=args.out, episodes=args.episodes, policy=args.policy, noise=args.noise,
+        seed=args.seed, image_size=args.image_size, camera=args.camera, task=args.task, shard=args.shard,
+        resume=args.resume, max_steps=args.max_steps, show_progress=not args.no_progress,
+    )
+    result = collect(config)
     print(f"recorded {result.recorded} episode(s), {result.skipped} already present; {result.total} in {args.out}")
     return 0

@@ -63,8 +63,8 @@ def _run_command(argv: list[str]) -> None:
 
     print(f"\n$ latent-gym {' '.join(argv)}", flush=True)
     status = main(argv)
-    if status:
-        raise SystemExit(f"latent-gym demo: `latent-gym {' '.join(argv)}` failed with status {status}")
+    if status:  # the subcommand has already said why, in one line
+        raise SystemExit(status)
 
 
 def score_in_env_loop(config: DemoConfig, lam) -> list[dict]:
@@ -173,13 +173,21 @@ def _summary_markdown(config: DemoConfig, table: str, loop: list[dict], decoder_
 
 def run(args: argparse.Namespace) -> int:
     config = DemoConfig(**{name: getattr(args, name) for name in DemoConfig.__dataclass_fields__})
+    import gymnasium as gym
+
+    gym.spec(config.env)  # an unknown id or an env module that does not import fails before anything is written
     out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
+    existed = out.exists()
     data, lam_dir, decoder = out / "data", out / "lam", out / "decoder.safetensors"
     quiet = ["--no-progress"] if args.no_progress else []
-    _run_command(["collect", "--env", config.env, "--policy", "expert", "--episodes", str(config.episodes),
-                  "--noise", str(config.noise), "--seed", str(config.seed), "--image-size", str(config.image_size),
-                  "--out", str(data), "--resume", *quiet])
+    try:
+        _run_command(["collect", "--env", config.env, "--policy", "expert", "--episodes", str(config.episodes),
+                      "--noise", str(config.noise), "--seed", str(config.seed), "--image-size", str(config.image_size),
+                      "--out", str(data), "--resume", *quiet])
+    except SystemExit:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # collect left nothing behind; neither does the demo
+        raise
     train = ["train-lam", "--data", str(data), "--paradigm", "lapo", "--regularizer", config.regularizer,
              "--latent-dim", str(config.latent_dim), "--steps", str(config.steps), "--batch-size", str(config.batch_size),
              "--seed", str(config.seed), "--val-every", "0", "--out", str(lam_dir), *quiet]

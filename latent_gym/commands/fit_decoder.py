@@ -74,12 +74,14 @@ def _env_action_shape(env_id: str) -> tuple[int, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from latent_gym.atomic_files import check_writable
     from latent_gym.decoders.checkpoint import save_decoder
     from latent_gym.decoders.fitting import fit_decoder_on_dataset
 
     for flag, path in (("--lam", args.lam), ("--data", args.data)):
         if not Path(path).exists():
-            raise SystemExit(f"latent-gym fit-decoder: {flag} {path!r} does not exist")
+            raise FileNotFoundError(f"{flag} {path!r} does not exist")
+    check_writable(args.out, "--out")
     if args.num_threads > 0:
         import torch
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from latent_gym.data.sharding import merge_recordings
 
@@ -15,10 +14,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        count = merge_recordings(args.shards, args.out, show_progress=not args.no_progress)
-    except (ValueError, FileExistsError, FileNotFoundError) as error:
-        print(f"latent-gym merge: error: {error}", file=sys.stderr)
-        return 1
+    count = merge_recordings(args.shards, args.out, show_progress=not args.no_progress)
     print(f"merged {len(args.shards)} shard(s): {count} episode(s) in {args.out}")
     return 0

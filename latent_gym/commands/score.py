@@ -17,7 +17,6 @@ import math
 import sys
 from pathlib import Path
 
-PROG = "latent-gym score"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -95,8 +94,8 @@ def _score_all(args) -> dict[str, dict]:
         "val_fraction": args.val_fraction,
         "split_seed": args.split_seed,
         "max_pairs": args.max_pairs,
-        "gains": "pooled+mean+median",  # results of older versions (ssim_gain = per-pair mean) are scored again
         "probe_seed": args.probe_seed,
+        "gains": "pooled+mean+median",  # results of older versions (ssim_gain = per-pair mean) are scored again
     }
     json_path = Path(args.json) if args.json else None
     previous = {} if args.force else _read_previous(json_path, settings)
@@ -125,11 +124,7 @@ def _score_all(args) -> dict[str, dict]:
 def run(args) -> int:
     from latent_gym.metrics import markdown_table
 
-    try:
-        _check_arguments(args)
-        results = _score_all(args)
-    except (FileNotFoundError, ValueError) as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
+    _check_arguments(args)
+    results = _score_all(args)
     print(markdown_table(results))
     return 0

@@ -121,17 +121,12 @@ def build_configs(args) -> tuple:
 
 def run(args) -> int:
     from latent_gym.training import train
-    from latent_gym.training.checkpointing import CheckpointError
 
     is_main = int(os.environ.get("RANK", "0")) == 0
-    try:
-        train_config, lam_config = build_configs(args)
-        if not train_config.data:
-            raise ValueError("--data is required (the dataset folder to train on)")
-        result = train(train_config, lam_config)
-    except (ValueError, FileNotFoundError, CheckpointError) as error:
-        print(f"latent-gym train-lam: error: {error}", file=sys.stderr)
-        return 2
+    train_config, lam_config = build_configs(args)
+    if not train_config.data:
+        raise ValueError("--data is required (the dataset folder to train on)")
+    result = train(train_config, lam_config)
     if is_main:
         print(f"stopped at step {result.step} ({result.stop_reason}); checkpoint in {result.out}")
         for name, value in result.final_validation.items():

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,19 +91,37 @@ class CollectResult:
 
 
 def collect(config: CollectConfig) -> CollectResult:
-    """Run the episodes of ``config.shard`` and record them at ``config.out``."""
+    """Run the episodes of ``config.shard`` and record them at ``config.out``.
+
+    Everything that can be checked (the settings, ``--out``, the env id, its module and task) is
+    checked before anything is written; ``collection.json`` is written once the first episode is
+    on disk. A run that fails before that leaves ``--out`` as it found it.
+    """
     from latent_gym.wrappers.record_frame_pairs import RecordFramePairs
 
     out = Path(config.out)
     family = env_family(config.env_id, config.task, config.image_size, config.camera)
-    _prepare_output(out, config)
+    resuming = _check_output(out, config)
+    env = family.make(config.seed)
+    existed = out.exists()
+    try:
+        result = _record(config, family, env, out, RecordFramePairs, resuming)
+    except BaseException:
+        if not resuming and read_collection(out) is None:
+            _remove_new_output(out, existed)
+        raise
+    return result
+
+
+def _record(config: CollectConfig, family, env: gym.Env, out: Path, recorder, resuming: bool) -> CollectResult:
+    if resuming:
+        clear_partial(out)
     done = recorded_seeds(out)
     indices = config.shard.episode_indices(config.episodes)
     todo = [i for i in indices if config.seed + i not in done]
-    env = family.make(config.seed)
     if config.max_steps is not None:
         env = gym.wrappers.TimeLimit(env, config.max_steps)
-    env = RecordFramePairs(
+    env = recorder(
         env, out, camera=family.camera, task_id=family.task_id, image_size=config.image_size,
         success_key=family.success_key,
     )
@@ -112,7 +131,7 @@ def collect(config: CollectConfig) -> CollectResult:
     try:
         for done_now, i in enumerate(todo, start=1):
             seed = config.seed + i
-            obs, _ = family.reset(env, seed)
+            obs, _ = env.reset(seed=seed)
             policy = family.policy(config.policy, env, config.noise, seed)
             success = False
             while True:
@@ -120,26 +139,41 @@ def collect(config: CollectConfig) -> CollectResult:
                 success = success or bool(info.get(family.success_key, False))
                 if terminated or truncated:
                     break
+            if done_now == 1 and not resuming:
+                write_collection(out, config.settings())
             successes += success
             bar.update(1)
             bar.set_postfix(success=f"{successes}/{done_now}")
     finally:
         bar.close()
         env.close()
+    if not todo and not resuming:  # a shard with no episodes: still a (empty) recording
+        out.mkdir(parents=True, exist_ok=True)
+        write_collection(out, config.settings())
     return CollectResult(recorded=len(todo), skipped=len(indices) - len(todo), total=len(recorded_episode_dirs(out)))
 
 
-def _prepare_output(out: Path, config: CollectConfig) -> None:
-    settings = config.settings()
+def _check_output(out: Path, config: CollectConfig) -> bool:
+    """Raise if ``out`` cannot take this run (writes nothing); whether the run resumes a recording."""
     existing = read_collection(out)
     if existing is None:
-        if out.exists() and any(out.iterdir()):
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise FileExistsError(f"--out {out} exists and is not a latent_gym recording; choose a new folder")
-    elif not config.resume:
+        return False
+    if not config.resume:
         raise FileExistsError(f"--out {out} already holds a recording; pass --resume to continue it or choose a new folder")
+    # Resuming continues one shard, so unlike merging the shard must agree too.
+    if differences := differing_settings(existing, config.settings(), keys=(*COMPATIBLE_SETTINGS, "shard")):
+        raise ValueError(f"cannot resume {out}: it was collected with other settings ({'; '.join(differences)})")
+    return True
+
+
+def _remove_new_output(out: Path, existed: bool) -> None:
+    """Undo a run that failed before its first episode: ``out`` was missing or empty before it."""
+    if not out.exists():
+        return
+    if existed:  # it was an empty folder: keep the folder, drop what this run put in it
+        for child in out.iterdir():
+            shutil.rmtree(child) if child.is_dir() else child.unlink()
     else:
-        # Resuming continues one shard, so unlike merging the shard must agree too.
-        if differences := differing_settings(existing, settings, keys=(*COMPATIBLE_SETTINGS, "shard")):
-            raise ValueError(f"cannot resume {out}: it was collected with other settings ({'; '.join(differences)})")
-    clear_partial(out)
-    write_collection(out, settings)
+        shutil.rmtree(out)

@@ -14,6 +14,8 @@ from typing import Callable
 import gymnasium as gym
 import numpy as np
 
+from latent_gym.envs.rendering import gymnasium_render
+
 POLICIES = ("expert", "random")
 METAWORLD_MT1 = "Meta-World/MT1"
 
@@ -48,11 +50,20 @@ class MetaworldExpert:
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
 
-class UprightRender(gym.Wrapper):
-    """Meta-World renders its cameras upside down; flip frames to the usual orientation."""
+class MetaworldConventions(gym.Wrapper):
+    """Meta-World in latent_gym's conventions: upright frames and seeded resets.
+
+    Meta-World renders its cameras upside down, and ignores ``reset(seed=...)`` (its initial
+    state then depends on what ran before): its own ``seed()`` reseeds the task choice and the env.
+    """
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self.env.unwrapped.seed(seed)
+        return self.env.reset(seed=seed, options=options)
 
     def render(self):
-        frame = self.env.render()
+        frame = gymnasium_render(self.env)
         return None if frame is None else np.ascontiguousarray(frame[::-1])
 
 
@@ -80,9 +91,6 @@ class EnvFamily:
                 raise
         # Envs that know no image_size/cameras arguments: render, and let the recorder resize.
         return gym.make(self.env_id, render_mode="rgb_array")
-
-    def reset(self, env: gym.Env, seed: int):
-        return env.reset(seed=seed)
 
     def policy(self, kind: str, env: gym.Env, noise: float, seed: int) -> Callable:
         if kind == "random":
@@ -128,12 +136,7 @@ class MetaworldFamily(EnvFamily):
             METAWORLD_MT1, env_name=self.task, seed=seed, render_mode="rgb_array",
             camera_name=self.camera, width=self.image_size, height=self.image_size,
         )
-        return UprightRender(env)
-
-    def reset(self, env: gym.Env, seed: int):
-        # Meta-World ignores reset(seed=...): its own seed() reseeds the task choice and the env.
-        env.unwrapped.seed(seed)
-        return env.reset(seed=seed)
+        return MetaworldConventions(env)
 
     def policy(self, kind: str, env: gym.Env, noise: float, seed: int) -> Callable:
         if kind == "random":

@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from latent_gym.atomic_files import write_files_together
 from latent_gym.decoders.config import DecoderConfig
 from latent_gym.decoders.modeling import LatentActionDecoder
 
@@ -29,16 +30,22 @@ def save_decoder(decoder: LatentActionDecoder, path: str | Path, report: dict[st
     from safetensors.torch import save_file
 
     weights_path, json_path = checkpoint_paths(path)
-    weights_path.parent.mkdir(parents=True, exist_ok=True)
     tensors = {name: tensor.detach().cpu().contiguous() for name, tensor in decoder.state_dict().items()}
-    save_file(tensors, str(weights_path))
     document = {
         "format": CHECKPOINT_FORMAT,
         "version": CHECKPOINT_VERSION,
         "config": decoder.config.to_dict(),
         "report": report if report is not None else getattr(decoder, "report", {}),
     }
-    json_path.write_text(json.dumps(document, indent=2) + "\n")
+    try:
+        text = json.dumps(document, indent=2) + "\n"
+    except TypeError as error:
+        raise ValueError(f"the decoder report must be JSON-serializable: {error}") from error
+    # Both files or neither: a save that fails halfway leaves no weights without their config.
+    write_files_together({
+        weights_path: lambda staged: save_file(tensors, str(staged)),
+        json_path: lambda staged: staged.write_text(text),
+    })
     decoder.report = document["report"]
     return weights_path
 

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data"))
 from latent_gym.data import load_episodes  # noqa: E402
@@ -66,11 +67,49 @@ def test_collect_shards_merge_and_resume(tmp_path):
 
 def test_collect_errors_are_reported(tmp_path):
     unknown = latent_gym("collect", "--env", "NoSuchEnv-v0", "--episodes", 1, "--out", tmp_path / "u")
-    assert unknown.returncode == 1 and "NoSuchEnv" in unknown.stderr
+    assert unknown.returncode == 2 and "NoSuchEnv" in unknown.stderr
     missing = latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x", "--shard", "5")
     assert missing.returncode != 0 and "shard must look like I/N (e.g. 0/4), got '5'" in missing.stderr
     assert latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x", "--no-progress").returncode == 0
     again = latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x")
-    assert again.returncode == 1 and "pass --resume to continue it" in again.stderr
+    assert again.returncode == 2 and "pass --resume to continue it" in again.stderr
     no_shards = latent_gym("merge", tmp_path / "nope", "--out", tmp_path / "y")
-    assert no_shards.returncode == 1 and "nope does not exist" in no_shards.stderr
+    assert no_shards.returncode == 2 and "nope does not exist" in no_shards.stderr
+
+
+@pytest.mark.parametrize(
+    "bad, problem",
+    [
+        (["--env", "latent_gym/NoSuchTask-v0"], "NoSuchTask"),
+        (["--env", "no_such_module:Task-v0"], "no_such_module"),
+        (["--env", "Meta-World/MT1", "--task", "no-such-task-v3"], "MT env name"),
+    ],
+)
+def test_a_failed_collect_leaves_nothing_and_the_right_id_then_works(tmp_path, capsys, bad, problem):
+    from latent_gym.cli import main
+
+    out = tmp_path / "data"
+    assert main(["collect", *bad, "--episodes", "1", "--out", str(out), "--no-progress"]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("latent-gym collect: error: ") and problem in error[0]
+    assert not out.exists()
+    fixed = ["collect", "--env", "latent_gym/FrankaLiftCube-v0", "--episodes", "1", "--image-size", "16", "--out", str(out)]
+    assert main([*fixed, "--no-progress"]) == 0
+    assert (out / "collection.json").is_file() and len(load_episodes(out)) == 1
+
+
+def test_a_collect_that_fails_in_its_first_episode_keeps_a_preexisting_empty_folder_empty(tmp_path, monkeypatch):
+    from latent_gym.data import policies
+    from latent_gym.data.collection import CollectConfig, collect
+
+    out = tmp_path / "empty"
+    out.mkdir()
+
+    def broken_policy(*args, **kwargs):
+        raise RuntimeError("policy crashed")
+
+    monkeypatch.setattr(policies.EnvFamily, "policy", broken_policy)
+    config = CollectConfig(env_id="latent_gym/FrankaLiftCube-v0", out=str(out), episodes=2, image_size=16, show_progress=False)
+    with pytest.raises(RuntimeError, match="policy crashed"):
+        collect(config)
+    assert out.is_dir() and list(out.iterdir()) == []

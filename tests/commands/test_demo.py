@@ -38,3 +38,12 @@ def test_demo_runs_the_pipeline_and_writes_its_outputs(tmp_path, capsys):
 def test_demo_config_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         DemoConfig(**{field: value})
+
+
+@pytest.mark.parametrize("env_id", ["latent_gym/NoSuchTask-v0", "no_such_module:Task-v0"])
+def test_a_demo_with_a_bad_env_exits_2_and_leaves_nothing(tmp_path, capsys, env_id):
+    out = tmp_path / "demo"
+    assert main(["demo", "--env", env_id, "--out", str(out), *TINY]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("latent-gym demo: error: ")
+    assert not out.exists()

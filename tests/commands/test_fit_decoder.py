@@ -53,9 +53,94 @@ def test_fits_reports_held_out_error_and_writes_a_loadable_decoder(recording, la
     assert decoder.condition_on_obs == ("--condition-on-obs" in extra)
 
 
-def test_missing_inputs_and_env_mismatch_are_named(recording, lam_dir, tmp_path):
-    with pytest.raises(SystemExit, match="--lam 'nowhere' does not exist"):
-        main(["fit-decoder", "--lam", "nowhere", "--data", str(recording), "--out", str(tmp_path / "d")])
-    with pytest.raises(ValueError, match=r"actions have 2 dims but the env takes actions of shape \(7,\)"):
-        main(["fit-decoder", "--lam", lam_dir, "--data", str(recording), "--out", str(tmp_path / "d"), "--steps", "2",
-              "--no-progress", "--env", "latent_gym/FrankaLiftCube-v0"])
+def _fit(lam, data, out, *extra) -> list[str]:
+    return ["fit-decoder", "--lam", str(lam), "--data", str(data), "--out", str(out), "--steps", "2", "--no-progress", *extra]
+
+
+def _corrupt_lam(lam_dir, tmp_path):
+    import shutil
+
+    broken = tmp_path / "broken_lam"
+    shutil.copytree(lam_dir, broken)
+    (broken / "model.safetensors").write_bytes(b"not safetensors")
+    return broken
+
+
+def _truncated_recording(recording, tmp_path):
+    import shutil
+
+    truncated = tmp_path / "truncated"
+    shutil.copytree(recording, truncated)
+    for episode in (truncated / "episodes").iterdir():
+        for file in episode.iterdir():
+            if file.suffix in (".h5", ".hdf5"):
+                file.write_bytes(file.read_bytes()[:100])
+    return truncated
+
+
+def _empty_recording(recording, tmp_path):
+    import shutil
+
+    empty = tmp_path / "empty"
+    shutil.copytree(recording, empty)
+    shutil.rmtree(empty / "episodes")
+    return empty
+
+
+@pytest.mark.parametrize(
+    "case, problem",
+    [
+        ("missing LAM", "--lam 'nowhere' does not exist"),
+        ("corrupt LAM", "corrupt"),
+        ("unknown env", "Nope"),
+        ("action-size mismatch", r"actions have 2 dims but the env takes actions of shape \(7,\)"),
+        ("empty dataset", "episode"),
+        ("truncated dataset", "truncated"),
+        ("unwritable output", "out"),
+    ],
+)
+def test_failures_exit_2_with_a_one_line_named_error_and_write_nothing(recording, lam_dir, tmp_path, capsys, case, problem):
+    import re
+
+    out = tmp_path / "decoder.safetensors"
+    lam, data, extra = lam_dir, recording, []
+    if case == "missing LAM":
+        lam = "nowhere"
+    elif case == "corrupt LAM":
+        lam = _corrupt_lam(lam_dir, tmp_path)
+    elif case == "unknown env":
+        extra = ["--env", "latent_gym/Nope-v0"]
+    elif case == "action-size mismatch":
+        extra = ["--env", "latent_gym/FrankaLiftCube-v0"]
+    elif case == "empty dataset":
+        data = _empty_recording(recording, tmp_path)
+    elif case == "truncated dataset":
+        data = _truncated_recording(recording, tmp_path)
+    elif case == "unwritable output":
+        blocker = tmp_path / "a_file"
+        blocker.write_text("")
+        out = blocker / "decoder.safetensors"  # its parent is a file
+    assert main(_fit(lam, data, out, *extra)) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("latent-gym fit-decoder: error: ")
+    assert re.search(problem, error[0], re.IGNORECASE), error[0]
+    assert not out.exists() and not out.with_suffix(".json").exists()
+
+
+def test_a_save_that_fails_halfway_leaves_neither_file(tmp_path, monkeypatch):
+    from latent_gym.decoders import DecoderConfig, LatentActionDecoder, save_decoder
+
+    decoder = LatentActionDecoder(DecoderConfig(latent_dim=4, action_dim=2))
+    out = tmp_path / "decoder.safetensors"
+    original = Path.write_text
+
+    def failing_write_text(self, *args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Path, "write_text", failing_write_text)
+    with pytest.raises(OSError, match="disk full"):
+        save_decoder(decoder, out)
+    monkeypatch.setattr(Path, "write_text", original)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    save_decoder(decoder, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["decoder.json", "decoder.safetensors"]

@@ -1,0 +1,145 @@
+"""Offscreen rendering that shares its process with other MuJoCo renderers.
+
+An OpenGL context is per thread: whichever renderer made its context current last owns the
+thread. ``mujoco.Renderer`` makes its own context current on every draw, but Gymnasium's
+``MujocoRenderer`` (Meta-World, FrankaKitchen) only does so once, when it is created, so a
+latent_gym env drawing in between left those envs reading from our context: all-zero frames, no
+error. :class:`TaskRenderer` gives the thread back to whichever context was current before each
+create/draw/close, so renderers of every library interleave in any order.
+
+EGL state also does not survive ``fork``: a child forked after this process created an EGL
+context hangs forever on its first draw (Mesa's render threads are not forked). Renderers made
+in such a child raise :class:`InheritedGLContextError` instead of hanging.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from contextlib import contextmanager
+from typing import Iterator
+
+import mujoco
+import numpy as np
+
+FORK_SAFE_START_METHODS = ("spawn", "forkserver")
+"""``multiprocessing`` start methods whose children begin without this process's GL state."""
+
+
+class InheritedGLContextError(RuntimeError):
+    """Rendering in a process forked after its parent had created an EGL context."""
+
+
+def egl_initialized() -> bool:
+    """Whether this process has opened MuJoCo's EGL display (a fork from now on cannot render)."""
+    egl = sys.modules.get("mujoco.egl")
+    return egl is not None and getattr(egl, "EGL_DISPLAY", None) is not None
+
+
+_forked_after_egl = False
+
+
+def _note_fork_in_child() -> None:
+    global _forked_after_egl
+    _forked_after_egl = _forked_after_egl or egl_initialized()
+
+
+os.register_at_fork(after_in_child=_note_fork_in_child)
+
+
+def check_gl_usable() -> None:
+    """Raise :class:`InheritedGLContextError` where drawing would hang (see the module doc)."""
+    if _forked_after_egl:
+        raise InheritedGLContextError(
+            "this process was forked after its parent had created an EGL rendering context, and EGL "
+            "hangs forever when used across fork; build the vector env with a fresh-process start "
+            "method: gym.vector.AsyncVectorEnv(env_fns, context='spawn') (or 'forkserver'), "
+            "gym.make_vec(..., vectorization_mode='async', vector_kwargs={'context': 'spawn'}), or "
+            "latent_gym's make_latent_vec_env, which does so by default"
+        )
+
+
+def fork_safe_vector_kwargs(vector_kwargs: dict | None = None) -> dict:
+    """``AsyncVectorEnv`` keyword arguments with a fork-safe start method unless one is given."""
+    kwargs = dict(vector_kwargs or {})
+    kwargs.setdefault("context", "spawn")
+    return kwargs
+
+
+def _backend() -> str:
+    return os.environ.get("MUJOCO_GL", "").lower()
+
+
+@contextmanager
+def restored_gl_context(closing: mujoco.Renderer | None = None) -> Iterator[None]:
+    """Make whichever GL context is current on entry current again on exit (EGL and GLFW).
+
+    ``closing``: a renderer the block frees; if its context was the current one, there is
+    nothing to give back.
+    """
+    backend = _backend()
+    if backend == "egl":
+        from mujoco.egl import egl_ext as EGL
+
+        context = EGL.eglGetCurrentContext()
+        closing_context = getattr(getattr(closing, "_gl_context", None), "_context", None)
+        if not context or (closing_context and closing_context.address == context.address):
+            yield
+            return
+        display = EGL.eglGetCurrentDisplay()
+        draw, read = EGL.eglGetCurrentSurface(EGL.EGL_DRAW), EGL.eglGetCurrentSurface(EGL.EGL_READ)
+        try:
+            yield
+        finally:
+            EGL.eglMakeCurrent(display, draw, read, context)
+    elif backend == "glfw":
+        import glfw
+
+        window = glfw.get_current_context()
+        try:
+            yield
+        finally:
+            if window:
+                glfw.make_context_current(window)
+    else:  # osmesa and others: one context per process in practice
+        yield
+
+
+class TaskRenderer:
+    """A ``mujoco.Renderer`` that leaves the thread's current GL context as it found it.
+
+    Args:
+        model: the model to draw.
+        size: square image side in pixels.
+    """
+
+    def __init__(self, model: mujoco.MjModel, size: int):
+        check_gl_usable()
+        with restored_gl_context():
+            self._renderer = mujoco.Renderer(model, height=size, width=size)
+
+    def render(self, data: mujoco.MjData, camera: str | int) -> np.ndarray:
+        """``camera``'s view of ``data`` as an HxWx3 uint8 image (top row first)."""
+        self._renderer.update_scene(data, camera=camera)
+        with restored_gl_context():
+            return self._renderer.render()
+
+    def close(self) -> None:
+        with restored_gl_context(closing=self._renderer):
+            self._renderer.close()
+
+
+def gymnasium_render(env) -> np.ndarray:
+    """``env.render()`` of an env drawn by Gymnasium's ``MujocoRenderer``, in its own GL context.
+
+    That renderer makes its context current only when it is created (see the module doc); this
+    makes it current again first, whatever drew in between.
+    """
+    check_gl_usable()
+    base = env.unwrapped
+    # FrankaKitchen keeps its MujocoRenderer on the robot env it wraps.
+    renderer = getattr(base, "mujoco_renderer", None) or getattr(getattr(base, "robot_env", None), "mujoco_renderer", None)
+    viewer = getattr(renderer, "viewer", None)
+    if viewer is not None and hasattr(viewer, "make_context_current"):
+        viewer.make_context_current()
+    return env.render()

@@ -1,0 +1,47 @@
+"""Writing a set of files so that readers see all of the new ones or none of them."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable
+
+Writer = Callable[[Path], None]
+"""Writes one file's content to the path it is given."""
+
+
+def write_files_together(writers: dict[Path, Writer]) -> None:
+    """Write every file to a temporary name beside it, then rename them into place in order.
+
+    A writer that fails (a full disk, an unwritable folder, a bad value) leaves the final names
+    as they were and removes the temporaries. Put the file that readers check first (a config
+    or manifest) last, so a crash between two renames is caught by a mismatch, not a torn pair.
+    """
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, write in writers.items():
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            temporary = path.with_name(f".{path.name}.tmp")
+            staged.append((temporary, path))
+            write(temporary)
+        for temporary, path in staged:
+            os.replace(temporary, path)
+    except BaseException:
+        for temporary, _ in staged:
+            temporary.unlink(missing_ok=True)
+        raise
+
+
+def check_writable(path: str | os.PathLike, name: str) -> None:
+    """Raise an OSError naming ``name`` if ``path`` could not be created (checked before long work)."""
+    path = Path(path)
+    ancestor = path if path.exists() else path.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if path.exists() and path.is_dir() and path.suffix:
+        raise IsADirectoryError(f"{name} {str(path)!r} is a directory")
+    if not ancestor.is_dir():
+        raise NotADirectoryError(f"{name} {str(path)!r} cannot be written: {str(ancestor)!r} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK):
+        raise PermissionError(f"{name} {str(path)!r} cannot be written: {str(ancestor)!r} is not writable")

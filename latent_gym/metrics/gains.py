@@ -77,7 +77,9 @@ def ssim_gain(obs, next_obs, pred_next_obs):
     Images: uint8 or float in [0, 1], numpy or torch, (B, H, W, 3); SSIM uses data range 1 on
     the [0, 1] scale (the same value as data range 255 on raw uint8).
     """
-    return ssim_and_mse_gains(obs, next_obs, pred_next_obs).ssim_gain
+    current, target, prediction, single = _check_triplet(obs, next_obs, pred_next_obs)
+    gains, _ = _ssim_terms(current, target, prediction, _same_frames(current, target))
+    return to_output(gains, obs, single)
 
 
 def mse_gain(obs, next_obs, pred_next_obs):

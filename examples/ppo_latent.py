@@ -1,7 +1,7 @@
 """PPO (stable-baselines3) acting in the latent action space of a Franka task.
 
 The agent picks latent actions in [-1, 1]^d_z; LatentActionSpace decodes them into the task's
-7-DoF end-effector actions with a decoder fitted on a LAM's latents (the paper's LAP). Without
+7-DoF end-effector actions with a latent-to-action decoder fitted on a LAM's IDM latents. Without
 --lam/--decoder, a tiny LAM and decoder are built first from a few expert episodes.
 
     python examples/ppo_latent.py --total-timesteps 20000 --obs-type state

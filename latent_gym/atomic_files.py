@@ -34,13 +34,17 @@ def write_files_together(writers: dict[Path, Writer]) -> None:
 
 
 def check_writable(path: str | os.PathLike, name: str) -> None:
-    """Raise an OSError naming ``name`` if ``path`` could not be created (checked before long work)."""
+    """Raise an OSError naming ``name`` if file ``path`` could not be written (checked before long work)."""
     path = Path(path)
-    ancestor = path if path.exists() else path.parent
+    if path.is_dir():
+        raise IsADirectoryError(f"{name} {str(path)!r} is a folder; name a file")
+    if path.exists():
+        if not os.access(path, os.W_OK):
+            raise PermissionError(f"{name} {str(path)!r} is not writable")
+        return
+    ancestor = path.parent
     while not ancestor.exists():
         ancestor = ancestor.parent
-    if path.exists() and path.is_dir() and path.suffix:
-        raise IsADirectoryError(f"{name} {str(path)!r} is a directory")
     if not ancestor.is_dir():
         raise NotADirectoryError(f"{name} {str(path)!r} cannot be written: {str(ancestor)!r} is a file, not a folder")
     if not os.access(ancestor, os.W_OK):

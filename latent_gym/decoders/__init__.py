@@ -1,4 +1,7 @@
-"""Latent-to-physical action decoders (the paper's LAP head, fitted on IDM latents).
+"""Latent-to-action decoders, fitted on IDM latents of true frame pairs.
+
+Not the paper's LAP head, which maps the latent action a policy backbone predicts and is
+trained end to end in Stage III; a decoder is fitted on its own, after the LAM.
 
 A decoder maps a latent action z (optionally with the current frame o_t) to the physical
 action a_t. :class:`~latent_gym.wrappers.LatentActionSpace` uses one to let agents act in a

@@ -1,4 +1,4 @@
-"""Decoders from latent actions (optionally with the current frame) to physical actions (LAP)."""
+"""Decoders from latent actions (optionally with the current frame) to physical actions."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Act in a latent action space: a decoder turns latent actions into the env's physical ones.
 
-This is the paper's latent-to-action prediction (LAP) seen from an env loop: the agent picks
-a latent action u in the unit box [-1, 1]^d_z, the wrapper maps it onto the latent range the
+The agent picks a latent action u in the unit box [-1, 1]^d_z (in the paper's LAP strategy,
+the policy's latent head plays the agent; here any agent may), the wrapper maps it onto the latent range the
 decoder saw in training, decodes it (optionally with the current frame o_t) into a physical
 action, clips that to the env's action bounds and steps the env.
 

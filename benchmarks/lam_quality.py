@@ -87,11 +87,13 @@ def train_model(args, data_dir: Path, run_dir: Path):
 
 def proxy_metrics(model, train_pairs, val_pairs, seed: int) -> dict:
     """SSIM/MSE gain on held-out (o_t, o_t+1) and probe losses (train z -> held-out z)."""
-    from latent_gym.metrics import encode_transitions, fit_probe, gain_aggregates, gains_of_transitions, lam_components
+    from latent_gym.metrics import fit_probe, gain_aggregates, lam_components
+    from latent_gym.scoring import score_transitions
 
-    z_val = encode_transitions(model, val_pairs.obs, val_pairs.next_obs, batch_size=BATCH)
-    z_train = encode_transitions(model, train_pairs.obs, train_pairs.next_obs, batch_size=BATCH)
-    gains = gain_aggregates(gains_of_transitions(model, val_pairs.obs, val_pairs.next_obs, z_val, batch_size=BATCH))
+    scored_val = score_transitions(model, val_pairs.obs, val_pairs.next_obs, batch_size=BATCH)
+    z_val = scored_val.latents
+    z_train = score_transitions(model, train_pairs.obs, train_pairs.next_obs, predict=False, batch_size=BATCH).latents
+    gains = gain_aggregates(scored_val.gains)
     scored, excluded = gains.pop("scored"), gains.pop("excluded")
     probes = {}
     for kind in ("linear", "mlp"):

@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium import spaces
 
 from latent_gym.envs.rendering import gymnasium_render
+from latent_gym.frames import resize_frames
 
 
 def _import(module: str, package: str):
@@ -32,15 +33,6 @@ def _import(module: str, package: str):
         return importlib.import_module(module)
     except ImportError as error:
         raise ImportError(f"{module} is not importable ({error}); install it with `pip install {package}`") from error
-
-
-def _square(frame: np.ndarray, size: int) -> np.ndarray:
-    import cv2
-
-    frame = np.ascontiguousarray(frame)
-    if frame.shape[:2] == (size, size):
-        return frame
-    return cv2.resize(frame, (size, size), interpolation=cv2.INTER_AREA)
 
 
 def _check_arguments(maker: str, image_size: Any, **named: tuple[Any, type | tuple[type, ...]]) -> None:
@@ -75,7 +67,7 @@ class SquarePixelObservation(gym.Wrapper):
         self._last_frame: np.ndarray | None = None
 
     def _observe(self, obs) -> dict:
-        self._last_frame = _square(self._frame(obs), self.image_size)
+        self._last_frame = resize_frames(np.ascontiguousarray(self._frame(obs)), self.image_size)[0]
         return {"pixels": self._last_frame, "state": self._state(obs)}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

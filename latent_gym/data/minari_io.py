@@ -36,6 +36,8 @@ from typing import Any, Iterator
 import gymnasium as gym
 import numpy as np
 
+from latent_gym.frames import is_image_space
+
 EPISODES_DIR = "episodes"
 PARTIAL_DIR = ".partial"
 METADATA_FILE = "metadata.json"
@@ -303,11 +305,6 @@ def episode_info(dataset_dir: Path, source: EpisodeSource | None = None) -> Epis
     spec = metadata.get("env_spec")
     env_id = json.loads(spec)["id"] if isinstance(spec, str) else metadata.get("dataset_id", "")
     return EpisodeInfo(env_id, metadata.get("dataset_id", env_id), key, tuple(space.shape), int(np.prod(action_shape)))
-
-
-def is_image_space(space: Any) -> bool:
-    """Whether ``space`` holds HxWx3 uint8 frames."""
-    return isinstance(space, gym.spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3 and space.shape[-1] == 3
 
 
 def _pixel_space(space: gym.Space, where: Path) -> tuple[str, gym.spaces.Box]:

@@ -10,7 +10,8 @@ import torch
 
 from latent_gym.decoders.config import DecoderConfig, FitConfig
 from latent_gym.decoders.modeling import LatentActionDecoder
-from latent_gym.metrics import encode_transitions, resize_frames
+from latent_gym.frames import resize_frames
+from latent_gym.scoring import score_transitions
 
 
 @dataclass
@@ -77,7 +78,7 @@ def encode_episode_pairs(
             if len(pixels) != len(episode_actions) + 1:
                 raise ValueError(f"episode {index}: {len(pixels)} frames for {len(episode_actions)} actions (expected T+1 frames)")
             pixels = resize_frames(pixels, int(lam.image_size))
-            latents.append(encode_transitions(lam, pixels[:-1], pixels[1:], batch_size, bar.update))
+            latents.append(score_transitions(lam, pixels[:-1], pixels[1:], predict=False, batch_size=batch_size, progress=bar.update).latents)
             actions.append(episode_actions)
             episode_ids.append(np.full(len(episode_actions), index, dtype=np.int64))
             if frame_size is not None:

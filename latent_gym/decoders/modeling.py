@@ -7,6 +7,7 @@ import torch
 from torch import nn
 
 from latent_gym.decoders.config import DecoderConfig
+from latent_gym.frames import frames_to_tensor, resize_frames
 
 
 def check_latent_batch(latents, latent_dim: int, what: str = "latent action") -> tuple[np.ndarray, bool]:
@@ -23,25 +24,6 @@ def check_latent_batch(latents, latent_dim: int, what: str = "latent action") ->
         bad = np.argwhere(~np.isfinite(batch))[0].tolist()
         raise ValueError(f"{what} must be finite, got {batch[tuple(bad)]} at index {bad}")
     return batch, single
-
-
-def frames_to_tensor(frames, image_size: int) -> torch.Tensor:
-    """HxWx3 frames (uint8, or float in [0, 1]), one or a batch -> float (B, 3, S, S) in [0, 1]."""
-    import cv2
-
-    array = np.asarray(frames)
-    if array.ndim == 3:
-        array = array[None]
-    if array.ndim != 4 or array.shape[-1] != 3:
-        raise ValueError(f"frames must have shape (H, W, 3) or (B, H, W, 3), got shape {array.shape}")
-    if array.dtype != np.uint8:
-        if not np.all(np.isfinite(array)):
-            raise ValueError("frames must be finite")
-        array = np.clip(np.rint(array.astype(np.float32) * 255.0), 0, 255).astype(np.uint8)
-    if array.shape[1:3] != (image_size, image_size):
-        # INTER_AREA averages pixels when shrinking, so small decoders see an unaliased frame.
-        array = np.stack([cv2.resize(frame, (image_size, image_size), interpolation=cv2.INTER_AREA) for frame in array])
-    return torch.from_numpy(np.ascontiguousarray(array)).permute(0, 3, 1, 2).float().div_(255.0)
 
 
 class ObsEncoder(nn.Module):
@@ -138,7 +120,7 @@ class LatentActionDecoder(nn.Module):
         if self.obs_encoder is not None:
             if frames is None:
                 raise ValueError("this decoder is conditioned on o_t (condition_on_obs=True): pass the current frames")
-            frame_tensor = frames_to_tensor(frames, self.config.obs_image_size)
+            frame_tensor = frames_to_tensor(resize_frames(frames, self.config.obs_image_size))
             if frame_tensor.shape[0] != batch.shape[0]:
                 raise ValueError(f"got {batch.shape[0]} latent actions but {frame_tensor.shape[0]} frames")
         device = self.latent_mean.device

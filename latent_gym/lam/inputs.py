@@ -70,8 +70,3 @@ def to_model_latents(z, latent_dim: int, batch: int, device: torch.device) -> to
     if not torch.isfinite(z).all():
         raise ValueError("z contains NaN or infinite values")
     return z
-
-
-def to_uint8_frames(images: torch.Tensor) -> np.ndarray:
-    """Float (B, 3, H, W) in [0, 1] -> numpy uint8 (B, H, W, 3), e.g. for OpenCV flow."""
-    return (images.detach().clamp(0, 1) * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()

@@ -6,7 +6,6 @@ gain (summed numerators over summed denominators) and give the per-pair mean and
 it: see :mod:`latent_gym.metrics.gains` for why.
 """
 
-from latent_gym.metrics._images import resize_frames
 from latent_gym.metrics.composite import composite_score
 from latent_gym.metrics.correlation import average_ranks, pearson, spearman
 from latent_gym.metrics.gains import (
@@ -22,7 +21,7 @@ from latent_gym.metrics.gains import (
     summarize_gains,
 )
 from latent_gym.metrics.probes import PROBE_KINDS, build_probe, fit_probe, fit_probes
-from latent_gym.metrics.proxy import encode_transitions, gains_of_transitions, lam_components, markdown_table, proxy_metrics
+from latent_gym.metrics.proxy import lam_components, markdown_table, proxy_metrics
 from latent_gym.metrics.ssim import ssim
 
 __all__ = [
@@ -33,11 +32,9 @@ __all__ = [
     "average_ranks",
     "build_probe",
     "composite_score",
-    "encode_transitions",
     "fit_probe",
     "fit_probes",
     "gain_aggregates",
-    "gains_of_transitions",
     "identical_frames",
     "lam_components",
     "markdown_table",
@@ -45,7 +42,6 @@ __all__ = [
     "mse_gain",
     "pearson",
     "proxy_metrics",
-    "resize_frames",
     "spearman",
     "ssim",
     "ssim_and_mse_gains",

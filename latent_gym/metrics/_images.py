@@ -67,24 +67,3 @@ def to_output(values: torch.Tensor, like, single: bool):
     if isinstance(like, torch.Tensor):
         return values
     return values.detach().cpu().numpy()
-
-
-def resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
-    """(B, H, W, 3) uint8 frames at ``size`` x ``size``; cv2.INTER_AREA when the side differs.
-
-    Non-square frames are resized to a square directly (aspect ratio not kept), as the LAM's
-    training frames were made square.
-    """
-    frames = np.asarray(frames)
-    if frames.ndim != 4 or frames.shape[-1] != 3:
-        raise ValueError(f"frames must have shape (B, H, W, 3), got {frames.shape}")
-    if frames.dtype != np.uint8:
-        if np.issubdtype(frames.dtype, np.floating) and np.isfinite(frames).all() and frames.min() >= 0 and frames.max() <= 1:
-            frames = np.round(frames * 255.0).astype(np.uint8)
-        else:
-            raise ValueError(f"frames must be uint8 (or float in [0, 1]), got dtype {frames.dtype}")
-    if frames.shape[1:3] == (size, size):
-        return frames
-    import cv2
-
-    return np.stack([cv2.resize(frame, (size, size), interpolation=cv2.INTER_AREA) for frame in frames])

@@ -16,8 +16,7 @@ import numpy as np
 import torch
 
 from latent_gym.metrics.composite import composite_score
-from latent_gym.metrics._images import resize_frames
-from latent_gym.metrics.gains import GAIN_KEYS, PairGains, gain_aggregates, ssim_and_mse_gains
+from latent_gym.metrics.gains import GAIN_KEYS, gain_aggregates
 from latent_gym.metrics.probes import fit_probes
 
 METRIC_COLUMNS = (
@@ -33,45 +32,11 @@ METRIC_COLUMNS = (
 are the pooled gains, which the composite is made of."""
 
 
-def _batches(count: int, batch_size: int):
-    for start in range(0, count, batch_size):
-        yield slice(start, min(start + batch_size, count))
-
-
 def lam_components(lam) -> dict[str, str] | None:
     """The LAM's resolved frozen components (``resolved_components``, e.g. a random-conv
     stand-in for DINOv2), or None for a LAM that does not say."""
     components = getattr(lam, "resolved_components", None)
     return None if components is None else dict(components)
-
-
-def encode_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, batch_size: int = 64, progress: Callable | None = None) -> np.ndarray:
-    """(N, d_z) latents of (N, H, W, 3) uint8 frame pairs, resized to the LAM's image size."""
-    size = int(lam.image_size)
-    latents = []
-    for part in _batches(len(obs), batch_size):
-        with torch.no_grad():
-            latents.append(np.asarray(lam.encode(resize_frames(obs[part], size), resize_frames(next_obs[part], size)), dtype=np.float32))
-        if progress:
-            progress(part.stop - part.start)
-    return np.concatenate(latents) if latents else np.zeros((0, int(lam.latent_dim)), np.float32)
-
-
-def gains_of_transitions(lam, obs: np.ndarray, next_obs: np.ndarray, latents: np.ndarray, batch_size: int = 64, progress: Callable | None = None) -> PairGains:
-    """Per-transition SSIM and MSE gains of the LAM's FDM prediction (NaN where o_t == o_t+1),
-    with their denominators, as numpy :class:`~latent_gym.metrics.gains.PairGains`."""
-    size = int(lam.image_size)
-    parts = []
-    for part in _batches(len(obs), batch_size):
-        current, following = resize_frames(obs[part], size), resize_frames(next_obs[part], size)
-        with torch.no_grad():
-            predicted = np.asarray(lam.predict(current, latents[part]))
-        parts.append(ssim_and_mse_gains(current, following, predicted))
-        if progress:
-            progress(part.stop - part.start)
-    if not parts:
-        return PairGains(*(np.zeros(0) for _ in PairGains._fields))
-    return PairGains(*(np.concatenate(values) for values in zip(*parts)))
 
 
 def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress: Callable | None = None) -> dict:
@@ -87,14 +52,17 @@ def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress
     for name, part in (("train", train), ("val", val)):
         if len(part.obs) < 1:
             raise ValueError(f"the {name} transitions are empty: record more episodes")
-    train_latents = encode_transitions(lam, train.obs, train.next_obs, batch_size, progress)
-    val_latents = encode_transitions(lam, val.obs, val.next_obs, batch_size, progress)
+    from latent_gym.scoring import score_transitions
+
+    train_latents = score_transitions(lam, train.obs, train.next_obs, predict=False, batch_size=batch_size, progress=progress).latents
+    val_latents = score_transitions(lam, val.obs, val.next_obs, predict=False, batch_size=batch_size, progress=progress).latents
     result: dict = dict(fit_probes(train_latents, train.actions, val_latents, val.actions, seed=seed))
     result.update(train_pairs=int(len(train.obs)), val_pairs=int(len(val.obs)), components=lam_components(lam))
     if not getattr(lam, "can_predict", False):
         result.update(dict.fromkeys(GAIN_KEYS), composite=None, identical_frame_pairs=None)
         return result
-    aggregates = gain_aggregates(gains_of_transitions(lam, val.obs, val.next_obs, val_latents, batch_size, progress))
+    gains = score_transitions(lam, val.obs, val.next_obs, latents=val_latents, batch_size=batch_size, progress=progress).gains
+    aggregates = gain_aggregates(gains)
     aggregates.pop("scored")
     result["identical_frame_pairs"] = aggregates.pop("excluded")
     result.update(aggregates)

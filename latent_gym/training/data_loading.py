@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Iterator
 
 import torch
-import torch.nn.functional as F
 from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
+from latent_gym.frames import resize_frames
 from latent_gym.training.distributed import DistContext
 
 IMAGE_KEYS = ("obs", "next_obs")
@@ -71,28 +71,14 @@ def loader_seed(seed: int, epoch: int, rank: int) -> int:
     return (seed * 1_000_003 + epoch * 7919 + rank) % 2**63
 
 
-def resize_images(images: torch.Tensor, size: int) -> torch.Tensor:
-    """(B, H, W, 3) uint8 frames resized to (B, size, size, 3) uint8 (antialiased bilinear)."""
-    if images.shape[1] == size and images.shape[2] == size:
-        return images
-    channels_first = images.permute(0, 3, 1, 2).float()
-    resized = F.interpolate(channels_first, size=(size, size), mode="bilinear",
-                            antialias=True, align_corners=False)
-    return resized.round().clamp(0, 255).to(torch.uint8).permute(0, 2, 3, 1).contiguous()
-
-
 def prepare_batch(batch: dict, device: torch.device, image_size: int) -> dict:
-    """Move a collated batch to the device and bring its frames to the model's image size."""
+    """Move a collated batch to the device, its frames at the model's image size (resized the
+    way frames are resized everywhere else, so training sees what scoring and env loops see)."""
     prepared = {}
     for key, value in batch.items():
         if torch.is_tensor(value):
+            if key in IMAGE_KEYS and tuple(value.shape[1:3]) != (image_size, image_size):
+                value = torch.from_numpy(resize_frames(value.numpy(), image_size, name=key))
             value = value.to(device, non_blocking=True)
-            if key in IMAGE_KEYS:
-                value = resize_images(value, image_size)
         prepared[key] = value
     return prepared
-
-
-def to_unit_float(images: torch.Tensor) -> torch.Tensor:
-    """(B, H, W, 3) uint8 -> (B, 3, H, W) float in [0, 1], the LAM's tensor input format."""
-    return images.permute(0, 3, 1, 2).float().div_(255.0)

@@ -7,7 +7,8 @@ import math
 import torch
 from torch.utils.data import DataLoader, Dataset, Subset
 
-from latent_gym.training.data_loading import prepare_batch, to_unit_float
+from latent_gym.frames import frames_to_tensor
+from latent_gym.training.data_loading import prepare_batch
 from latent_gym.training.distributed import DistContext, sum_across_ranks
 from latent_gym.training.objective import TrainingObjective
 
@@ -45,7 +46,7 @@ def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
             for name, value in {"loss": loss, **stats}.items():
                 sums[f"{name}_sum"] = sums.get(f"{name}_sum", 0.0) + float(value) * size
             if can_predict:
-                obs, next_obs = to_unit_float(batch["obs"]), to_unit_float(batch["next_obs"])
+                obs, next_obs = frames_to_tensor(batch["obs"]), frames_to_tensor(batch["next_obs"])
                 predicted = model.predict(obs, model.encode(obs, next_obs)).clamp(0.0, 1.0)
                 for name, gain_fn in (("ssim_gain", ssim_gain), ("mse_gain", mse_gain)):
                     gains = gain_fn(obs, next_obs, predicted)

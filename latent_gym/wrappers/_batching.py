@@ -8,23 +8,15 @@ scoring) whatever the number of sub-envs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 
-from latent_gym.lam.model import LatentActionModelModule
-from latent_gym.metrics import resize_frames
-from latent_gym.metrics.gains import PairGains, gains_of_unit_tensors
+from latent_gym.frames import is_image_space, resize_frames
 from latent_gym.wrappers._constant_frames import ConstantFrameWatch
-
-
-def _is_image_space(space: spaces.Space) -> bool:
-    return isinstance(space, spaces.Box) and len(space.shape) == 3 and space.shape[-1] == 3
 
 
 class FrameSource:
@@ -52,10 +44,10 @@ class FrameSource:
                 if self.camera not in cameras:
                     raise ValueError(f"camera {self.camera!r} is not among the observed cameras {cameras}")
                 pixels = pixels[self.camera]
-            if not _is_image_space(pixels):
-                raise ValueError(f"obs[{self.pixels_key!r}] must be HxWx3 images, its space is {pixels}")
+            if not is_image_space(pixels):
+                raise ValueError(f"obs[{self.pixels_key!r}] must be HxWx3 uint8 images, its space is {pixels}")
             return "observation"
-        if _is_image_space(space):
+        if is_image_space(space):
             return "image_observation"
         if getattr(self.env, "render_mode", None) == "rgb_array":
             return "render"
@@ -95,81 +87,6 @@ def check_lam(lam, needs_fdm: bool, wrapper: str) -> None:
             f"this one cannot predict (e.g. a cfd_ae model). Use AnnotateLatentActions and "
             "latent_gym.metrics.fit_probe for its probe metrics instead"
         )
-
-
-@dataclass
-class TransitionBatch:
-    """IDM/FDM results for a batch of transitions (o_t, o_t+1)."""
-
-    latents: np.ndarray
-    """(B, d_z) float32 latent actions z_t = IDM(o_t, o_t+1)."""
-    gains: PairGains | None = None
-    """(B,) float64 SSIM and MSE gains (NaN where o_t == o_t+1) and their denominators, the
-    copy baseline's errors (None when not scored)."""
-
-
-def _model_inputs(lam, frames: np.ndarray):
-    """What the LAM is handed. latent_gym's own models get the uint8 (B, H, W, 3) frames as a
-    tensor on their device (copied once, and uint8 needs no NaN check); any other LAM gets the
-    protocol's numpy uint8 frames."""
-    if not isinstance(lam, LatentActionModelModule):
-        return frames
-    return torch.from_numpy(np.ascontiguousarray(frames)).to(lam.device)
-
-
-def _unit_float64(images, device: torch.device) -> torch.Tensor:
-    """uint8 (B, H, W, 3) frames, or a prediction (numpy (B, H, W, 3), or torch (B, 3, H, W)
-    from latent_gym's models) in [0, 1], as float64 (B, 3, H, W) on the [0, 1] scale on
-    ``device``."""
-    tensor = torch.as_tensor(images)
-    is_uint8 = tensor.dtype == torch.uint8
-    if is_uint8 or isinstance(images, np.ndarray):
-        tensor = tensor.permute(0, 3, 1, 2)
-    tensor = tensor.to(device=device, dtype=torch.float64)
-    return (tensor / 255.0 if is_uint8 else tensor).contiguous()
-
-
-def _checked_prediction(predicted, current: torch.Tensor, device: torch.device) -> torch.Tensor:
-    """The FDM's output as float64 (B, 3, H, W), refused with a clear message where it is not
-    a finite batch of frames like ``current`` (a NaN gain would pass for an identical frame)."""
-    if torch.as_tensor(predicted).ndim != 4:
-        raise ValueError(f"the LAM's predict() returned an array of shape {tuple(np.shape(predicted))}, expected a batch of frames")
-    prediction = _unit_float64(predicted, device)
-    if prediction.shape != current.shape:
-        raise ValueError(f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
-                         f"expected {tuple(current.shape)}")
-    if not torch.isfinite(prediction).all():
-        raise ValueError("the LAM's predict() returned NaN or infinite pixels")
-    return prediction
-
-
-def infer_transitions(lam, obs_frames: np.ndarray, next_frames: np.ndarray, score: bool, latents: np.ndarray | None = None) -> TransitionBatch:
-    """One IDM call (skipped when ``latents`` are given) and, when scoring, one FDM call.
-
-    Frames are (B, H, W, 3) and are brought to the LAM's image size first. A torch LAM gets
-    them on its device once; its prediction and the gains stay there, and only the latents and
-    the (B,) gains come back.
-    """
-    size = int(lam.image_size)
-    obs_input = _model_inputs(lam, resize_frames(obs_frames, size))
-    next_input = _model_inputs(lam, resize_frames(next_frames, size))
-    with torch.no_grad():
-        latent_output = lam.encode(obs_input, next_input) if latents is None else latents
-        latents = np.asarray(torch.as_tensor(latent_output).detach().cpu(), dtype=np.float32)
-        expected = (len(obs_frames), int(lam.latent_dim))
-        if latents.shape != expected:
-            raise ValueError(f"the LAM's encode() returned latents of shape {latents.shape}, expected {expected}")
-        if not np.isfinite(latents).all():
-            raise ValueError("the LAM's encode() returned NaN or infinite latent actions")
-        if not score:
-            return TransitionBatch(latents=latents)
-        on_device = isinstance(obs_input, torch.Tensor)
-        device = obs_input.device if on_device else torch.device("cpu")
-        # The FDM reads the checked latents (on the model's device for latent_gym's models).
-        predicted = lam.predict(obs_input, torch.from_numpy(latents).to(device) if on_device else latents)
-        current, target = _unit_float64(obs_input, device), _unit_float64(next_input, device)
-        gains = gains_of_unit_tensors(current, target, _checked_prediction(predicted, current, device))
-    return TransitionBatch(latents=latents, gains=PairGains(*(values.cpu().numpy() for values in gains)))
 
 
 def autoreset_mode(env: gym.vector.VectorEnv) -> AutoresetMode:

@@ -11,12 +11,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
+from latent_gym.scoring import score_transitions
 from latent_gym.wrappers._batching import (
     FrameSource,
     TransitionTracker,
     autoreset_mode,
     check_lam,
-    infer_transitions,
     masked_array,
     reset_mask,
 )
@@ -61,7 +61,7 @@ class AnnotateLatentActions(gym.Wrapper):
         self._tracker.check_started()
         obs, reward, terminated, truncated, info = self.env.step(action)
         _, obs_frames, next_frames, _ = self._tracker.step(obs, terminated, truncated, info)
-        transitions = infer_transitions(self.lam, obs_frames, next_frames, score=False)
+        transitions = score_transitions(self.lam, obs_frames, next_frames, predict=False)
         info = dict(info)
         info["latent_action"] = transitions.latents[0]
         return obs, reward, terminated, truncated, info
@@ -96,7 +96,7 @@ class VectorAnnotateLatentActions(VectorWrapper):
         infos = dict(infos)
         latents = np.zeros((0, int(self.lam.latent_dim)), dtype=np.float32)
         if valid.any():
-            latents = infer_transitions(self.lam, obs_frames, next_frames, score=False).latents
+            latents = score_transitions(self.lam, obs_frames, next_frames, predict=False).latents
         infos["latent_action"] = masked_array(latents, valid, (int(self.lam.latent_dim),), np.float32)
         infos["_latent_action"] = valid
         return obs, rewards, terminations, truncations, infos

@@ -8,7 +8,8 @@ import uuid
 import gymnasium as gym
 import numpy as np
 
-from latent_gym.data.minari_io import EpisodeInfo, is_image_space, write_episode
+from latent_gym.data.minari_io import EpisodeInfo, write_episode
+from latent_gym.frames import is_image_space, resize_frames
 from latent_gym.wrappers._constant_frames import ConstantFrameWatch
 
 PIXEL_SOURCES = ("auto", "observation", "render")
@@ -132,10 +133,7 @@ class RecordFramePairs(gym.Wrapper):
             raise ValueError(f"RecordFramePairs expects HxWx3 uint8 frames, got {frame.dtype} {frame.shape}")
         self._constant_frames.check(frame[None])
         if self.image_size is not None and frame.shape[:2] != (self.image_size, self.image_size):
-            import cv2
-
-            # A new array: nothing the env may reuse.
-            return cv2.resize(frame, (self.image_size, self.image_size), interpolation=cv2.INTER_AREA)
+            return resize_frames(frame, self.image_size)[0]  # a new array: nothing the env may reuse
         # Copy: some envs reuse their render buffer between frames.
         return np.array(frame, copy=True)
 

@@ -23,12 +23,12 @@ from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
 from latent_gym.metrics import PairGains
+from latent_gym.scoring import score_transitions
 from latent_gym.wrappers._batching import (
     FrameSource,
     TransitionTracker,
     autoreset_mode,
     check_lam,
-    infer_transitions,
     masked_array,
     reset_mask,
 )
@@ -132,7 +132,7 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         valid, obs_frames, next_frames, done = self._tracker.step(obs, terminated, truncated, info)
         given = np.asarray(info["latent_action"], dtype=np.float32)[None] if self._reuse_latents else None
-        transitions = infer_transitions(self.lam, obs_frames, next_frames, score=True, latents=given)
+        transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
         actions = np.asarray(action, dtype=np.float32).reshape(1, -1) if self._collects_actions else None
         self._book.record(valid, transitions.gains, transitions.latents, actions)
         info = dict(info)
@@ -176,7 +176,7 @@ class VectorScoreLatentActions(_Scoring, VectorWrapper):
         latent_dim = int(self.lam.latent_dim)
         if valid.any():
             given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents else None
-            transitions = infer_transitions(self.lam, obs_frames, next_frames, score=True, latents=given)
+            transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
             batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
             self._book.record(valid, transitions.gains, transitions.latents, batch_actions)
             latents, gains = transitions.latents, transitions.gains

@@ -1,6 +1,8 @@
 import torch
 
-from latent_gym.training.data_loading import ResumableDistributedSampler, resize_images
+import numpy as np
+
+from latent_gym.training.data_loading import ResumableDistributedSampler, prepare_batch
 from latent_gym.training.distributed import DistContext
 
 
@@ -29,10 +31,14 @@ def test_ranks_split_an_epoch_without_overlap():
     assert sorted(shards[0] + shards[1]) == data
 
 
-def test_resize_keeps_uint8_channels_last_and_mean_colour():
+def test_prepare_batch_resizes_frames_like_every_other_path():
+    from latent_gym.frames import resize_frames
+
     frames = torch.full((2, 32, 32, 3), 200, dtype=torch.uint8)
     frames[:, :, :16] = 40
-    small = resize_images(frames, 16)
-    assert small.shape == (2, 16, 16, 3) and small.dtype == torch.uint8
-    assert abs(small.float().mean().item() - frames.float().mean().item()) < 1.0
-    assert resize_images(frames, 32) is frames
+    batch = prepare_batch({"obs": frames, "next_obs": frames, "actions": torch.zeros(2, 7)}, torch.device("cpu"), 16)
+    assert batch["obs"].shape == (2, 16, 16, 3) and batch["obs"].dtype == torch.uint8
+    np.testing.assert_array_equal(batch["obs"].numpy(), resize_frames(frames.numpy(), 16))
+    assert batch["actions"].shape == (2, 7)
+    same = prepare_batch({"obs": frames}, torch.device("cpu"), 32)
+    assert torch.equal(same["obs"], frames)

@@ -11,7 +11,7 @@ import torch
 
 from latent_gym.lam.config import FLOW_BACKENDS
 from latent_gym.lam.deltas.stand_ins import announce_stand_in
-from latent_gym.lam.inputs import to_uint8_frames
+from latent_gym.frames import tensor_to_frames
 
 
 
@@ -59,7 +59,7 @@ class FlowEstimator:
 
 def _as_uint8(images) -> np.ndarray:
     if isinstance(images, torch.Tensor):
-        return to_uint8_frames(images)
+        return tensor_to_frames(images)
     images = np.asarray(images)
     if images.dtype != np.uint8 or images.ndim != 4 or images.shape[-1] != 3:
         raise ValueError(f"flow input must be uint8 (B, H, W, 3) or float torch (B, 3, H, W), got "

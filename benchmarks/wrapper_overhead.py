@@ -1,8 +1,12 @@
 """How much AnnotateLatentActions + ScoreLatentActions add to an env's step time.
 
-Target (issue 5): at most 30% on top of the env step, for a single env and for 8
-AsyncVectorEnv sub-envs with the LAM batched across them. The LAM is the default small one
-(``LAMConfig()``, untrained weights: the timing does not depend on training) or --lam DIR.
+Stacks: the bare env; + AnnotateLatentActions; + ScoreLatentActions scoring every step
+(``per_step=True``); + deferred scoring (the default: batches of ``batch_steps`` and episode
+ends), inline and in a worker thread (``background=True``). Target (issue 10): annotate +
+deferred score costs at most 1.15 x (env step + the LAM's batched IDM + FDM + gains time per
+pair, measured alone in the same run), i.e. scoring costs what the model costs and no more. The
+LAM is the default small one (``LAMConfig()``, untrained weights: the timing does not depend on
+training) or --lam DIR.
 
     python benchmarks/wrapper_overhead.py                      # default task, 8 sub-envs
     python benchmarks/wrapper_overhead.py --env latent_gym/AlohaTransferCube-v0 --steps 100
@@ -26,7 +30,8 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-TARGET_OVERHEAD = 0.30
+TARGET_RATIO = 1.15
+LAM_BATCH = 64
 
 
 def default_env_id() -> str:
@@ -68,6 +73,24 @@ def timed_steps(env, steps: int, vector: bool, seed: int = 0) -> float:
     return total / steps
 
 
+def lam_seconds_per_pair(lam, rounds: int, batch: int = LAM_BATCH) -> float:
+    """Median seconds per pair of one batched IDM + FDM + gains call (score_transitions)."""
+    import statistics
+
+    from latent_gym.scoring import score_transitions
+
+    rng = np.random.default_rng(0)
+    size = int(lam.image_size)
+    obs, following = (rng.integers(0, 256, (batch, size, size, 3), dtype=np.uint8) for _ in range(2))
+    score_transitions(lam, obs, following)  # warm-up
+    times = []
+    for _ in range(max(rounds, 3)):
+        start = time.perf_counter()
+        score_transitions(lam, obs, following)
+        times.append((time.perf_counter() - start) / batch)
+    return statistics.median(times)
+
+
 def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, float]:
     """Median seconds per step of each wrapper stack over ``rounds`` rounds; the stacks take
     turns within every round, so load from other processes hits them alike."""
@@ -79,7 +102,9 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
     stacks = {
         "env": lambda env: env,
         "annotate": lambda env: AnnotateLatentActions(env, lam),
-        "annotate+score": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
+        "annotate+score per step": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, per_step=True),
+        "annotate+score deferred": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
+        "annotate+score deferred, thread": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, background=True),
     }
     samples: dict[str, list[float]] = {name: [] for name in stacks}
     for round_index in range(rounds):
@@ -125,27 +150,34 @@ def main() -> None:
 
         rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True, rounds=args.rounds)
 
+    per_pair = lam_seconds_per_pair(lam, args.rounds)
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
     lines = [f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
              f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
              f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds", "",
-             "| Setting | env ms/step | + annotate ms/step | + annotate + score ms/step | annotate overhead | annotate + score overhead | within 30% |",
-             "|---|---|---|---|---|---|---|"]
+             f"LAM alone, batched IDM + FDM + gains at batch {LAM_BATCH}: {per_pair * 1e3:.2f} ms per pair. "
+             f"Budget = {TARGET_RATIO} x (env step + that per scored pair).", "",
+             "| Setting | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | budget | deferred within budget |",
+             "|---|---|---|---|---|---|---|---|"]
     figures = {}
     for name, times in rows.items():
-        base = times["env"]
-        annotate, both = times["annotate"] / base - 1, times["annotate+score"] / base - 1
-        figures[name] = {**{key: value * 1e3 for key, value in times.items()}, "annotate_overhead": annotate, "annotate_score_overhead": both}
-        lines.append(f"| {name} | {base * 1e3:.2f} | {times['annotate'] * 1e3:.2f} | {times['annotate+score'] * 1e3:.2f} | "
-                     f"{annotate:+.0%} | {both:+.0%} | {'yes' if both <= TARGET_OVERHEAD else 'no'} |")
+        pairs = args.num_envs if name != "single env" else 1
+        budget = TARGET_RATIO * (times["env"] + pairs * per_pair)
+        best = min(times["annotate+score deferred"], times["annotate+score deferred, thread"])
+        figures[name] = {**{key: value * 1e3 for key, value in times.items()}, "budget": budget * 1e3, "within_budget": best <= budget}
+        cells = " | ".join(f"{times[key] * 1e3:.2f}" for key in ("env", "annotate", "annotate+score per step",
+                                                                   "annotate+score deferred", "annotate+score deferred, thread"))
+        lines.append(f"| {name} (ms/step) | {cells} | {budget * 1e3:.2f} | {'yes' if best <= budget else 'no'} |")
     print("\n".join(lines))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device, "rounds": args.rounds,
-                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "rows_ms": figures}, handle, indent=2)
+                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "lam_ms_per_pair": per_pair * 1e3,
+                       "rows_ms": figures}, handle, indent=2)
         markdown = os.path.splitext(args.json)[0] + ".md"
         with open(markdown, "w") as handle:
             handle.write("\n".join(lines) + "\n")
+
 
 if __name__ == "__main__":
     main()

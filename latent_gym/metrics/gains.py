@@ -231,3 +231,24 @@ def gain_aggregates(gains: PairGains) -> dict[str, float | int]:
             result[name + suffix] = value
     result.update(scored=summary.scored, excluded=summary.excluded)
     return result
+
+
+def pooled_gain_interval(values, copy_errors, sampled_fraction: float, z: float = 1.96) -> tuple[float, float]:
+    """Interval (``z`` = 1.96: 95%) of a pooled gain measured on a random ``sampled_fraction`` of
+    the transitions, for the pooled gain of them all.
+
+    The pooled gain is a ratio estimator, sum(gain * copy_error) / sum(copy_error); its variance
+    under simple random sampling is (1 - f) / (n * mean(copy_error)^2) times the sample variance
+    of the residuals gain * copy_error - pooled * copy_error (first-order, Cochran's ratio
+    estimator). NaN bounds with fewer than 2 scored pairs; the point itself with f = 1.
+    """
+    gains, weights = _flat(values), _flat(copy_errors)
+    defined = ~np.isnan(gains)
+    gains, weights = gains[defined], weights[defined]
+    if gains.size < 2 or weights.sum() <= 0:
+        return float("nan"), float("nan")
+    pooled = float((gains * weights).sum() / weights.sum())
+    residuals = gains * weights - pooled * weights
+    variance = (1.0 - sampled_fraction) / (gains.size * weights.mean() ** 2) * residuals.var(ddof=1)
+    half = z * float(np.sqrt(max(variance, 0.0)))
+    return pooled - half, pooled + half

@@ -9,6 +9,7 @@ import numpy as np
 
 from latent_gym.data.frame_pairs import split_episodes
 from latent_gym.metrics import PairGains, fit_probes, gain_aggregates
+from latent_gym.metrics.gains import pooled_gain_interval
 
 
 class EpisodeScores:
@@ -26,15 +27,25 @@ class EpisodeScores:
         for column in self.columns:
             column.clear()
 
-    def summary(self) -> dict[str, float | int]:
+    def summary(self, steps: int | None = None, sampled_fraction: float = 1.0) -> dict[str, float | int]:
         """The pooled gains (``ssim_gain``, ``mse_gain``), their per-pair mean, median and std,
         and the step counts, the identical-frame steps counted and excluded.
 
         Both gains are undefined at exactly the steps where o_t == o_t+1, so one count serves.
+        ``steps``: the episode's steps when only a ``sampled_fraction`` of them were scored; the
+        summary then adds ``sampled_steps`` and 95% intervals ``ssim_gain_interval`` and
+        ``mse_gain_interval`` of the pooled gains.
         """
-        aggregates = gain_aggregates(PairGains(*(np.asarray(column, dtype=np.float64) for column in self.columns)))
+        gains = PairGains(*(np.asarray(column, dtype=np.float64) for column in self.columns))
+        aggregates = gain_aggregates(gains)
         scored, excluded = aggregates.pop("scored"), aggregates.pop("excluded")
-        return {**aggregates, "steps": len(self.columns[0]), "scored_steps": scored, "identical_frame_steps": excluded}
+        summary = {**aggregates, "steps": len(self.columns[0]) if steps is None else steps, "scored_steps": scored,
+                   "identical_frame_steps": excluded}
+        if sampled_fraction < 1.0:
+            summary["sampled_steps"] = len(self.columns[0])
+            summary["ssim_gain_interval"] = pooled_gain_interval(gains.ssim_gain, gains.ssim_copy_error, sampled_fraction)
+            summary["mse_gain_interval"] = pooled_gain_interval(gains.mse_gain, gains.mse_copy_error, sampled_fraction)
+        return summary
 
 
 class ProbePairs:
@@ -108,6 +119,22 @@ class ScoreOptions:
     """Observation key holding the frames."""
     camera: str | None = None
     """With several cameras under ``pixels_key``, the one the LAM reads."""
+    per_step: bool = False
+    """Score every step as it happens and report ``info["lam_step_metrics"]`` (and
+    ``info["latent_action"]``) on it. False (the default): keep the frames and score them in
+    batches of ``batch_steps`` or at episode end, off the step path; ``info["lam_metrics"]`` at
+    episode end is the same."""
+    batch_steps: int = 64
+    """Deferred scoring: score the kept transitions once this many are waiting (and at every
+    episode end)."""
+    background: bool = False
+    """Deferred scoring: run the batches in a worker thread, overlapping the next env steps
+    (torch releases the GIL); episode ends wait for it."""
+    sample_fraction: float = 1.0
+    """Deferred scoring: score a seeded random share of the steps (1.0: all). Episode summaries
+    then carry a 95% interval of the pooled gains from the sampling."""
+    sample_seed: int = 0
+    """Seed of the step sampling."""
 
     def __post_init__(self):
         if self.probe_every is not None and (not isinstance(self.probe_every, (int, np.integer)) or self.probe_every < 1):
@@ -118,6 +145,12 @@ class ScoreOptions:
             raise ValueError(f"probe_val_fraction must be in (0, 1), got {self.probe_val_fraction!r}")
         if not isinstance(self.buffer_length, (int, np.integer)) or self.buffer_length < 1:
             raise ValueError(f"buffer_length must be a positive integer, got {self.buffer_length!r}")
+        if isinstance(self.batch_steps, bool) or not isinstance(self.batch_steps, (int, np.integer)) or self.batch_steps < 1:
+            raise ValueError(f"batch_steps must be a positive integer, got {self.batch_steps!r}")
+        if not (isinstance(self.sample_fraction, (int, float)) and 0 < self.sample_fraction <= 1):
+            raise ValueError(f"sample_fraction must be in (0, 1], got {self.sample_fraction!r}")
+        if self.per_step and (self.sample_fraction < 1 or self.background):
+            raise ValueError("sample_fraction and background are options of deferred scoring; per_step=True scores every step inline")
 
 
 class ScoreBook:
@@ -126,6 +159,9 @@ class ScoreBook:
     def __init__(self, num_envs: int, options: ScoreOptions):
         self.probe_every, self.probe_val_fraction, self.probe_seed = options.probe_every, options.probe_val_fraction, options.probe_seed
         self.episodes = [EpisodeScores() for _ in range(num_envs)]
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+        """Real transitions of each sub-env's running episode (scored or, when sampling, not)."""
+        self.sample_fraction = options.sample_fraction
         self.pairs = ProbePairs(options.max_probe_pairs)
         self.episode_count = 0
         # An id per running episode of each sub-env, new at every reset and done: the probes
@@ -144,14 +180,21 @@ class ScoreBook:
         """The sub-envs in ``mask`` were reset: they start new episodes."""
         for index in np.flatnonzero(mask):
             self.episodes[index].clear()
+        self.steps[mask] = 0
         self._new_episodes(mask)
 
-    def record(self, valid: np.ndarray, gains: PairGains, latents: np.ndarray, actions: np.ndarray | None) -> None:
-        """One step's gains, latents and actions of the ``valid`` sub-envs (in their order)."""
-        for index, step_gains in zip(np.flatnonzero(valid), zip(*gains)):
-            self.episodes[index].add(step_gains)
+    def count(self, valid: np.ndarray) -> None:
+        """The ``valid`` sub-envs made one real transition each."""
+        self.steps[valid] += 1
+
+    def record(self, env_indices: np.ndarray, episode_ids: np.ndarray, gains: PairGains, latents: np.ndarray,
+               actions: np.ndarray | None) -> None:
+        """Gains, latents and actions of scored steps: step k was made by sub-env
+        ``env_indices[k]`` in its episode ``episode_ids[k]`` (still running: its gains join it)."""
+        for index, step_gains in zip(env_indices, zip(*gains)):
+            self.episodes[int(index)].add(step_gains)
         if actions is not None:
-            self.pairs.add(latents, actions, self.episode_ids[valid])
+            self.pairs.add(latents, actions, episode_ids)
 
     def finish(self, done: np.ndarray) -> dict[int, dict]:
         """Close the episodes of the ``done`` sub-envs; their summaries by sub-env index.
@@ -161,15 +204,83 @@ class ScoreBook:
         """
         summaries = {}
         for index in np.flatnonzero(done):
-            summary = self.episodes[index].summary()
+            summary = self.episodes[index].summary(int(self.steps[index]), self.sample_fraction)
             self.episode_count += 1
             if self.probe_every and self.episode_count % self.probe_every == 0 and self.pairs.episode_count >= 2:
                 summary.update(self.fit_probes())
             self.metrics_queue.append(summary)
             self.episodes[index].clear()
             summaries[int(index)] = summary
+        self.steps[done] = 0
         self._new_episodes(done)
         return summaries
 
     def fit_probes(self) -> dict[str, float | int]:
         return self.pairs.fit(self.probe_val_fraction, self.probe_seed)
+
+
+class DeferredTransitions:
+    """Transitions kept to be scored later, in batches (``ScoreOptions.per_step`` False).
+
+    Frames are kept at the LAM's image size; a batch is scored once ``batch_steps`` wait, and
+    whatever waits when :meth:`flush` is called (episode ends, resets, probe fits), in a worker
+    thread with ``background``. Results go into the :class:`ScoreBook` by sub-env and episode id,
+    so they land in the episode that made them.
+    """
+
+    def __init__(self, lam, options: ScoreOptions):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.lam, self.batch_steps, self.sample_fraction = lam, options.batch_steps, options.sample_fraction
+        self.rng = np.random.default_rng(options.sample_seed)
+        self._executor = ThreadPoolExecutor(1, thread_name_prefix="score-latent-actions") if options.background else None
+        self._waiting: list[tuple[np.ndarray, ...]] = []
+        self._waiting_count = 0
+        self._running: deque = deque()
+
+    def add(self, env_indices: np.ndarray, episode_ids: np.ndarray, obs_frames: np.ndarray, next_frames: np.ndarray,
+            latents: np.ndarray | None, actions: np.ndarray | None) -> None:
+        """One step's transitions (row k made by sub-env ``env_indices[k]``); a seeded share when sampling."""
+        keep = slice(None) if self.sample_fraction >= 1 else self.rng.random(len(env_indices)) < self.sample_fraction
+        part = tuple(None if values is None else np.array(values[keep], copy=True)
+                     for values in (env_indices, episode_ids, obs_frames, next_frames, latents, actions))
+        if len(part[0]):
+            self._waiting.append(part)
+            self._waiting_count += len(part[0])
+        if self._waiting_count >= self.batch_steps:
+            self._submit()
+
+    def _submit(self) -> None:
+        if not self._waiting:
+            return
+        columns = list(zip(*self._waiting))
+        env_indices, episode_ids, obs, following, latents, actions = (
+            None if column[0] is None else np.concatenate(column) for column in columns)
+        self._waiting, self._waiting_count = [], 0
+        from latent_gym.scoring import score_transitions
+
+        if self._executor is None:
+            result = score_transitions(self.lam, obs, following, latents=latents)
+        else:
+            result = self._executor.submit(score_transitions, self.lam, obs, following, latents=latents)
+        self._running.append((result, env_indices, episode_ids, actions))
+
+    def collect(self, book: "ScoreBook", wait: bool = False) -> None:
+        """Record the finished batches into ``book`` (all of them, waiting, with ``wait``)."""
+        while self._running:
+            result, env_indices, episode_ids, actions = self._running[0]
+            if hasattr(result, "done"):
+                if not (wait or result.done()):
+                    return
+                result = result.result()
+            self._running.popleft()
+            book.record(env_indices, episode_ids, result.gains, result.latents, actions)
+
+    def flush(self, book: "ScoreBook") -> None:
+        """Score everything waiting and record it (call before an episode's summary or a reset)."""
+        self._submit()
+        self.collect(book, wait=True)
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)

@@ -1,7 +1,8 @@
 """Score a latent action model inside an env loop: the paper's proxy metrics, live.
 
-Per step, the LAM infers z_t = IDM(o_t, o_t+1), predicts o_t+1 with its FDM and the wrapper
-reports the SSIM gain and MSE gain of that prediction (see :mod:`latent_gym.metrics.gains`).
+For each transition the LAM infers z_t = IDM(o_t, o_t+1), predicts o_t+1 with its FDM and the
+wrapper scores the SSIM gain and MSE gain of that prediction (see :mod:`latent_gym.metrics.gains`),
+in batches off the step path by default, or at every step (``per_step=True``).
 At the end of an episode the gains are aggregated in ``info["lam_metrics"]`` (pooled, with the
 per-pair mean and median beside it), the way ``RecordEpisodeStatistics`` reports returns. The
 (z_t, a_t) pairs are kept so the linear and MLP action probes can be fitted and reported on
@@ -32,7 +33,7 @@ from latent_gym.wrappers._batching import (
     masked_array,
     reset_mask,
 )
-from latent_gym.wrappers._scoring import ScoreBook, ScoreOptions
+from latent_gym.wrappers._scoring import DeferredTransitions, ScoreBook, ScoreOptions
 from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions, VectorAnnotateLatentActions
 
 
@@ -58,6 +59,8 @@ class _Scoring:
         num_envs, mode = (env.num_envs, autoreset_mode(env)) if vector else (1, None)
         self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode, wrapper=type(self).__name__)
         self._book = ScoreBook(num_envs, options)
+        self.per_step = options.per_step
+        self._deferred = None if options.per_step else DeferredTransitions(lam, options)
         action_space = env.single_action_space if vector else env.action_space
         self._collects_actions = isinstance(action_space, spaces.Box)
         annotator = VectorAnnotateLatentActions if vector else AnnotateLatentActions
@@ -82,7 +85,27 @@ class _Scoring:
         """Fit the linear and MLP probes on the collected pairs; held-out MSE of each."""
         if not self._collects_actions:
             raise ValueError(f"probes regress physical actions from a Box action space; this env's is {self.env.action_space}")
+        self._flush()
         return self._book.fit_probes()
+
+    def _flush(self) -> None:
+        if self._deferred is not None:
+            self._deferred.flush(self._book)
+
+    def _defer(self, valid: np.ndarray, obs_frames, next_frames, latents, actions) -> None:
+        """Deferred scoring: keep the valid sub-envs' transitions, record what has been scored."""
+        self._book.count(valid)
+        self._deferred.add(np.flatnonzero(valid), self._book.episode_ids[valid], obs_frames, next_frames, latents, actions)
+        self._deferred.collect(self._book)
+
+    def _finish_episodes(self, done: np.ndarray) -> dict[int, dict]:
+        self._flush()
+        return self._book.finish(done)
+
+    def close(self):
+        if self._deferred is not None:
+            self._deferred.close()
+        super().close()
 
 
 class ScoreLatentActions(_Scoring, gym.Wrapper):
@@ -94,12 +117,22 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
         **options: the fields of :class:`~latent_gym.wrappers._scoring.ScoreOptions`:
             ``probe_every`` (fit the probes every N finished episodes; default None, only on
             :meth:`fit_probes`), ``max_probe_pairs`` (100000), ``probe_val_fraction`` (0.2),
-            ``probe_seed`` (0), ``buffer_length`` (100), ``pixels_key`` ("pixels"), ``camera``.
+            ``probe_seed`` (0), ``buffer_length`` (100), ``pixels_key`` ("pixels"), ``camera``,
+            and the scoring mode: ``per_step`` (False), ``batch_steps`` (64), ``background``
+            (False), ``sample_fraction`` (1.0), ``sample_seed`` (0).
 
-    Each step's info gets ``"latent_action"`` (as AnnotateLatentActions gives it) and
+    By default scoring is deferred: the wrapper keeps the transitions' frames and scores them
+    in batches of ``batch_steps`` and at every episode end (in a worker thread that overlaps the
+    next env steps with ``background=True``), off the step path; step infos are the env's own
+    (an inner AnnotateLatentActions still adds ``"latent_action"``, which is then reused). With
+    ``sample_fraction`` < 1 a seeded share of the steps is scored and the episode summary adds
+    ``"sampled_steps"`` and 95% intervals ``"ssim_gain_interval"``, ``"mse_gain_interval"``.
+    With ``per_step=True`` every step is scored as it happens and its info gets
+    ``"latent_action"`` (as AnnotateLatentActions gives it) and
     ``"lam_step_metrics"`` = {"ssim_gain", "mse_gain", "ssim_copy_error", "mse_copy_error",
     "identical_frames"}; the gains are NaN when o_t == o_t+1, and the copy errors are their
     denominators (1 - SSIM(o_t, o_t+1), MSE(o_t, o_t+1)), for pooling over any set of steps.
+    Both modes give the same ``"lam_metrics"``.
     The episode's last step gets ``"lam_metrics"`` = {"ssim_gain", "mse_gain" (pooled over the
     scored steps: summed numerators over summed denominators, the figure to lead with, as one
     near-static step cannot wreck it), "ssim_gain_mean", "ssim_gain_median", "ssim_gain_std"
@@ -123,6 +156,7 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
+        self._flush()  # an episode cut short by reset(): its scored pairs still serve the probes
         self._tracker.reset(obs)
         self._book.clear(np.ones(1, dtype=bool))
         return obs, info
@@ -132,9 +166,15 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         valid, obs_frames, next_frames, done = self._tracker.step(obs, terminated, truncated, info)
         given = np.asarray(info["latent_action"], dtype=np.float32)[None] if self._reuse_latents else None
-        transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
         actions = np.asarray(action, dtype=np.float32).reshape(1, -1) if self._collects_actions else None
-        self._book.record(valid, transitions.gains, transitions.latents, actions)
+        if not self.per_step:
+            self._defer(valid, obs_frames, next_frames, given, actions)
+            if done[0]:
+                info = {**info, "lam_metrics": self._finish_episodes(done)[0]}
+            return obs, reward, terminated, truncated, info
+        transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
+        self._book.count(valid)
+        self._book.record(np.flatnonzero(valid), self._book.episode_ids[valid], transitions.gains, transitions.latents, actions)
         info = dict(info)
         info["latent_action"] = transitions.latents[0]
         info["lam_step_metrics"] = {
@@ -142,7 +182,7 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
             "identical_frames": bool(np.isnan(transitions.gains.ssim_gain[0])),
         }
         if done[0]:
-            info["lam_metrics"] = self._book.finish(done)[0]
+            info["lam_metrics"] = self._finish_episodes(done)[0]
         return obs, reward, terminated, truncated, info
 
 
@@ -164,6 +204,7 @@ class VectorScoreLatentActions(_Scoring, VectorWrapper):
     def reset(self, *, seed=None, options: dict | None = None):
         mask = reset_mask(options, self.num_envs)
         obs, info = self.env.reset(seed=seed, options=options)
+        self._flush()
         self._tracker.reset(obs, mask)
         self._book.clear(mask)
         return obs, info
@@ -174,11 +215,17 @@ class VectorScoreLatentActions(_Scoring, VectorWrapper):
         valid, obs_frames, next_frames, done = self._tracker.step(obs, terminations, truncations, infos)
         infos = dict(infos)
         latent_dim = int(self.lam.latent_dim)
+        given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents and valid.any() else None
+        batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
+        if not self.per_step:
+            self._defer(valid, obs_frames, next_frames, given, batch_actions)
+            if done.any():
+                infos["lam_metrics"], infos["_lam_metrics"] = self._episode_infos(self._finish_episodes(done))
+            return obs, rewards, terminations, truncations, infos
         if valid.any():
-            given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents else None
             transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
-            batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
-            self._book.record(valid, transitions.gains, transitions.latents, batch_actions)
+            self._book.count(valid)
+            self._book.record(np.flatnonzero(valid), self._book.episode_ids[valid], transitions.gains, transitions.latents, batch_actions)
             latents, gains = transitions.latents, transitions.gains
         else:
             latents, gains = np.zeros((0, latent_dim), np.float32), PairGains(*(np.zeros(0) for _ in PairGains._fields))
@@ -190,7 +237,7 @@ class VectorScoreLatentActions(_Scoring, VectorWrapper):
         }
         infos["_lam_step_metrics"] = valid
         if done.any():
-            infos["lam_metrics"], infos["_lam_metrics"] = self._episode_infos(self._book.finish(done))
+            infos["lam_metrics"], infos["_lam_metrics"] = self._episode_infos(self._finish_episodes(done))
         return obs, rewards, terminations, truncations, infos
 
     def _episode_infos(self, summaries: dict[int, dict]) -> tuple[dict, np.ndarray]:

@@ -166,3 +166,18 @@ def test_a_near_static_pair_wrecks_the_per_pair_mean_but_not_the_pooled_gain(rng
     assert 0.9 < summary.median <= 1.0
     ssim_summary = summarize_gains(gains.ssim_gain, gains.ssim_copy_error)
     assert ssim_summary.mean < -100 and ssim_summary.pooled > 0.9, "the same holds for the SSIM gain"
+
+
+def test_pooled_gain_interval_narrows_as_the_sampled_share_grows():
+    from latent_gym.metrics.gains import pooled_gain_interval
+
+    rng = np.random.default_rng(0)
+    gains, copy_errors = rng.normal(0.3, 0.2, 200), rng.uniform(0.01, 0.1, 200)
+    pooled = (gains * copy_errors).sum() / copy_errors.sum()
+    widths = []
+    for fraction in (0.1, 0.5, 1.0):
+        low, high = pooled_gain_interval(gains, copy_errors, fraction)
+        assert low <= pooled <= high
+        widths.append(high - low)
+    assert widths[0] > widths[1] > widths[2] == 0.0
+    assert np.isnan(pooled_gain_interval([0.5], [0.1], 0.5)[0])

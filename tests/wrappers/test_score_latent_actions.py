@@ -30,7 +30,7 @@ def run_episode(env, actions, seed=0):
 
 def test_step_gains_follow_the_paper_formulas_on_the_fdm_prediction():
     lam = FakeLAM()
-    env = ScoreLatentActions(PatchEnv(episode_length=6), lam)
+    env = ScoreLatentActions(PatchEnv(episode_length=6), lam, per_step=True)
     frames, infos = run_episode(env, action_sequence(6, 1)[:, 0])
     reference = FakeLAM()
     for step, info in enumerate(infos):
@@ -52,7 +52,7 @@ def test_step_gains_follow_the_paper_formulas_on_the_fdm_prediction():
 
 
 def test_episode_end_aggregates_exclude_and_count_identical_frames():
-    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM())
+    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM(), per_step=True)
     _, infos = run_episode(env, action_sequence(6, 1)[:, 0])
     assert all("lam_metrics" not in info for info in infos[:-1])
     summary = infos[-1]["lam_metrics"]
@@ -120,7 +120,7 @@ class BrokenFDM(FakeLAM):
     (lambda p: p[..., 0], "expected a batch of frames"),
 ])
 def test_a_broken_fdm_output_is_named(output, message):
-    env = ScoreLatentActions(PatchEnv(), BrokenFDM(output))
+    env = ScoreLatentActions(PatchEnv(), BrokenFDM(output), per_step=True)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
         env.step(np.ones(2, np.float32))
@@ -137,7 +137,7 @@ def test_an_inner_annotator_with_the_same_lam_is_reused():
 def single_env_step_metrics(seed, actions, episode_length):
     """Per vector step, a sub-env's (ssim_gain, mse_gain) or None on NEXT_STEP reset steps,
     plus its episode summaries, from the single-env wrapper."""
-    env = ScoreLatentActions(PatchEnv(episode_length), FakeLAM())
+    env = ScoreLatentActions(PatchEnv(episode_length), FakeLAM(), per_step=True)
     infos = replay_as_sub_env(env, seed, actions)
     per_step = [None if info is None else (info["lam_step_metrics"]["ssim_gain"], info["lam_step_metrics"]["mse_gain"]) for info in infos]
     return per_step, [info["lam_metrics"] for info in infos if info is not None and "lam_metrics" in info]
@@ -147,7 +147,7 @@ def single_env_step_metrics(seed, actions, episode_length):
 def test_vector_env_matches_single_envs_with_one_batched_call_per_step(vector_class):
     num_envs, episode_length, steps = 3, 4, 11
     lam = FakeLAM()
-    wrapped, actions, step_infos = run_vector(lambda envs: ScoreLatentActions(envs, lam), vector_class, num_envs, episode_length, steps)
+    wrapped, actions, step_infos = run_vector(lambda envs: ScoreLatentActions(envs, lam, per_step=True), vector_class, num_envs, episode_length, steps)
     assert isinstance(wrapped, VectorScoreLatentActions)
     masks = np.array([info["_lam_step_metrics"] for info in step_infos])
     valid_steps = [int(mask.sum()) for mask in masks if mask.any()]
@@ -175,7 +175,7 @@ def test_same_step_autoreset_scores_the_final_frame_from_info():
     envs = gym.vector.SyncVectorEnv(
         [lambda: PatchEnv(episode_length) for _ in range(2)], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP
     )
-    wrapped = ScoreLatentActions(envs, FakeLAM())
+    wrapped = ScoreLatentActions(envs, FakeLAM(), per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(2 * episode_length, 2)
     infos = [wrapped.step(step_actions)[-1] for step_actions in actions]
@@ -197,7 +197,7 @@ def test_same_step_autoreset_with_rendered_frames_scores_until_a_done_names_the_
         [lambda: PatchEnv(episode_length, obs_mode="state", render_mode="rgb_array") for _ in range(2)],
         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
     )
-    wrapped = ScoreLatentActions(envs, FakeLAM())
+    wrapped = ScoreLatentActions(envs, FakeLAM(), per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(episode_length, 2)
     try:
@@ -220,13 +220,13 @@ def tiny_lam():
 def test_real_lam_batched_in_a_vector_env_matches_the_single_env(tiny_lam):
     episode_length, steps = 3, 7
     envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length) for _ in range(2)])
-    wrapped = ScoreLatentActions(AnnotateLatentActions(envs, tiny_lam), tiny_lam)
+    wrapped = ScoreLatentActions(AnnotateLatentActions(envs, tiny_lam), tiny_lam, per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(steps, 2)
     infos = [wrapped.step(step_actions)[-1] for step_actions in actions]
     envs.close()
     for index in range(2):
-        expected = replay_as_sub_env(ScoreLatentActions(PatchEnv(episode_length), tiny_lam), index, actions[:, index])
+        expected = replay_as_sub_env(ScoreLatentActions(PatchEnv(episode_length), tiny_lam, per_step=True), index, actions[:, index])
         for step, info in enumerate(expected):
             assert infos[step]["_lam_step_metrics"][index] == (info is not None)
             if info is None:
@@ -239,7 +239,7 @@ def test_real_lam_batched_in_a_vector_env_matches_the_single_env(tiny_lam):
 def test_real_lam_step_gains_equal_the_metrics_on_its_own_prediction(tiny_lam):
     # The wrapper hands a torch LAM tensors and keeps its prediction on the LAM's device; the
     # gains must equal the public numpy route: encode, predict, ssim_gain / mse_gain.
-    env = ScoreLatentActions(PatchEnv(episode_length=5), tiny_lam)
+    env = ScoreLatentActions(PatchEnv(episode_length=5), tiny_lam, per_step=True)
     frames, infos = run_episode(env, action_sequence(5, 1)[:, 0])
     for before, after, info in zip(frames, frames[1:], infos):
         obs, next_obs = resized(before), resized(after)
@@ -284,8 +284,8 @@ class ProtocolModule(torch.nn.Module):
 
 def test_a_foreign_torch_lam_gets_the_protocols_numpy_frames():
     actions = action_sequence(4, 1)[:, 0]
-    _, infos = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), ProtocolModule()), actions)
-    _, expected = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), FakeLAM()), actions)
+    _, infos = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), ProtocolModule(), per_step=True), actions)
+    _, expected = run_episode(ScoreLatentActions(PatchEnv(episode_length=4), FakeLAM(), per_step=True), actions)
     for info, reference in zip(infos, expected):
         np.testing.assert_array_equal(info["latent_action"], reference["latent_action"])
         np.testing.assert_array_equal(info["lam_step_metrics"]["mse_gain"], reference["lam_step_metrics"]["mse_gain"])
@@ -298,7 +298,7 @@ def test_real_lam_on_a_latent_gym_task(tiny_lam):
     if not FRANKA_TASKS:
         pytest.skip("no Franka task registered yet")
     env = gym.make(f"latent_gym/{FRANKA_TASKS[0][0]}", obs_type="pixels", image_size=32)
-    env = ScoreLatentActions(AnnotateLatentActions(env, tiny_lam), tiny_lam, probe_every=1)
+    env = ScoreLatentActions(AnnotateLatentActions(env, tiny_lam), tiny_lam, probe_every=1, per_step=True)
     try:
         env.action_space.seed(0)
         for episode in range(2):  # the probes hold out whole episodes: two short ones
@@ -318,7 +318,7 @@ def test_real_lam_on_metaworld_frames_from_render(tiny_lam):
     from latent_gym.data.policies import MetaworldConventions
 
     env = MetaworldConventions(gym.make("Meta-World/MT1", env_name="reach-v3", render_mode="rgb_array", width=32, height=32))
-    env = ScoreLatentActions(env, tiny_lam)
+    env = ScoreLatentActions(env, tiny_lam, per_step=True)
     try:
         assert env.frame_source.kind == "render"
         env.reset(seed=0)
@@ -376,7 +376,7 @@ def sides_of_episodes(latents_by_episode: dict, z_train: np.ndarray, z_val: np.n
 
 
 def test_probes_hold_out_whole_episodes(probe_split):
-    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM(), probe_val_fraction=0.3)
+    env = ScoreLatentActions(PatchEnv(episode_length=6), FakeLAM(), probe_val_fraction=0.3, per_step=True)
     rng = np.random.default_rng(0)
     latents_by_episode = {}
     for episode in range(8):
@@ -396,7 +396,7 @@ def test_probes_hold_out_whole_episodes(probe_split):
 
 def test_vector_probes_hold_out_whole_sub_env_episodes(probe_split):
     num_envs, episode_length, steps = 3, 4, 30
-    wrapped, _, infos = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM()), gym.vector.SyncVectorEnv,
+    wrapped, _, infos = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM(), per_step=True), gym.vector.SyncVectorEnv,
                                    num_envs, episode_length, steps)
     latents_by_episode = {}
     for step, info in enumerate(infos):
@@ -418,3 +418,83 @@ def test_probes_need_two_episodes():
         env.fit_probes()
     _, infos = run_episode(env, np.full((6, 2), -0.5, np.float32), seed=1)
     assert infos[-1]["lam_metrics"]["probe_held_out_episodes"] == 1
+
+
+# ----------------------------------------------------------------------------- deferred scoring
+def episode_summaries(env, episodes: int, episode_length: int) -> list[dict]:
+    actions = action_sequence(episodes * episode_length, 1)[:, 0]
+    summaries = []
+    for episode in range(episodes):
+        _, infos = run_episode(env, actions[episode * episode_length:(episode + 1) * episode_length], seed=episode)
+        summaries.append(infos[-1]["lam_metrics"])
+    return summaries
+
+
+def assert_same_summaries(first: list[dict], second: list[dict]) -> None:
+    assert [sorted(s) for s in first] == [sorted(s) for s in second]
+    for a, b in zip(first, second):
+        for key in a:
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-6, equal_nan=True, err_msg=key)
+
+
+@pytest.mark.parametrize("background", [False, True])
+@pytest.mark.parametrize("batch_steps", [1, 4, 64])
+def test_deferred_scoring_gives_the_per_step_episode_metrics(background, batch_steps):
+    per_step = ScoreLatentActions(PatchEnv(episode_length=7), FakeLAM(), per_step=True)
+    lam = FakeLAM()
+    deferred = ScoreLatentActions(PatchEnv(episode_length=7), lam, batch_steps=batch_steps, background=background)
+    expected, got = episode_summaries(per_step, 3, 7), episode_summaries(deferred, 3, 7)
+    assert_same_summaries(expected, got)
+    assert per_step.fit_probes() == deferred.fit_probes()
+    # Batched off the step path: a 7-step episode makes ceil(7 / batch_steps) FDM calls, not 7.
+    assert len(lam.predict_batches) == 3 * math.ceil(7 / batch_steps)
+    deferred.close()
+
+
+def test_deferred_step_infos_are_the_envs_own():
+    env = ScoreLatentActions(PatchEnv(episode_length=4), FakeLAM(), batch_steps=2)
+    _, infos = run_episode(env, action_sequence(4, 1)[:, 0])
+    assert all("lam_step_metrics" not in info and "latent_action" not in info for info in infos)
+    assert infos[-1]["lam_metrics"]["steps"] == 4
+
+
+def test_deferred_scoring_with_a_real_lam_and_an_annotator_matches_per_step(tiny_lam):
+    make = lambda **options: ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam, **options)
+    expected = episode_summaries(make(per_step=True), 2, 5)
+    deferred = make(batch_steps=3, background=True)
+    got = episode_summaries(deferred, 2, 5)
+    deferred.close()
+    assert_same_summaries(expected, got)
+
+
+@pytest.mark.parametrize("vector_class", [gym.vector.SyncVectorEnv])
+def test_deferred_vector_scoring_gives_the_per_step_episode_metrics(vector_class):
+    num_envs, episode_length, steps = 3, 4, 14
+    lam = FakeLAM()
+    _, _, expected = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM(), per_step=True), vector_class, num_envs, episode_length, steps)
+    _, _, got = run_vector(lambda envs: ScoreLatentActions(envs, lam, batch_steps=5), vector_class, num_envs, episode_length, steps)
+    ends = [(e["lam_metrics"], e["_lam_metrics"]) for e in expected if "lam_metrics" in e]
+    assert len(ends) == len([g for g in got if "lam_metrics" in g]) > 0
+    for (metrics, mask), step in zip(ends, [g for g in got if "lam_metrics" in g]):
+        np.testing.assert_array_equal(mask, step["_lam_metrics"])
+        for key, values in metrics.items():
+            np.testing.assert_allclose(values, step["lam_metrics"][key], rtol=1e-6, equal_nan=True, err_msg=key)
+    assert max(lam.predict_batches) > num_envs  # batches span several vector steps
+
+
+def test_sampled_deferred_scoring_reports_an_interval_around_the_full_figure():
+    full = episode_summaries(ScoreLatentActions(PatchEnv(episode_length=60), FakeLAM(), per_step=True), 1, 60)[0]
+    env = ScoreLatentActions(PatchEnv(episode_length=60), FakeLAM(), sample_fraction=0.5, sample_seed=3)
+    sampled = episode_summaries(env, 1, 60)[0]
+    assert sampled["steps"] == 60 and 15 <= sampled["sampled_steps"] <= 45
+    for name in ("ssim_gain", "mse_gain"):
+        low, high = sampled[f"{name}_interval"]
+        assert low <= sampled[name] <= high and low < high
+        assert low <= full[name] <= high, (name, low, full[name], high)
+
+
+@pytest.mark.parametrize("options, problem", [({"batch_steps": 0}, "batch_steps"), ({"sample_fraction": 0.0}, "sample_fraction"),
+                                              ({"per_step": True, "sample_fraction": 0.5}, "deferred scoring")])
+def test_bad_scoring_modes_are_named(options, problem):
+    with pytest.raises(ValueError, match=problem):
+        ScoreLatentActions(PatchEnv(), FakeLAM(), **options)

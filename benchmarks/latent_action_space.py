@@ -4,7 +4,7 @@ Each wrapped run records the physical actions it sent (``info["physical_action"]
 env then replays exactly those actions from the same seed, so the difference is the decoder's
 cost alone (random physical actions would drive the controller differently). Settings: one env
 with an MLP decoder (d_z=32, 256x256) and with an o_t-conditioned one, and a SyncVectorEnv of
---num-envs sub-envs decoding inside each sub-env or in one batched VectorLatentActionSpace call.
+--num-envs sub-envs decoding inside each sub-env or in one batched latent_gym.wrappers.vector.LatentActionSpace call.
 Decoders are untrained (cost does not depend on the weights). Best of --repeats runs.
 
     python benchmarks/latent_action_space.py --steps 200 --num-envs 8
@@ -21,7 +21,7 @@ import torch
 
 import latent_gym  # noqa: F401
 from latent_gym.decoders import DecoderConfig, LatentActionDecoder
-from latent_gym.wrappers import LatentActionSpace
+from latent_gym.wrappers import LatentActionSpace, vector
 
 
 def timed_run(env, actions_or_steps, seed: int = 0) -> tuple[float, list]:
@@ -81,9 +81,9 @@ def main() -> None:
         def bare_vector():
             return gym.vector.SyncVectorEnv([make] * n)
         per_env = overhead(lambda: gym.vector.SyncVectorEnv([lambda: LatentActionSpace(make(), decoder)] * n), bare_vector, vector_steps, args.repeats)
-        batched = overhead(lambda: LatentActionSpace(bare_vector(), decoder), bare_vector, vector_steps, args.repeats)
+        batched = overhead(lambda: vector.LatentActionSpace(bare_vector(), decoder), bare_vector, vector_steps, args.repeats)
         rows.append((f"{n} sync sub-envs, {kind} inside each sub-env", per_env[0] * n, per_env[1] * n))
-        rows.append((f"{n} sync sub-envs, {kind} batched (VectorLatentActionSpace)", batched[0] * n, batched[1] * n))
+        rows.append((f"{n} sync sub-envs, {kind} batched (vector.LatentActionSpace)", batched[0] * n, batched[1] * n))
     print(f"{args.env} at {args.image_size}x{args.image_size}, torch threads {args.threads}, best of {args.repeats}\n")
     print("| setting | wrapped steps/s | bare steps/s (same actions) | overhead |\n| --- | --- | --- | --- |")
     for label, wrapped, bare in rows:

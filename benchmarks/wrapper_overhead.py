@@ -96,8 +96,10 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
     turns within every round, so load from other processes hits them alike."""
     import statistics
 
-    from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
-    from latent_gym.wrappers.score_latent_actions import ScoreLatentActions
+    from latent_gym import wrappers
+
+    kind = wrappers.vector if vector else wrappers
+    AnnotateLatentActions, ScoreLatentActions = kind.AnnotateLatentActions, kind.ScoreLatentActions
 
     stacks = {
         "env": lambda env: env,

@@ -147,7 +147,7 @@ def make_latent_vec_env(
     (``gym.make_vec("latent_gym/Latent-...", ...)`` also works; it decodes inside each sub-env.)
     """
     from latent_gym.envs.rendering import fork_safe_vector_kwargs
-    from latent_gym.wrappers.latent_action_space import LatentActionSpace
+    from latent_gym.wrappers.vector import LatentActionSpace
 
     _, decoder_model = _load_lam_and_decoder(f"make_latent_vec_env({task_id!r})", lam, decoder)
     _render_if_state(task_kwargs, decoder_model.condition_on_obs)
@@ -155,4 +155,4 @@ def make_latent_vec_env(
         vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
     envs = gym.make_vec(task_id, num_envs=num_envs, vectorization_mode=vectorization_mode,
                         vector_kwargs=vector_kwargs, **task_kwargs)  # fmt: skip
-    return LatentActionSpace(envs, decoder_model)  # a vector env gets VectorLatentActionSpace
+    return LatentActionSpace(envs, decoder_model)  # one batched decoder call for all sub-envs

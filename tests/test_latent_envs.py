@@ -56,7 +56,10 @@ def test_annotation_scoring_and_an_obs_conditioned_decoder_get_frames_from_rende
     env = gym.make(LATENT, lam=lam_dir, decoder=decoder, annotate=True, score=True, obs_type="state", image_size=32)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(4, np.float32))
-    assert info["latent_action"].shape == (4,) and "ssim_gain" in info["lam_step_metrics"]
+    assert info["latent_action"].shape == (4,)
+    while "lam_metrics" not in info:  # scoring is deferred to the episode's end
+        _, _, _, _, info = env.step(np.zeros(4, np.float32))
+    assert info["lam_metrics"]["steps"] == info["lam_metrics"]["scored_steps"] + info["lam_metrics"]["identical_frame_steps"] > 0
     env.close()
 
 

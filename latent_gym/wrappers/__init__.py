@@ -1,4 +1,5 @@
-"""Gymnasium wrappers of latent_gym, grouped by concern (one module each)."""
+"""Gymnasium wrappers of latent_gym, grouped by concern (one module each); vector-env versions
+of the same names are in :mod:`latent_gym.wrappers.vector`."""
 
 from __future__ import annotations
 
@@ -9,11 +10,8 @@ from latent_gym._lazy import lazy_exports
 _WRAPPER_MODULES = {
     "RecordFramePairs": "record_frame_pairs",
     "AnnotateLatentActions": "annotate_latent_actions",
-    "VectorAnnotateLatentActions": "annotate_latent_actions",
     "ScoreLatentActions": "score_latent_actions",
-    "VectorScoreLatentActions": "score_latent_actions",
     "LatentActionSpace": "latent_action_space",
-    "VectorLatentActionSpace": "latent_action_space",
 }
 
 __all__ = sorted(_WRAPPER_MODULES)

@@ -101,7 +101,7 @@ class ProbePairs:
 
 @dataclass(frozen=True)
 class ScoreOptions:
-    """Keyword options of ScoreLatentActions and VectorScoreLatentActions."""
+    """Keyword options of ScoreLatentActions (single-env and vector)."""
 
     probe_every: int | None = None
     """Fit the probes every this many finished episodes and add them to that episode's

@@ -1,24 +1,21 @@
 """Attach the latent action an inverse dynamics model infers to every step's info.
 
 ``info["latent_action"] = IDM(o_t, o_t+1)``: the paper's Stage II annotator run inside an env
-loop. :class:`AnnotateLatentActions` wraps a single env; given a vector env it returns a
-:class:`VectorAnnotateLatentActions`, which makes one batched IDM call per vector step.
+loop. :class:`AnnotateLatentActions` wraps a single env; its vector counterpart
+:class:`latent_gym.wrappers.vector.AnnotateLatentActions` makes one batched IDM call per vector step.
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import VectorWrapper
 
 from latent_gym.scoring import score_transitions
-from latent_gym.wrappers._batching import (
+from latent_gym.wrappers.transitions import (
     FrameSource,
     TransitionTracker,
-    autoreset_mode,
     check_lam,
-    masked_array,
-    reset_mask,
+    reject_vector_env,
 )
 
 
@@ -37,15 +34,11 @@ class AnnotateLatentActions(gym.Wrapper):
     ``info["latent_action"]`` is a float32 array of shape ``(lam.latent_dim,)``.
     A constant frame (every pixel equal) after frames that were not is warned about once
     (``ConstantFrameWarning``, naming the env): black frames are never data.
-    Passing a ``gymnasium.vector.VectorEnv`` returns a :class:`VectorAnnotateLatentActions`.
+    For a ``gymnasium.vector.VectorEnv`` use :class:`latent_gym.wrappers.vector.AnnotateLatentActions`.
     """
 
-    def __new__(cls, env, *args, **kwargs):
-        if cls is AnnotateLatentActions and isinstance(env, gym.vector.VectorEnv):
-            return VectorAnnotateLatentActions(env, *args, **kwargs)
-        return super().__new__(cls)
-
     def __init__(self, env: gym.Env, lam, pixels_key: str = "pixels", camera: str | None = None):
+        reject_vector_env(env, "AnnotateLatentActions")
         super().__init__(env)
         check_lam(lam, needs_fdm=False, wrapper=type(self).__name__)
         self.lam = lam
@@ -65,38 +58,3 @@ class AnnotateLatentActions(gym.Wrapper):
         info = dict(info)
         info["latent_action"] = transitions.latents[0]
         return obs, reward, terminated, truncated, info
-
-
-class VectorAnnotateLatentActions(VectorWrapper):
-    """:class:`AnnotateLatentActions` for vector envs: one batched IDM call per vector step.
-
-    ``info["latent_action"]`` is ``(num_envs, latent_dim)`` with ``info["_latent_action"]``
-    marking the sub-envs that made a real transition; under ``AutoresetMode.NEXT_STEP`` the
-    reset step after a done is skipped (masked False, zeros), as its action was ignored.
-    """
-
-    def __init__(self, env: gym.vector.VectorEnv, lam, pixels_key: str = "pixels", camera: str | None = None):
-        super().__init__(env)
-        check_lam(lam, needs_fdm=False, wrapper=type(self).__name__)
-        self.lam = lam
-        self.frame_source = FrameSource(env, pixels_key, camera, vector=True)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size, self.num_envs, autoreset_mode(env),
-                                          wrapper=type(self).__name__)
-
-    def reset(self, *, seed=None, options: dict | None = None):
-        mask = reset_mask(options, self.num_envs)
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._tracker.reset(obs, mask)
-        return obs, info
-
-    def step(self, actions):
-        self._tracker.check_started()
-        obs, rewards, terminations, truncations, infos = self.env.step(actions)
-        valid, obs_frames, next_frames, _ = self._tracker.step(obs, terminations, truncations, infos)
-        infos = dict(infos)
-        latents = np.zeros((0, int(self.lam.latent_dim)), dtype=np.float32)
-        if valid.any():
-            latents = score_transitions(self.lam, obs_frames, next_frames, predict=False).latents
-        infos["latent_action"] = masked_array(latents, valid, (int(self.lam.latent_dim),), np.float32)
-        infos["_latent_action"] = valid
-        return obs, rewards, terminations, truncations, infos

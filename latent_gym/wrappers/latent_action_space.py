@@ -5,8 +5,8 @@ the policy's latent head plays the agent; here any agent may), the wrapper maps 
 decoder saw in training, decodes it (optionally with the current frame o_t) into a physical
 action, clips that to the env's action bounds and steps the env.
 
-:class:`LatentActionSpace` wraps one env; :class:`VectorLatentActionSpace` wraps a vector env
-and decodes the actions of all sub-envs in one batch.
+:class:`LatentActionSpace` wraps one env; :class:`latent_gym.wrappers.vector.LatentActionSpace`
+wraps a vector env and decodes the actions of all sub-envs in one batch.
 """
 
 from __future__ import annotations
@@ -17,11 +17,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import VectorWrapper
 
 from latent_gym.decoders.checkpoint import load_decoder
 from latent_gym.decoders.modeling import LatentActionDecoder, check_latent_batch
-from latent_gym.wrappers._batching import FrameSource
+from latent_gym.wrappers.transitions import FrameSource, reject_vector_env
 
 
 def _as_decoder(decoder: LatentActionDecoder | str | Path) -> LatentActionDecoder:
@@ -74,15 +73,11 @@ class LatentActionSpace(gym.Wrapper):
 
     ``action_space`` is ``Box(-1, 1, (d_z,), float32)``; latent actions outside it are clipped,
     wrong shapes or NaN raise ValueError. ``info["physical_action"]`` holds the decoded action.
-    Passing a ``gymnasium.vector.VectorEnv`` returns a :class:`VectorLatentActionSpace`.
+    For a ``gymnasium.vector.VectorEnv`` use :class:`latent_gym.wrappers.vector.LatentActionSpace`.
     """
 
-    def __new__(cls, env, *args, **kwargs):
-        if cls is LatentActionSpace and isinstance(env, gym.vector.VectorEnv):
-            return VectorLatentActionSpace(env, *args, **kwargs)
-        return super().__new__(cls)
-
     def __init__(self, env: gym.Env, decoder: LatentActionDecoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+        reject_vector_env(env, "LatentActionSpace")
         super().__init__(env)
         self._decoding = _Decoding(env, decoder, env.action_space, pixels_key, camera, vector=False)
         self.decoder = self._decoding.decoder
@@ -106,42 +101,3 @@ class LatentActionSpace(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(physical)
         self._decoding.last_obs = obs
         return obs, reward, terminated, truncated, {**info, "physical_action": physical}
-
-
-class VectorLatentActionSpace(VectorWrapper):
-    """:class:`LatentActionSpace` for vector envs, decoding all sub-envs' actions in one batch.
-
-    Same arguments as :class:`LatentActionSpace`. ``single_action_space`` is
-    ``Box(-1, 1, (d_z,))`` and ``action_space`` its batch of ``num_envs``. Under
-    ``AutoresetMode.NEXT_STEP`` the action of a sub-env that is resetting is decoded as well
-    and ignored by the vector env, as any physical action would be.
-    """
-
-    def __init__(self, env: gym.vector.VectorEnv, decoder: LatentActionDecoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
-        super().__init__(env)
-        self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True)
-        self.decoder = self._decoding.decoder
-        self.physical_action_space = env.single_action_space
-        self.single_action_space = spaces.Box(-1.0, 1.0, (self.decoder.latent_dim,), np.float32)
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
-
-    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._decoding.last_obs = obs
-        return obs, info
-
-    def physical_actions(self, latent_actions) -> np.ndarray:
-        """Physical actions (num_envs, d_a) for latent actions (num_envs, d_z), batched."""
-        batch, single = check_latent_batch(latent_actions, self.decoder.latent_dim, "latent actions")
-        if single or batch.shape[0] != self.num_envs:
-            raise ValueError(
-                f"latent actions must have shape ({self.num_envs}, {self.decoder.latent_dim}), got shape {np.shape(latent_actions)}"
-            )
-        return self._decoding.physical(batch)
-
-    def step(self, actions):
-        physical = self.physical_actions(actions)
-        obs, rewards, terminations, truncations, infos = self.env.step(physical)
-        self._decoding.last_obs = obs
-        infos = {**infos, "physical_action": physical, "_physical_action": np.ones(self.num_envs, dtype=bool)}
-        return obs, rewards, terminations, truncations, infos

@@ -9,9 +9,8 @@ per-pair mean and median beside it), the way ``RecordEpisodeStatistics`` reports
 the pairs of held-out episodes, on request (:meth:`fit_probes`) or every ``probe_every``
 episodes.
 
-:class:`ScoreLatentActions` wraps a single env; given a vector env it returns a
-:class:`VectorScoreLatentActions`, which makes one batched IDM and one batched FDM call per
-vector step.
+:class:`ScoreLatentActions` wraps a single env; its vector counterpart
+:class:`latent_gym.wrappers.vector.ScoreLatentActions` batches the LAM across sub-envs.
 """
 
 from __future__ import annotations
@@ -23,18 +22,16 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
-from latent_gym.metrics import PairGains
 from latent_gym.scoring import score_transitions
-from latent_gym.wrappers._batching import (
+from latent_gym.wrappers.transitions import (
     FrameSource,
     TransitionTracker,
     autoreset_mode,
     check_lam,
-    masked_array,
-    reset_mask,
+    reject_vector_env,
 )
 from latent_gym.wrappers._scoring import DeferredTransitions, ScoreBook, ScoreOptions
-from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions, VectorAnnotateLatentActions
+from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 
 
 
@@ -52,18 +49,24 @@ def _inner_annotator_latents(env, lam, source: FrameSource, annotator_type) -> b
 class _Scoring:
     """What both score wrappers share: set-up, counters and the probes."""
 
+    def _wrapper_name(self, vector: bool) -> str:
+        return ("vector." if vector else "") + type(self).__name__
+
     def _set_up_scoring(self, env, lam, options: ScoreOptions, vector: bool) -> None:
-        check_lam(lam, needs_fdm=True, wrapper=type(self).__name__)
+        check_lam(lam, needs_fdm=True, wrapper=self._wrapper_name(vector))
         self.lam = lam
         self.frame_source = FrameSource(env, options.pixels_key, options.camera, vector=vector)
         num_envs, mode = (env.num_envs, autoreset_mode(env)) if vector else (1, None)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode, wrapper=type(self).__name__)
+        self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode, wrapper=self._wrapper_name(vector))
         self._book = ScoreBook(num_envs, options)
         self.per_step = options.per_step
         self._deferred = None if options.per_step else DeferredTransitions(lam, options)
         action_space = env.single_action_space if vector else env.action_space
         self._collects_actions = isinstance(action_space, spaces.Box)
-        annotator = VectorAnnotateLatentActions if vector else AnnotateLatentActions
+        if vector:
+            from latent_gym.wrappers.vector.annotate_latent_actions import AnnotateLatentActions as annotator
+        else:
+            annotator = AnnotateLatentActions
         self._reuse_latents = _inner_annotator_latents(env, lam, self.frame_source, annotator)
 
     @property
@@ -142,15 +145,11 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
     hold out whole episodes (the seeded episode split of ``latent-gym score``).
     A constant frame (every pixel equal) after frames that were not is warned about once
     (``ConstantFrameWarning``, naming the env): black frames are never data.
-    Passing a ``gymnasium.vector.VectorEnv`` returns a :class:`VectorScoreLatentActions`.
+    For a ``gymnasium.vector.VectorEnv`` use :class:`latent_gym.wrappers.vector.ScoreLatentActions`.
     """
 
-    def __new__(cls, env, *args, **kwargs):
-        if cls is ScoreLatentActions and isinstance(env, gym.vector.VectorEnv):
-            return VectorScoreLatentActions(env, *args, **kwargs)
-        return super().__new__(cls)
-
     def __init__(self, env: gym.Env, lam, **options):
+        reject_vector_env(env, "ScoreLatentActions")
         gym.Wrapper.__init__(self, env)
         self._set_up_scoring(env, lam, ScoreOptions(**options), vector=False)
 
@@ -184,70 +183,3 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
         if done[0]:
             info["lam_metrics"] = self._finish_episodes(done)[0]
         return obs, reward, terminated, truncated, info
-
-
-class VectorScoreLatentActions(_Scoring, VectorWrapper):
-    """:class:`ScoreLatentActions` for vector envs, batching the LAM across sub-envs.
-
-    Same arguments. Per step, ``info["lam_step_metrics"]`` holds (num_envs,) arrays and
-    ``info["_lam_step_metrics"]`` marks the sub-envs that made a real transition (the reset
-    step after a done under ``AutoresetMode.NEXT_STEP`` is not one and is never scored).
-    ``info["lam_metrics"]`` holds (num_envs,) arrays for the sub-envs whose episode ended,
-    marked by ``info["_lam_metrics"]``. Masked-out entries are 0, as in Gymnasium's vector
-    infos. Probe keys appear only on steps where a probe episode ended.
-    """
-
-    def __init__(self, env: gym.vector.VectorEnv, lam, **options):
-        VectorWrapper.__init__(self, env)
-        self._set_up_scoring(env, lam, ScoreOptions(**options), vector=True)
-
-    def reset(self, *, seed=None, options: dict | None = None):
-        mask = reset_mask(options, self.num_envs)
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._flush()
-        self._tracker.reset(obs, mask)
-        self._book.clear(mask)
-        return obs, info
-
-    def step(self, actions):
-        self._tracker.check_started()
-        obs, rewards, terminations, truncations, infos = self.env.step(actions)
-        valid, obs_frames, next_frames, done = self._tracker.step(obs, terminations, truncations, infos)
-        infos = dict(infos)
-        latent_dim = int(self.lam.latent_dim)
-        given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents and valid.any() else None
-        batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
-        if not self.per_step:
-            self._defer(valid, obs_frames, next_frames, given, batch_actions)
-            if done.any():
-                infos["lam_metrics"], infos["_lam_metrics"] = self._episode_infos(self._finish_episodes(done))
-            return obs, rewards, terminations, truncations, infos
-        if valid.any():
-            transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
-            self._book.count(valid)
-            self._book.record(np.flatnonzero(valid), self._book.episode_ids[valid], transitions.gains, transitions.latents, batch_actions)
-            latents, gains = transitions.latents, transitions.gains
-        else:
-            latents, gains = np.zeros((0, latent_dim), np.float32), PairGains(*(np.zeros(0) for _ in PairGains._fields))
-        infos["latent_action"] = masked_array(latents, valid, (latent_dim,), np.float32)
-        infos["_latent_action"] = valid
-        infos["lam_step_metrics"] = {
-            **{key: masked_array(values, valid) for key, values in gains._asdict().items()},
-            "identical_frames": masked_array(np.isnan(gains.ssim_gain), valid, dtype=bool),
-        }
-        infos["_lam_step_metrics"] = valid
-        if done.any():
-            infos["lam_metrics"], infos["_lam_metrics"] = self._episode_infos(self._finish_episodes(done))
-        return obs, rewards, terminations, truncations, infos
-
-    def _episode_infos(self, summaries: dict[int, dict]) -> tuple[dict, np.ndarray]:
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[list(summaries)] = True
-        keys = dict.fromkeys(key for summary in summaries.values() for key in summary)
-        arrays = {}
-        for key in keys:
-            present = [index for index, summary in summaries.items() if key in summary]
-            values = np.array([summaries[index][key] for index in present])
-            arrays[key] = np.zeros(self.num_envs, dtype=values.dtype)
-            arrays[key][present] = values
-        return arrays, mask

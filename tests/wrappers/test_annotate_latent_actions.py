@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from fake_lam import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_vector
 
-from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions, VectorAnnotateLatentActions
+from latent_gym.wrappers import vector
+from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 
 
 def resized(frame, size=16):
@@ -79,8 +80,8 @@ def test_a_lam_returning_bad_latents_is_reported(fake_lam, bad_output, message):
 def test_vector_env_batches_the_idm_and_skips_reset_steps(vector_class):
     num_envs, episode_length, steps = 3, 4, 11
     lam = FakeLAM()
-    wrapped, actions, infos = run_vector(lambda envs: AnnotateLatentActions(envs, lam), vector_class, num_envs, episode_length, steps)
-    assert isinstance(wrapped, VectorAnnotateLatentActions)
+    wrapped, actions, infos = run_vector(lambda envs: vector.AnnotateLatentActions(envs, lam), vector_class, num_envs, episode_length, steps)
+    assert isinstance(wrapped, vector.AnnotateLatentActions)
     reported = [info["latent_action"] for info in infos]
     # One IDM call per vector step, holding only the sub-envs that made a real transition.
     masks = np.array([info["_latent_action"] for info in infos])
@@ -100,7 +101,7 @@ def test_vector_reset_mask_restarts_only_the_masked_sub_envs(fake_lam):
     envs = gym.vector.SyncVectorEnv(
         [lambda: PatchEnv(10) for _ in range(2)], autoreset_mode=gym.vector.AutoresetMode.DISABLED
     )
-    wrapped = AnnotateLatentActions(envs, fake_lam)
+    wrapped = vector.AnnotateLatentActions(envs, fake_lam)
     wrapped.reset(seed=[0, 1])
     wrapped.step(np.ones((2, 2), np.float32))
     obs, _ = wrapped.reset(options={"reset_mask": np.array([True, False])})
@@ -120,7 +121,7 @@ def test_vector_reset_mask_restarts_only_the_masked_sub_envs(fake_lam):
 def test_vector_env_frames_can_come_from_render():
     lam = FakeLAM()
     envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(4, obs_mode="state", render_mode="rgb_array") for _ in range(2)])
-    wrapped = AnnotateLatentActions(envs, lam)
+    wrapped = vector.AnnotateLatentActions(envs, lam)
     assert wrapped.frame_source.kind == "render"
     wrapped.reset(seed=[0, 1])
     *_, infos = wrapped.step(np.ones((2, 2), np.float32))
@@ -151,10 +152,10 @@ def test_a_sub_env_gone_black_is_warned_about_naming_it(fake_lam):
 
     envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length=6), lambda: BlackoutPatchEnv(black_after=3, episode_length=6)])
     try:
-        env = AnnotateLatentActions(envs, fake_lam)
+        env = vector.AnnotateLatentActions(envs, fake_lam)
         env.reset(seed=0)
         env.step(np.full((2, 2), 0.5, np.float32))
-        with pytest.warns(ConstantFrameWarning, match=r"VectorAnnotateLatentActions: env SyncVectorEnv of PatchEnv \(sub-env 1\)"):
+        with pytest.warns(ConstantFrameWarning, match=r"vector.AnnotateLatentActions: env SyncVectorEnv of PatchEnv \(sub-env 1\)"):
             env.step(np.full((2, 2), 0.5, np.float32))
             env.step(np.full((2, 2), 0.5, np.float32))
     finally:

@@ -1,4 +1,4 @@
-"""LatentActionSpace / VectorLatentActionSpace against a tiny fake pixel env."""
+"""LatentActionSpace and its vector version against a tiny fake pixel env."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from gymnasium import spaces
 from fake_lam import PatchEnv
 
 from latent_gym.decoders import DecoderConfig, LatentActionDecoder
-from latent_gym.wrappers.latent_action_space import LatentActionSpace, VectorLatentActionSpace
+from latent_gym.wrappers import vector
+from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
 LATENT_DIM, ACTION_DIM = 4, 2
 
@@ -138,27 +139,27 @@ def test_stable_baselines3_and_gymnasium_env_checkers_pass():
 @pytest.mark.parametrize("condition_on_obs", [False, True])
 def test_vector_variant_decodes_all_sub_envs_in_one_batch_like_the_single_wrapper(condition_on_obs):
     decoder = make_decoder(condition_on_obs=condition_on_obs)
-    vector = LatentActionSpace(gym.vector.SyncVectorEnv([spied_patch_env for _ in range(3)]), decoder)
-    assert isinstance(vector, VectorLatentActionSpace)
+    batched = vector.LatentActionSpace(gym.vector.SyncVectorEnv([spied_patch_env for _ in range(3)]), decoder)
+    assert isinstance(batched, vector.LatentActionSpace)
     singles = [LatentActionSpace(spied_patch_env(), decoder) for _ in range(3)]
-    assert vector.single_action_space == singles[0].action_space and vector.action_space.shape == (3, LATENT_DIM)
-    vector.reset(seed=[0, 1, 2])
+    assert batched.single_action_space == singles[0].action_space and batched.action_space.shape == (3, LATENT_DIM)
+    batched.reset(seed=[0, 1, 2])
     for seed, single in enumerate(singles):
         single.reset(seed=seed)
     resetting = np.zeros(3, dtype=bool)
     for _ in range(12):  # runs past the 5-step time limit, through autoresets
-        latents = vector.action_space.sample()
-        _, _, terminated, truncated, infos = vector.step(latents)
+        latents = batched.action_space.sample()
+        _, _, terminated, truncated, infos = batched.step(latents)
         for index, (single, latent) in enumerate(zip(singles, latents)):
-            if resetting[index]:  # NEXT_STEP autoreset: the vector env ignores this action
+            if resetting[index]:  # NEXT_STEP autoreset: the batched env ignores this action
                 single.reset()
                 continue
             np.testing.assert_allclose(infos["physical_action"][index], single.physical_action(latent), atol=1e-5)
             single.step(latent)
         resetting = terminated | truncated
     with pytest.raises(ValueError, match=r"shape \(3, 4\)"):
-        vector.step(np.zeros((2, LATENT_DIM), np.float32))
-    vector.close()
+        batched.step(np.zeros((2, LATENT_DIM), np.float32))
+    batched.close()
 
 
 def test_per_sub_env_wrappers_work_in_an_async_vector_env():
@@ -170,3 +171,19 @@ def test_per_sub_env_wrappers_work_in_an_async_vector_env():
         assert infos["physical_action"].shape == (2, ACTION_DIM)
     finally:
         envs.close()
+
+
+
+@pytest.mark.parametrize("name", ["AnnotateLatentActions", "ScoreLatentActions", "LatentActionSpace"])
+def test_single_env_wrappers_name_their_vector_versions(name):
+    from fake_lam import FakeLAM
+
+    from latent_gym import wrappers
+
+    envs = gym.vector.SyncVectorEnv([spied_patch_env for _ in range(2)])
+    argument = make_decoder() if name == "LatentActionSpace" else FakeLAM()
+    with pytest.raises(TypeError, match=rf"latent_gym.wrappers.vector.{name}"):
+        getattr(wrappers, name)(envs, argument)
+    wrapped = getattr(wrappers.vector, name)(envs, argument)
+    assert isinstance(wrapped, gym.vector.VectorWrapper) and isinstance(wrapped, getattr(wrappers.vector, name))
+    envs.close()

@@ -9,7 +9,8 @@ from fake_lam import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_
 
 from latent_gym.metrics import mse_gain, ssim_gain
 from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
-from latent_gym.wrappers.score_latent_actions import ScoreLatentActions, VectorScoreLatentActions
+from latent_gym.wrappers import vector
+from latent_gym.wrappers.score_latent_actions import ScoreLatentActions
 
 
 def resized(frame, size=16):
@@ -147,8 +148,8 @@ def single_env_step_metrics(seed, actions, episode_length):
 def test_vector_env_matches_single_envs_with_one_batched_call_per_step(vector_class):
     num_envs, episode_length, steps = 3, 4, 11
     lam = FakeLAM()
-    wrapped, actions, step_infos = run_vector(lambda envs: ScoreLatentActions(envs, lam, per_step=True), vector_class, num_envs, episode_length, steps)
-    assert isinstance(wrapped, VectorScoreLatentActions)
+    wrapped, actions, step_infos = run_vector(lambda envs: vector.ScoreLatentActions(envs, lam, per_step=True), vector_class, num_envs, episode_length, steps)
+    assert isinstance(wrapped, vector.ScoreLatentActions)
     masks = np.array([info["_lam_step_metrics"] for info in step_infos])
     valid_steps = [int(mask.sum()) for mask in masks if mask.any()]
     assert lam.encode_batches == valid_steps and lam.predict_batches == valid_steps
@@ -175,7 +176,7 @@ def test_same_step_autoreset_scores_the_final_frame_from_info():
     envs = gym.vector.SyncVectorEnv(
         [lambda: PatchEnv(episode_length) for _ in range(2)], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP
     )
-    wrapped = ScoreLatentActions(envs, FakeLAM(), per_step=True)
+    wrapped = vector.ScoreLatentActions(envs, FakeLAM(), per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(2 * episode_length, 2)
     infos = [wrapped.step(step_actions)[-1] for step_actions in actions]
@@ -197,7 +198,7 @@ def test_same_step_autoreset_with_rendered_frames_scores_until_a_done_names_the_
         [lambda: PatchEnv(episode_length, obs_mode="state", render_mode="rgb_array") for _ in range(2)],
         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
     )
-    wrapped = ScoreLatentActions(envs, FakeLAM(), per_step=True)
+    wrapped = vector.ScoreLatentActions(envs, FakeLAM(), per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(episode_length, 2)
     try:
@@ -220,7 +221,7 @@ def tiny_lam():
 def test_real_lam_batched_in_a_vector_env_matches_the_single_env(tiny_lam):
     episode_length, steps = 3, 7
     envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length) for _ in range(2)])
-    wrapped = ScoreLatentActions(AnnotateLatentActions(envs, tiny_lam), tiny_lam, per_step=True)
+    wrapped = vector.ScoreLatentActions(vector.AnnotateLatentActions(envs, tiny_lam), tiny_lam, per_step=True)
     wrapped.reset(seed=[0, 1])
     actions = action_sequence(steps, 2)
     infos = [wrapped.step(step_actions)[-1] for step_actions in actions]
@@ -396,7 +397,7 @@ def test_probes_hold_out_whole_episodes(probe_split):
 
 def test_vector_probes_hold_out_whole_sub_env_episodes(probe_split):
     num_envs, episode_length, steps = 3, 4, 30
-    wrapped, _, infos = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM(), per_step=True), gym.vector.SyncVectorEnv,
+    wrapped, _, infos = run_vector(lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True), gym.vector.SyncVectorEnv,
                                    num_envs, episode_length, steps)
     latents_by_episode = {}
     for step, info in enumerate(infos):
@@ -471,8 +472,8 @@ def test_deferred_scoring_with_a_real_lam_and_an_annotator_matches_per_step(tiny
 def test_deferred_vector_scoring_gives_the_per_step_episode_metrics(vector_class):
     num_envs, episode_length, steps = 3, 4, 14
     lam = FakeLAM()
-    _, _, expected = run_vector(lambda envs: ScoreLatentActions(envs, FakeLAM(), per_step=True), vector_class, num_envs, episode_length, steps)
-    _, _, got = run_vector(lambda envs: ScoreLatentActions(envs, lam, batch_steps=5), vector_class, num_envs, episode_length, steps)
+    _, _, expected = run_vector(lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True), vector_class, num_envs, episode_length, steps)
+    _, _, got = run_vector(lambda envs: vector.ScoreLatentActions(envs, lam, batch_steps=5), vector_class, num_envs, episode_length, steps)
     ends = [(e["lam_metrics"], e["_lam_metrics"]) for e in expected if "lam_metrics" in e]
     assert len(ends) == len([g for g in got if "lam_metrics" in g]) > 0
     for (metrics, mask), step in zip(ends, [g for g in got if "lam_metrics" in g]):

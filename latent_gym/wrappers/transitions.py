@@ -1,5 +1,5 @@
-"""Helpers shared by the LAM wrappers: finding frames, resizing them, batched IDM/FDM calls,
-and the bookkeeping of vector-env autoreset.
+"""The core of the LAM wrappers: where frames come from, which steps are real transitions, and
+the bookkeeping of vector-env autoreset (the IDM/FDM calls are :mod:`latent_gym.scoring`'s).
 
 Single-env wrappers call these with a batch of one; vector wrappers with the sub-envs whose
 step was a real transition, so every vector step makes one IDM call (and one FDM call when
@@ -74,6 +74,12 @@ class FrameSource:
         if rendered is None:
             raise ValueError("env.render() returned None; make the env with render_mode='rgb_array'")
         return np.stack(rendered) if isinstance(rendered, (tuple, list)) else np.asarray(rendered)
+
+
+def reject_vector_env(env, wrapper: str) -> None:
+    """Single-env wrappers name their vector counterpart instead of misbehaving on a vector env."""
+    if isinstance(env, gym.vector.VectorEnv):
+        raise TypeError(f"{wrapper} wraps a single env; for a vector env use latent_gym.wrappers.vector.{wrapper}")
 
 
 def check_lam(lam, needs_fdm: bool, wrapper: str) -> None:

@@ -6,21 +6,28 @@ import gymnasium as gym
 
 from latent_gym.envs.registration import register_all_envs
 
-__all__ = ["make_expert", "register_all_envs"]
+__all__ = ["EXPERT_STYLES", "make_expert", "register_all_envs"]
 
 
-def make_expert(env: gym.Env, noise: float = 0.0):
+EXPERT_STYLES = ("human", "fast")
+"""Expert paces: "human" = smooth teleoperation-speed motion with pauses (the default for
+collection), "fast" = straight at each waypoint at the action limit (the original experts)."""
+
+
+def make_expert(env: gym.Env, noise: float = 0.0, style: str = "human"):
     """Scripted expert for a latent_gym task.
 
     Returns a policy with ``reset()`` and ``__call__(obs) -> action``. It may read privileged
     simulator state from ``env.unwrapped``. ``noise`` is the standard deviation of Gaussian
     noise added to each action in the normalized action range (clipped to the action space),
-    for diverse data.
+    for diverse data. ``style`` is one of ``EXPERT_STYLES``.
     """
     if noise < 0 or noise != noise:
         raise ValueError(f"noise must be a non-negative number, got {noise!r}")
+    if style not in EXPERT_STYLES:
+        raise ValueError(f"style must be one of {EXPERT_STYLES}, got {style!r}")
     base = env.unwrapped
     factory = getattr(base, "make_expert", None)
     if factory is None:
-        raise TypeError(f"{type(base).__name__} has no scripted expert; latent_gym tasks define make_expert(noise)")
-    return factory(noise=noise)
+        raise TypeError(f"{type(base).__name__} has no scripted expert; latent_gym tasks define make_expert(noise, style)")
+    return factory(noise=noise, style=style)

@@ -1,11 +1,11 @@
 """Franka Panda tasks (7-DoF end-effector delta control)."""
 
 # (name, entry point, max_episode_steps); the entry points are imported lazily by gym.make.
-# Horizons leave the scripted experts (12-25 steps when noise-free) room for a retry or two.
+# Horizons leave the human-paced experts (benchmarks/results/expert_success_franka.md) room for a retry.
 FRANKA_TASKS: list[tuple[str, str, int]] = [
-    ("FrankaLiftCube-v0", "latent_gym.envs.franka.pick_place:FrankaLiftCube", 80),
-    ("FrankaPlaceBlock-v0", "latent_gym.envs.franka.pick_place:FrankaPlaceBlock", 120),
-    ("FrankaStackBlocks-v0", "latent_gym.envs.franka.pick_place:FrankaStackBlocks", 120),
-    ("FrankaOpenDrawer-v0", "latent_gym.envs.franka.drawer:FrankaOpenDrawer", 80),
-    ("FrankaCloseDrawer-v0", "latent_gym.envs.franka.drawer:FrankaCloseDrawer", 80),
+    ("FrankaLiftCube-v0", "latent_gym.envs.franka.pick_place:FrankaLiftCubeEnv", 250),
+    ("FrankaPlaceBlock-v0", "latent_gym.envs.franka.pick_place:FrankaPlaceBlockEnv", 450),
+    ("FrankaStackBlocks-v0", "latent_gym.envs.franka.pick_place:FrankaStackBlocksEnv", 450),
+    ("FrankaOpenDrawer-v0", "latent_gym.envs.franka.drawer:FrankaOpenDrawerEnv", 250),
+    ("FrankaCloseDrawer-v0", "latent_gym.envs.franka.drawer:FrankaCloseDrawerEnv", 250),
 ]

@@ -15,6 +15,7 @@ from latent_gym.envs.franka.controller import (
     EndEffectorControlConfig,
     contiguous_index,
 )
+from latent_gym.envs.franka.experts import HumanMotionConfig, Waypoint, WaypointExpert
 from latent_gym.envs.franka.scene import CAMERA_NAMES, Props, build_model
 from latent_gym.envs.mujoco_task import MujocoTaskEnv
 
@@ -133,7 +134,13 @@ class FrankaTaskEnv(MujocoTaskEnv):
                 touching_right |= geom2 == right
         return touching_left and touching_right
 
-    def make_expert(self, noise: float = 0.0, seed: int | None = None):
-        from latent_gym.envs.franka.experts import make_franka_expert
+    def expert_plan(self, phase: int) -> Waypoint | None:
+        """The scripted expert's tool target for ``phase`` given the current state (``None`` = plan done)."""
+        raise NotImplementedError
 
-        return make_franka_expert(self, noise=noise, seed=seed)
+    def make_expert(
+        self, noise: float = 0.0, seed: int | None = None, style: str = "human", motion: HumanMotionConfig | None = None
+    ) -> WaypointExpert:
+        """Scripted expert tracking ``expert_plan``: ``style`` "human" (teleoperation pace) or "fast"
+        (at the action limit); ``motion`` tunes the human pace (see ``experts.HumanMotionConfig``)."""
+        return WaypointExpert(self, noise=noise, seed=seed, style=style, motion=motion)

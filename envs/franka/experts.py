@@ -1,21 +1,33 @@
-"""Scripted experts for the Franka tasks: waypoint sequences tracked with a proportional servo.
+"""Scripted experts for the Franka tasks: a task's waypoint plan, tracked in one of two styles.
 
 An expert reads privileged simulator state (object poses) from the env it was made for. Each
-task has a plan: a function ``(env, phase) -> Waypoint | None`` that gives the tool target of a
-phase from the current state (``None`` once the plan is finished). The expert advances to the
-next phase when the tool is within the waypoint's tolerance and has held it ``settle_steps``.
+task class has a plan, its method ``expert_plan(phase) -> Waypoint | None``, that gives the tool
+target of a phase from the current state (``None`` once the plan is finished). The expert
+advances to the next phase when the tool is within the waypoint's tolerance and has held it
+``settle_steps``.
+
+Two styles track the same plan:
+
+- ``"fast"`` jumps the controller's goal straight at each waypoint, at the action limit (a pick
+  takes about a dozen steps). Kept bit for bit as the original experts.
+- ``"human"`` (the default) moves like a teleoperator: each phase is a minimum-jerk segment from
+  where the goal is to the waypoint, at a peak speed of a few tenths of a metre per second in free
+  space and about a tenth near contact, with a sideways bow through free space, short pauses when
+  the gripper closes or opens and a beat of hesitation at the end of a segment. Speeds, bows and
+  pauses are drawn per episode and per segment from the expert's seeded generator.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from latent_gym.envs import EXPERT_STYLES
 from latent_gym.envs.franka.controller import rotation_vector
-from latent_gym.envs.franka.pick_place import CUBE_HALF
 
 if TYPE_CHECKING:
     from latent_gym.envs.franka.base import FrankaTaskEnv
@@ -43,11 +55,61 @@ class Waypoint:
     """Steps to keep commanding the waypoint once reached (lets the gripper close or open)."""
     holding: str | None = None
     """Body that must stay grasped during this phase; losing it restarts the plan."""
+    contact: bool = False
+    """The motion to this waypoint makes or keeps contact (descending onto an object, pulling a
+    handle, pushing): the human style moves slowly and straight there."""
 
 
-Plan = Callable[["FrankaTaskEnv", int], "Waypoint | None"]
+@dataclass(frozen=True)
+class HumanMotionConfig:
+    """How the ``"human"`` style paces the plan. Ranges are sampled uniformly per episode or segment."""
+
+    free_speed: tuple[float, float] = (0.2, 0.3)
+    """Peak tool speed (m/s) of free-space segments, drawn once per episode."""
+    contact_speed: tuple[float, float] = (0.07, 0.1)
+    """Peak tool speed (m/s) of segments that make or keep contact, drawn once per episode."""
+    segment_speed_jitter: float = 0.15
+    """Each segment's peak speed is the episode's times a factor in ``1 +- jitter``."""
+    turn_speed: float = 1.2
+    """Peak tool turning rate (rad/s); long yaw changes stretch a segment."""
+    min_duration: float = 0.3
+    """Shortest segment (s), also the length of a segment that only works the gripper."""
+    gripper_pause_steps: tuple[int, int] = (3, 6)
+    """Extra steps held still when the gripper closes or opens (inclusive range)."""
+    end_pause_steps: tuple[int, int] = (0, 2)
+    """Steps of hesitation at the end of every segment (inclusive range)."""
+    max_bow: float = 0.04
+    """Largest sideways/upward bow (m) midway along a free-space segment."""
+
+    def __post_init__(self):
+        for name in ("free_speed", "contact_speed"):
+            low, high = getattr(self, name)
+            if not (0 < low <= high):
+                raise ValueError(f"{name} must be a (low, high) range of positive speeds, got {getattr(self, name)!r}")
+        for name in ("gripper_pause_steps", "end_pause_steps"):
+            low, high = getattr(self, name)
+            if not (0 <= low <= high):
+                raise ValueError(f"{name} must be a (low, high) range of step counts >= 0, got {getattr(self, name)!r}")
+        if not (0 <= self.segment_speed_jitter < 1):
+            raise ValueError(f"segment_speed_jitter must be in [0, 1), got {self.segment_speed_jitter!r}")
+        for name in ("turn_speed", "min_duration"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if not self.max_bow >= 0:
+            raise ValueError(f"max_bow must be >= 0, got {self.max_bow!r}")
 
 
+def minimum_jerk(progress: float) -> float:
+    """Minimum-jerk blend 10t^3 - 15t^4 + 6t^5 for ``progress`` in [0, 1] (zero speed and acceleration at both ends)."""
+    t = min(max(progress, 0.0), 1.0)
+    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+MINIMUM_JERK_PEAK_SPEED = 1.875
+"""Peak of d/dt minimum_jerk(t) over [0, 1]: a segment of length D and duration T peaks at 1.875 D / T."""
+
+
+# ---------------------------------------------------------------------- plan helpers for tasks
 def body_yaw(env: FrankaTaskEnv, body: str, symmetry: float = np.pi / 2) -> float:
     """Yaw of ``body`` about z, folded into [-symmetry/2, symmetry/2) (a cube looks the same every 90 deg)."""
     rotation = env.data.xmat[env.body_id(body)].reshape(3, 3)
@@ -55,8 +117,19 @@ def body_yaw(env: FrankaTaskEnv, body: str, symmetry: float = np.pi / 2) -> floa
     return float((yaw + symmetry / 2) % symmetry - symmetry / 2)
 
 
-def _pick_phases(env: FrankaTaskEnv, body: str, phase: int) -> Waypoint | None:
-    """Phases 0-3 of every pick: above, down, close, up. ``None`` past phase 3.
+def fold_yaw(yaw: float) -> float:
+    """A tool yaw folded into [-pi/2, pi/2) (the two fingers are interchangeable)."""
+    return float((yaw + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def tool_position_and_yaw(env: FrankaTaskEnv) -> tuple[np.ndarray, float]:
+    """The tool position and its yaw about z."""
+    position, rotation = env.tool_pose()
+    return position, float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+
+def pick_phases(env: FrankaTaskEnv, body: str, phase: int, grasp_offset: float = GRASP_OFFSET) -> Waypoint | None:
+    """Phases 0-3 of every pick of a cube-like ``body``: above, down, close, up. ``None`` past phase 3.
 
     Once the fingers close, targets come from the tool's own pose, not the object's: the held
     object follows the tool, and chasing it would feed every slip back into the motion.
@@ -65,8 +138,13 @@ def _pick_phases(env: FrankaTaskEnv, body: str, phase: int) -> Waypoint | None:
         position, yaw = env.body_position(body), body_yaw(env, body)
         if phase == 0:
             return Waypoint(position + (0, 0, 0.08), yaw, OPEN, tolerance=0.015)
-        return Waypoint(position + (0, 0, GRASP_OFFSET), yaw, OPEN, tolerance=0.006)
-    tool, yaw = _tool_position_and_yaw(env)
+        return Waypoint(position + (0, 0, grasp_offset), yaw, OPEN, tolerance=0.006, contact=True)
+    return close_and_lift(env, phase, body)
+
+
+def close_and_lift(env: FrankaTaskEnv, phase: int, body: str) -> Waypoint | None:
+    """Phases 2-3 of a pick: close the gripper where the tool is, then lift to the cruise height."""
+    tool, yaw = tool_position_and_yaw(env)
     if phase == 2:
         return Waypoint(tool, yaw, CLOSED, tolerance=0.02, settle_steps=3)
     if phase == 3:
@@ -74,112 +152,88 @@ def _pick_phases(env: FrankaTaskEnv, body: str, phase: int) -> Waypoint | None:
     return None
 
 
-def _tool_position_and_yaw(env: FrankaTaskEnv) -> tuple[np.ndarray, float]:
-    position, rotation = env.tool_pose()
-    return position, float(np.arctan2(rotation[1, 0], rotation[0, 0]))
-
-
-def _carry_and_release(
-    env: FrankaTaskEnv, phase: int, body: str, target: np.ndarray, release_height: float
+def carry_and_release(
+    env: FrankaTaskEnv, phase: int, body: str, target: np.ndarray, release_height: float, first_phase: int = 4
 ) -> Waypoint | None:
-    """Phases 4-7 after a pick: over ``target``, down to ``release_height``, open, back up."""
-    _, yaw = _tool_position_and_yaw(env)
+    """Phases ``first_phase`` .. +3 after a pick: over ``target``, down to ``release_height``, open, back up."""
+    _, yaw = tool_position_and_yaw(env)
     above = np.array([target[0], target[1], CRUISE_HEIGHT])
     release = np.array([target[0], target[1], release_height])
-    if phase == 4:
+    step = phase - first_phase
+    if step == 0:
         return Waypoint(above, yaw, CLOSED, tolerance=0.01, holding=body)
-    if phase == 5:
-        return Waypoint(release, yaw, CLOSED, tolerance=0.008, holding=body)
-    if phase == 6:
+    if step == 1:
+        return Waypoint(release, yaw, CLOSED, tolerance=0.008, holding=body, contact=True)
+    if step == 2:
         return Waypoint(release, yaw, OPEN, tolerance=0.02, settle_steps=3)
-    if phase == 7:
+    if step == 3:
         return Waypoint(above, yaw, OPEN, tolerance=0.02)
     return None
 
 
-def lift_cube_plan(env: FrankaTaskEnv, phase: int) -> Waypoint | None:
-    return _pick_phases(env, "cube", phase)
+# --------------------------------------------------------------------------------- the expert
+@dataclass
+class _Segment:
+    """The human-style motion of one phase: a minimum-jerk blend from ``start`` to the waypoint."""
 
-
-def place_block_plan(env: FrankaTaskEnv, phase: int) -> Waypoint | None:
-    if phase <= 3:
-        return _pick_phases(env, "block", phase)
-    return _carry_and_release(env, phase, "block", env.body_position("bowl"), release_height=0.075)
-
-
-def stack_blocks_plan(env: FrankaTaskEnv, phase: int) -> Waypoint | None:
-    if phase <= 3:
-        return _pick_phases(env, "block", phase)
-    base = env.body_position("base_block")
-    # Release with the held block's bottom just above the base block's top face.
-    release_height = base[2] + 1.25 * CUBE_HALF + CUBE_HALF + GRASP_OFFSET + 0.008
-    return _carry_and_release(env, phase, "block", base, release_height)
-
-
-def open_drawer_plan(env: FrankaTaskEnv, phase: int) -> Waypoint | None:
-    """Pinch the handle bar from above and pull it along the drawer's slide direction."""
-    pull = env.pull_direction()
-    across = float(np.arctan2(pull[1], pull[0])) + np.pi / 2  # fingers close along the pull direction
-    across = (across + np.pi / 2) % np.pi - np.pi / 2
-    if phase <= 1:
-        # Offset along the pull so the rear finger clears the drawer face.
-        handle = env.handle_position() + 0.006 * pull
-        if phase == 0:
-            return Waypoint(handle + (0, 0, 0.08), across, OPEN, tolerance=0.012)
-        return Waypoint(handle, across, OPEN, tolerance=0.006)
-    if phase == 2:
-        return Waypoint(env.tool_pose()[0], across, CLOSED, tolerance=0.02, settle_steps=3)
-    if phase == 3:  # a fixed target past the goal opening (the handle itself moves with the drawer)
-        return Waypoint(env.closed_handle_position() + 0.14 * pull, across, CLOSED, tolerance=0.01)
-    return None
-
-
-def close_drawer_plan(env: FrankaTaskEnv, phase: int) -> Waypoint | None:
-    """Lower the closed gripper in front of the handle bar and push the drawer shut."""
-    pull = env.pull_direction()
-    clearance = 0.03 * pull  # bar radius + finger half thickness + margin
-    if phase <= 1:
-        in_front = env.handle_position() + clearance
-        if phase == 0:
-            return Waypoint(in_front + (0, 0, 0.08), 0.0, CLOSED, tolerance=0.015)
-        return Waypoint(in_front, 0.0, CLOSED, tolerance=0.008)
-    if phase == 2:  # aim a little past the closed position so the push ends against the stop
-        return Waypoint(env.closed_handle_position() + clearance - 0.015 * pull, 0.0, CLOSED, tolerance=0.01)
-    return None
-
-
-PLANS: dict[str, Plan] = {
-    "FrankaLiftCube": lift_cube_plan,
-    "FrankaPlaceBlock": place_block_plan,
-    "FrankaStackBlocks": stack_blocks_plan,
-    "FrankaOpenDrawer": open_drawer_plan,
-    "FrankaCloseDrawer": close_drawer_plan,
-}
+    phase: int
+    start: np.ndarray
+    start_rotation: np.ndarray
+    steps: int
+    """Control steps the blend takes."""
+    bow: np.ndarray
+    """Offset (m) added midway, faded in and out with the blend."""
+    gripper_pause: int
+    end_pause: int
+    elapsed: int = 0
 
 
 class WaypointExpert:
-    """Follows a task plan; ``noise`` is the std of Gaussian noise on the normalized action."""
+    """Follows ``env.expert_plan``; ``noise`` is the std of Gaussian noise on the normalized action.
 
-    def __init__(self, env: FrankaTaskEnv, plan: Plan, noise: float = 0.0, seed: int | None = None):
+    ``style``: ``"human"`` (minimum-jerk segments at teleoperation speeds) or ``"fast"`` (jump
+    the goal at each waypoint at the action limit). ``seed``: the action noise and the human-style
+    variety; ``None`` derives it from (a copy of) the env's generator, so the same env seed gives
+    the same demonstration without consuming the env's own random stream.
+    """
+
+    def __init__(
+        self,
+        env: FrankaTaskEnv,
+        noise: float = 0.0,
+        seed: int | None = None,
+        style: str = "human",
+        motion: HumanMotionConfig | None = None,
+    ):
         if not (np.isfinite(noise) and noise >= 0):
             raise ValueError(f"noise must be a non-negative number, got {noise!r}")
-        self.env, self.plan, self.noise = env, plan, float(noise)
+        if style not in EXPERT_STYLES:
+            raise ValueError(f"style must be one of {EXPERT_STYLES}, got {style!r}")
+        self.env, self.noise, self.style = env, float(noise), style
+        self.motion = motion or HumanMotionConfig()
         if seed is None:
-            # Derive the noise seed from (a copy of) the env's generator: reproducible after a
-            # seeded env reset, without consuming the env's own random stream.
             seed = int(copy.deepcopy(env.np_random).integers(2**63))
-        self.rng = np.random.default_rng(seed)
         # Action noise jitters the tool by about noise * max_translation per axis each step;
         # widening the tolerances by that much keeps noisy experts from waiting forever.
         self._noise_slack = 2.0 * self.noise * env.controller.config.max_translation
-        self.reset()
+        self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
-        """Start the plan from its first phase (call after every env reset); ``seed`` reseeds the noise."""
+        """Start the plan from its first phase (call after every env reset).
+
+        ``seed`` reseeds the action noise and the human-style variety (two separate streams, so
+        the noise of a seed is the same in both styles); ``None`` carries on with the current ones.
+        """
         if seed is not None:
             self.rng = np.random.default_rng(seed)
+            self.style_rng = np.random.default_rng([seed, 1])
         self.phase, self._settled, self._lost_steps = 0, 0, 0
+        self._segment: _Segment | None = None
+        motion = self.motion
+        self._free_speed = float(self.style_rng.uniform(*motion.free_speed))
+        self._contact_speed = float(self.style_rng.uniform(*motion.contact_speed))
 
+    # ------------------------------------------------------------------ plan progress
     def _should_restart(self, waypoint: Waypoint | None) -> bool:
         """Start over when a held object slipped away or the plan ended without success."""
         if waypoint is None:
@@ -190,39 +244,116 @@ class WaypointExpert:
         self._lost_steps += 1
         return self._lost_steps >= 2  # contacts flicker for a step now and then
 
+    def _restart(self) -> Waypoint | None:
+        self.phase, self._settled, self._lost_steps, self._segment = 0, 0, 0, None
+        return self.env.expert_plan(self.phase)
+
+    def _reached(self, waypoint: Waypoint, target_rotation: np.ndarray) -> bool:
+        position, rotation = self.env.tool_pose()
+        if np.linalg.norm(waypoint.position - position) > waypoint.tolerance + self._noise_slack:
+            return False
+        return np.linalg.norm(rotation_vector(target_rotation @ rotation.T)) <= ROTATION_TOLERANCE + 5 * self._noise_slack
+
     def _current_waypoint(self) -> tuple[Waypoint, np.ndarray] | tuple[None, None]:
-        """The waypoint to track now and its tool rotation, advancing past those already reached."""
-        waypoint = self.plan(self.env, self.phase)
+        """Fast style: the waypoint to track now and its tool rotation, advancing past those already reached."""
+        waypoint = self.env.expert_plan(self.phase)
         if self._should_restart(waypoint):
-            self.phase, self._settled, self._lost_steps = 0, 0, 0
-            waypoint = self.plan(self.env, self.phase)
+            waypoint = self._restart()
         while waypoint is not None:
-            position, rotation = self.env.tool_pose()
             target_rotation = _yaw_rotation(waypoint.yaw) @ DOWN
-            if np.linalg.norm(waypoint.position - position) > waypoint.tolerance + self._noise_slack:
-                return waypoint, target_rotation
-            if np.linalg.norm(rotation_vector(target_rotation @ rotation.T)) > ROTATION_TOLERANCE + 5 * self._noise_slack:
+            if not self._reached(waypoint, target_rotation):
                 return waypoint, target_rotation
             if self._settled < waypoint.settle_steps:
                 self._settled += 1
                 return waypoint, target_rotation
             self.phase, self._settled = self.phase + 1, 0
-            waypoint = self.plan(self.env, self.phase)
+            waypoint = self.env.expert_plan(self.phase)
         return None, None
 
+    # ------------------------------------------------------------------ human style
+    def _start_segment(self, waypoint: Waypoint, target_rotation: np.ndarray) -> _Segment:
+        """Plan the blend of the current phase from the controller's goal pose."""
+        controller, motion, rng = self.env.controller, self.motion, self.style_rng
+        start, start_rotation = controller.goal_position.copy(), controller.goal_rotation.copy()
+        offset = waypoint.position - start
+        distance = float(np.linalg.norm(offset))
+        turn = float(np.linalg.norm(rotation_vector(target_rotation @ start_rotation.T)))
+        speed = (self._contact_speed if waypoint.contact else self._free_speed) * rng.uniform(
+            1 - motion.segment_speed_jitter, 1 + motion.segment_speed_jitter
+        )
+        duration = max(
+            motion.min_duration, MINIMUM_JERK_PEAK_SPEED * distance / speed, MINIMUM_JERK_PEAK_SPEED * turn / motion.turn_speed
+        )
+        bow = np.zeros(3)
+        if not waypoint.contact and distance > 0.05 and motion.max_bow > 0:
+            # A random direction across the segment, turned to point upwards (hands arc over the
+            # table rather than dip into it), scaled by up to max_bow but not past a third of its length.
+            across = rng.normal(size=3)
+            across -= across.dot(offset) / distance**2 * offset
+            if across[2] < 0:
+                across = -across
+            size = np.linalg.norm(across)
+            if size > 1e-9:
+                bow = across / size * rng.uniform(0.0, min(motion.max_bow, distance / 3))
+        gripper_pause = int(rng.integers(motion.gripper_pause_steps[0], motion.gripper_pause_steps[1] + 1))
+        end_pause = int(rng.integers(motion.end_pause_steps[0], motion.end_pause_steps[1] + 1))
+        steps = max(1, math.ceil(duration / self.env.control_dt))
+        return _Segment(self.phase, start, start_rotation, steps, bow, gripper_pause, end_pause)
+
+    def _human_waypoint(self) -> tuple[Waypoint, np.ndarray, _Segment] | tuple[None, None, None]:
+        """Human style: the waypoint of the current phase, its rotation and its segment (one phase change per step)."""
+        waypoint = self.env.expert_plan(self.phase)
+        if self._should_restart(waypoint):
+            waypoint = self._restart()
+        if waypoint is None:
+            return None, None, None
+        target_rotation = _yaw_rotation(waypoint.yaw) @ DOWN
+        segment = self._segment
+        if segment is not None and segment.phase == self.phase and segment.elapsed >= segment.steps:
+            hold = (waypoint.settle_steps + segment.gripper_pause if waypoint.settle_steps else 0) + segment.end_pause
+            if self._reached(waypoint, target_rotation):
+                if self._settled < hold:
+                    self._settled += 1
+                else:
+                    self.phase, self._settled = self.phase + 1, 0
+                    waypoint = self.env.expert_plan(self.phase)
+                    if waypoint is None:
+                        return None, None, None
+                    target_rotation = _yaw_rotation(waypoint.yaw) @ DOWN
+        if self._segment is None or self._segment.phase != self.phase:
+            self._segment = self._start_segment(waypoint, target_rotation)
+        return waypoint, target_rotation, self._segment
+
+    def _human_reference(self, waypoint: Waypoint, target_rotation: np.ndarray, segment: _Segment):
+        """The pose the blend is at after this step: (position, rotation)."""
+        segment.elapsed += 1
+        blend = minimum_jerk(segment.elapsed / segment.steps)
+        # The target is read again every step (objects and handles move); the start stays put.
+        position = segment.start + blend * (waypoint.position - segment.start) + 4 * blend * (1 - blend) * segment.bow
+        turn = rotation_vector(target_rotation @ segment.start_rotation.T)
+        rotation = _rotation_about(turn * blend) @ segment.start_rotation
+        return position, rotation
+
+    # ------------------------------------------------------------------ acting
     def __call__(self, obs=None) -> np.ndarray:
-        waypoint, target_rotation = self._current_waypoint()
+        if self.style == "human":
+            waypoint, target_rotation, segment = self._human_waypoint()
+            if waypoint is not None:
+                position, rotation = self._human_reference(waypoint, target_rotation, segment)
+        else:
+            waypoint, target_rotation = self._current_waypoint()
+            position, rotation = (None, None) if waypoint is None else (waypoint.position, target_rotation)
         config = self.env.controller.config
         action = np.zeros(7)
         if waypoint is None:  # plan finished: hold still with the last gripper command
-            final = self.plan(self.env, self.phase - 1) if self.phase > 0 else None
+            final = self.env.expert_plan(self.phase - 1) if self.phase > 0 else None
             action[6] = final.gripper if final is not None else OPEN
         else:
             # Steer the controller's goal pose, not the measured one: the goal already leads the
             # tool by the servo lag, and correcting the measured error again would oscillate.
             controller = self.env.controller
-            action[:3] = (waypoint.position - controller.goal_position) / config.max_translation
-            action[3:6] = rotation_vector(target_rotation @ controller.goal_rotation.T) / config.max_rotation
+            action[:3] = (position - controller.goal_position) / config.max_translation
+            action[3:6] = rotation_vector(rotation @ controller.goal_rotation.T) / config.max_rotation
             action[6] = waypoint.gripper
         if self.noise > 0:
             action = action + self.rng.normal(0.0, self.noise, size=7)
@@ -234,9 +365,11 @@ def _yaw_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def make_franka_expert(env: FrankaTaskEnv, noise: float = 0.0, seed: int | None = None) -> WaypointExpert:
-    """The scripted expert of ``env``'s task."""
-    plan = PLANS.get(type(env).__name__)
-    if plan is None:
-        raise TypeError(f"no scripted expert for {type(env).__name__}; known tasks: {sorted(PLANS)}")
-    return WaypointExpert(env, plan, noise=noise, seed=seed)
+def _rotation_about(vector: np.ndarray) -> np.ndarray:
+    """Rotation matrix of an axis-angle vector (Rodrigues)."""
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    x, y, z = vector / angle
+    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * skew + (1 - math.cos(angle)) * skew @ skew

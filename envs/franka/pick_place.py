@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from latent_gym.envs.franka.base import FrankaTaskEnv, closeness, unit_clip
 from latent_gym.envs.franka.controller import norm
+from latent_gym.envs.franka.experts import GRASP_OFFSET, Waypoint, carry_and_release, pick_phases
 from latent_gym.envs.franka.props import bowl, combine, cube
 from latent_gym.envs.franka.scene import Props
 
@@ -18,7 +19,6 @@ RED, GREEN, BLUE = (0.85, 0.15, 0.12, 1), (0.15, 0.65, 0.2, 1), (0.15, 0.35, 0.8
 # Object placement region on the table (m, base frame) and yaw range (rad).
 REGION_X, REGION_Y = (0.38, 0.62), (-0.18, 0.18)
 MAX_YAW = np.pi / 4
-
 
 
 class _PickTask(FrankaTaskEnv):
@@ -42,8 +42,15 @@ class _PickTask(FrankaTaskEnv):
         return 0.25 * closeness(norm(tool - self._body_xpos(body))) + 0.25 * self.grasping(body)
 
 
-class FrankaLiftCube(_PickTask):
+class FrankaLiftCubeEnv(_PickTask):
     """Lift the red cube at least ``LIFT_HEIGHT`` above the table."""
+
+    instructions: ClassVar[tuple[str, ...]] = (
+        "lift the red cube",
+        "pick up the red cube",
+        "raise the red block off the table",
+        "grab the red cube and lift it up",
+    )
 
     LIFT_HEIGHT = 0.06
 
@@ -68,9 +75,19 @@ class FrankaLiftCube(_PickTask):
     def _task_info(self) -> dict[str, Any]:
         return {"lift": self.lift()}
 
+    def expert_plan(self, phase: int) -> Waypoint | None:
+        return pick_phases(self, "cube", phase)
 
-class FrankaPlaceBlock(_PickTask):
+
+class FrankaPlaceBlockEnv(_PickTask):
     """Put the red block into the blue bowl and let go of it."""
+
+    instructions: ClassVar[tuple[str, ...]] = (
+        "put the red block in the blue bowl",
+        "place the red cube into the blue bowl",
+        "drop the red block into the bowl",
+        "move the red block into the blue bowl",
+    )
 
     def _props(self) -> Props:
         return combine(cube("block", CUBE_HALF, RED), bowl("bowl", BOWL_INNER_RADIUS, BOWL_HEIGHT, BLUE))
@@ -94,9 +111,21 @@ class FrankaPlaceBlock(_PickTask):
         distance = norm((self._body_xpos("block") - self._body_xpos("bowl"))[:2])
         return self._reach_and_grasp_reward("block") + 0.5 * closeness(distance, 5.0) * self.grasping("block")
 
+    def expert_plan(self, phase: int) -> Waypoint | None:
+        if phase <= 3:
+            return pick_phases(self, "block", phase)
+        return carry_and_release(self, phase, "block", self.body_position("bowl"), release_height=0.075)
 
-class FrankaStackBlocks(_PickTask):
+
+class FrankaStackBlocksEnv(_PickTask):
     """Stack the red block on the green one and let go of it."""
+
+    instructions: ClassVar[tuple[str, ...]] = (
+        "stack the red block on the green block",
+        "put the red cube on top of the green cube",
+        "place the red block onto the green one",
+        "pile the red block on the green block",
+    )
 
     def _props(self) -> Props:
         return combine(cube("block", CUBE_HALF, RED), cube("base_block", CUBE_HALF * 1.25, GREEN, mass=0.2))
@@ -121,3 +150,11 @@ class FrankaStackBlocks(_PickTask):
         above = self._body_xpos("base_block") + (0, 0, 2.25 * CUBE_HALF)
         distance = norm(self._body_xpos("block") - above)
         return self._reach_and_grasp_reward("block") + 0.5 * closeness(distance, 5.0) * self.grasping("block")
+
+    def expert_plan(self, phase: int) -> Waypoint | None:
+        if phase <= 3:
+            return pick_phases(self, "block", phase)
+        base = self.body_position("base_block")
+        # Release with the held block's bottom just above the base block's top face.
+        release_height = base[2] + 1.25 * CUBE_HALF + CUBE_HALF + GRASP_OFFSET + 0.008
+        return carry_and_release(self, phase, "block", base, release_height)

@@ -9,7 +9,7 @@ import pytest
 
 import latent_gym  # noqa: F401
 from latent_gym.envs import make_expert
-from latent_gym.envs.franka.experts import PLANS, body_yaw
+from latent_gym.envs.franka.experts import body_yaw
 from latent_gym.envs.franka.pick_place import CUBE_HALF
 
 
@@ -20,10 +20,14 @@ def lift_env():
     env.close()
 
 
-def test_every_franka_task_has_a_plan():
+def test_every_franka_task_has_a_plan_and_follows_the_naming_rule():
     from latent_gym.envs.franka import FRANKA_TASKS
+    from latent_gym.envs.franka.base import FrankaTaskEnv
 
-    assert {entry.rsplit(":", 1)[1] for _, entry, _ in FRANKA_TASKS} == set(PLANS)
+    for name, entry_point, _ in FRANKA_TASKS:
+        cls = gym.envs.registration.load_env_creator(entry_point)
+        assert cls.__name__ == name.removesuffix("-v0") + "Env"
+        assert cls.expert_plan is not FrankaTaskEnv.expert_plan, name
 
 
 def test_body_yaw_is_folded_into_a_quarter_turn(lift_env):
@@ -35,17 +39,18 @@ def test_body_yaw_is_folded_into_a_quarter_turn(lift_env):
         assert body_yaw(base, "cube") == pytest.approx(0.3, abs=1e-6)
 
 
-def test_expert_restarts_when_the_held_cube_is_taken_away(lift_env):
+@pytest.mark.parametrize("style", ["human", "fast"])
+def test_expert_restarts_when_the_held_cube_is_taken_away(lift_env, style):
     obs, _ = lift_env.reset(seed=3)
     base = lift_env.unwrapped
-    expert = make_expert(lift_env)
+    expert = make_expert(lift_env, style=style)
     while expert.phase < 3:  # until the cube is grasped and lifting starts
         obs, *_ = lift_env.step(expert(obs))
     base.set_free_body("cube", (0.45, -0.1, CUBE_HALF), 0.0)  # snatch it onto the table
     for _ in range(3):
         obs, *_ = lift_env.step(expert(obs))
     assert expert.phase <= 1  # back to approaching the cube
-    for _ in range(60):
+    for _ in range(150):
         obs, _, terminated, _, info = lift_env.step(expert(obs))
         if terminated:
             break

@@ -29,15 +29,18 @@ FINGER_TRAVEL = gripper_to_finger(1.0) - gripper_to_finger(0.0)
 
 
 class AlohaTaskEnv(MujocoTaskEnv):
-    """Base class of the ALOHA tasks; subclasses name a props file and implement the task hooks."""
+    """Base class of the ALOHA tasks.
+
+    A task follows the same recipe as the Franka tasks: ``_props()`` names what the scene adds
+    (here a props file in ``latent_gym/assets/aloha``), ``_place_objects()`` randomizes it at
+    reset, ``_is_success()`` / ``_reward()`` score it, ``expert_plan()`` gives the scripted
+    expert's waypoints, and ``instructions`` says the task in words.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
     available_cameras: ClassVar[tuple[str, ...]] = CAMERA_NAMES
     default_camera: ClassVar[str] = "top"
     control_dt: ClassVar[float] = 0.02
-    props_file: ClassVar[str] = ""
-    """MJCF file in ``latent_gym/assets/aloha`` with the task's objects."""
-
     # -------------------------------------------------------------------- model and state
     elapsed_steps: int = 0
     """Control steps since the last reset (the scripted experts index their plans by it)."""
@@ -47,7 +50,7 @@ class AlohaTaskEnv(MujocoTaskEnv):
     # The constructor is MujocoTaskEnv's (obs_type, cameras, image_size, render_mode,
     # terminate_on_success, high_quality_render); it calls this first.
     def _build_model(self, high_quality_render: bool) -> mujoco.MjModel:
-        model = build_scene(self.props_file, high_quality_render)
+        model = build_scene(self._props(), high_quality_render)
         self.arms = tuple(ArmIndex.from_model(model, side) for side in SIDES)
         low = np.concatenate([np.r_[arm.joint_range[:, 0], 0.0] for arm in self.arms])
         high = np.concatenate([np.r_[arm.joint_range[:, 1], 1.0] for arm in self.arms])
@@ -73,7 +76,7 @@ class AlohaTaskEnv(MujocoTaskEnv):
             finger = gripper_to_finger(HOME_GRIPPER)
             self.data.qpos[list(arm.finger_qpos)] = (finger, -finger)
         self._apply_targets(np.tile(np.r_[HOME_ARM_QPOS, HOME_GRIPPER], 2))
-        self._place_props()
+        self._place_objects()
 
     def _apply_targets(self, action: np.ndarray) -> None:
         ctrl = self.data.ctrl
@@ -89,23 +92,33 @@ class AlohaTaskEnv(MujocoTaskEnv):
         self.elapsed_steps += 1
 
     # ------------------------------------------------------------------- hooks for tasks
-    def _place_props(self) -> None:
-        """Put the task's objects at poses drawn with ``self.np_random``."""
+    def _props(self) -> str:
+        """MJCF file in ``latent_gym/assets/aloha`` with the task's objects."""
         raise NotImplementedError
 
-    def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None):
-        """``experts.ExpertPlan`` for the scripted expert, from the current state and ``elapsed_steps``.
+    def _place_objects(self) -> None:
+        """Put the task's objects at poses drawn with ``self.np_random`` (arms already at rest)."""
+        raise NotImplementedError
 
+    def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None):
+        """``experts.ExpertPlan`` for the scripted expert, from the current state at plan ``step``.
+
+        ``step``: the expert's plan clock (the control step in the fast style; slower, fractional
+        and paused in the human style); waypoint steps are on the same clock.
         ``commanded``: when re-asked mid-episode, the pinch positions the previous plan commands
         at this step, per side (they differ from the measured ones by the servos' lag and sag).
         """
         raise NotImplementedError
 
-    def make_expert(self, noise: float = 0.0, seed: int | None = None):
-        """Scripted expert: waypoints in end-effector space, IK to joint targets, Gaussian action noise."""
+    def make_expert(self, noise: float = 0.0, seed: int | None = None, style: str = "human"):
+        """Scripted expert: waypoints in end-effector space, IK to joint targets, Gaussian action noise.
+
+        ``style``: ``"human"`` (minimum-jerk, slower, pauses at grasp and release, seeded timing
+        variety) or ``"fast"`` (the plan at one plan step per control step, linear in between).
+        """
         from latent_gym.envs.aloha.experts import WaypointExpert
 
-        return WaypointExpert(self, noise=noise, seed=seed)
+        return WaypointExpert(self, noise=noise, seed=seed, style=style)
 
     # ------------------------------------------------------------------ helpers for tasks
     def gripper_opening(self, side: str) -> float:

@@ -24,14 +24,16 @@ class AlohaTransferCubeEnv(AlohaTaskEnv):
     fingers and not the table).
     """
 
-    props_file = "transfer_cube.xml"
+    def _props(self) -> str:
+        return "transfer_cube.xml"
+
     CUBE_HALF_SIZE = 0.02
     MEET = np.array([0.0, 0.5, 0.22])
     HANDOVER_STEP = 125
     LIFTED_HEIGHT = 0.08
     """Cube centre height (m) above which it counts as in the air."""
 
-    def _place_props(self) -> None:
+    def _place_objects(self) -> None:
         x = self.np_random.uniform(0.0, 0.2)
         y = self.np_random.uniform(0.4, 0.6)
         self.set_free_body("cube", (x, y, self.CUBE_HALF_SIZE))
@@ -61,8 +63,7 @@ class AlohaTransferCubeEnv(AlohaTaskEnv):
             stage = 4 if not right else 3
         return stage / 4
 
-    def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
-        step = self.elapsed_steps
+    def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         cube = self.body_position("cube")
         # Right: tilted towards the centre, fingers closing along y; it holds the cube's top half at
         # the finger tips so the rest sticks out towards the left arm.
@@ -128,12 +129,14 @@ class AlohaLiftPotEnv(AlohaTaskEnv):
     above the table while the pot stays within ``MAX_TILT`` of level.
     """
 
-    props_file = "lift_pot.xml"
+    def _props(self) -> str:
+        return "lift_pot.xml"
+
     LIFTED_HEIGHT = 0.05
     MAX_TILT = np.deg2rad(20)
     HANDLE_OFFSET = 0.095
 
-    def _place_props(self) -> None:
+    def _place_objects(self) -> None:
         x = self.np_random.uniform(-0.05, 0.05)
         y = self.np_random.uniform(0.45, 0.6)
         self.set_free_body("pot", (x, y, 0.0))
@@ -158,7 +161,7 @@ class AlohaLiftPotEnv(AlohaTaskEnv):
         lifted = min(1.0, max(0.0, lift) / self.LIFTED_HEIGHT) if held == 2 and tilt < self.MAX_TILT else 0.0
         return (held + 2 * lifted) / 4
 
-    def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
+    def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         pot = self.body_position("pot")
         paths = {}
         for side, sign in (("left", -1), ("right", 1)):
@@ -182,12 +185,14 @@ class AlohaPressStaplerEnv(AlohaTaskEnv):
     Success: the top is pressed to within ``PRESSED_ANGLE`` of closed.
     """
 
-    props_file = "press_stapler.xml"
+    def _props(self) -> str:
+        return "press_stapler.xml"
+
     PRESSED_ANGLE = 0.05
     """Hinge angle (rad) below which the stapler counts as pressed (rest angle 0.25)."""
     REST_ANGLE = 0.25
 
-    def _place_props(self) -> None:
+    def _place_objects(self) -> None:
         self.stapler_side = "left" if self.np_random.random() < 0.5 else "right"
         sign = -1 if self.stapler_side == "left" else 1
         x = sign * self.np_random.uniform(0.08, 0.2)
@@ -209,7 +214,7 @@ class AlohaPressStaplerEnv(AlohaTaskEnv):
     def _reward(self) -> float:
         return float(np.clip((self.REST_ANGLE - self._hinge_angle()) / (self.REST_ANGLE - self.PRESSED_ANGLE), 0, 1))
 
-    def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
+    def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         side = self.stapler_side
         # Press near the front end of the top, with closed fingers pointing almost straight down.
         top = self.data.xpos[self.body_id("stapler_top")]
@@ -237,12 +242,14 @@ class AlohaInsertionEnv(AlohaTaskEnv):
     Success: the peg touches the pin inside the socket while neither part touches the table.
     """
 
-    props_file = "insertion.xml"
+    def _props(self) -> str:
+        return "insertion.xml"
+
     PART_HALF_LENGTH = 0.06
     MEET = np.array([0.0, 0.5, 0.2])
     ALIGN_STEP = 135
 
-    def _place_props(self) -> None:
+    def _place_objects(self) -> None:
         peg_x, socket_x = self.np_random.uniform(0.1, 0.2), self.np_random.uniform(-0.2, -0.1)
         peg_y, socket_y = self.np_random.uniform(0.4, 0.6, size=2)
         self.set_free_body("peg", (peg_x, peg_y, 0.01))
@@ -282,8 +289,7 @@ class AlohaInsertionEnv(AlohaTaskEnv):
         body_id = self.body_id(body)
         return self.data.xpos[body_id] + self.data.xmat[body_id].reshape(3, 3)[:, 0] * sign * self.PART_HALF_LENGTH
 
-    def expert_waypoints(self, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
-        step = self.elapsed_steps
+    def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         left_quat, right_quat = _top_grasp("left", None), _top_grasp("right", None)
         # Grasp the socket 2.5 cm from its outer end and the peg 3 cm from its outer end.
         socket_hold = self.MEET + [-0.14, 0, 0]

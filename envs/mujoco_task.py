@@ -14,6 +14,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from latent_gym.envs import perturbations as pert
+
 OBS_TYPES = ("pixels", "pixels_state", "state")
 
 
@@ -56,6 +58,16 @@ class MujocoTaskEnv(gym.Env):
     default_camera: ClassVar[str] = ""
     control_dt: ClassVar[float] = 0.05
     """Seconds per env step; ``metadata["render_fps"]`` must equal ``1 / control_dt``."""
+    instructions: ClassVar[tuple[str, ...]] = ()
+    """The task's instruction: ``instructions[0]`` is the canonical one, the rest paraphrases
+    (the ``instruction`` kwarg picks one by index; the ``language`` perturbation draws from them).
+    Every registered task declares at least one."""
+    long_horizon: ClassVar[bool] = False
+    """Whether the task chains several sub-tasks (the ``franka-long`` suite lists these)."""
+    clutter_region: ClassVar[tuple[tuple[float, float], tuple[float, float]] | None] = None
+    """((x_min, x_max), (y_min, y_max)) of the table top (z = 0) where ``layout`` puts distractors."""
+    backdrop: ClassVar[tuple[tuple[float, float, float], tuple[float, float, float]] | None] = None
+    """(centre, half size) of the wall box that ``background`` >= 2 adds behind the scene."""
 
     def __init__(
         self,
@@ -65,7 +77,28 @@ class MujocoTaskEnv(gym.Env):
         render_mode: str | None = None,
         terminate_on_success: bool = True,
         high_quality_render: bool = False,
+        instruction: int | None = None,
+        camera: int = 0,
+        robot_init: int = 0,
+        noise: int = 0,
+        language: int = 0,
+        layout: int = 0,
+        light: int = 0,
+        background: int = 0,
     ):
+        """
+        Args:
+            obs_type: ``"pixels"``, ``"pixels_state"`` or ``"state"``.
+            cameras: camera name(s) to observe (default: the task's default camera).
+            image_size: square image side in pixels.
+            render_mode: None or ``"rgb_array"``.
+            terminate_on_success: end the episode (``terminated``) on success.
+            high_quality_render: shadows, multisampling and high-poly meshes (slow on a CPU).
+            instruction: index into ``instructions`` of the instruction to use (default 0, the
+                canonical one); not combinable with ``language``.
+            camera, robot_init, noise, language, layout, light, background: perturbation levels
+                0 (none) .. 3, see :mod:`latent_gym.envs.perturbations`.
+        """
         if obs_type not in OBS_TYPES:
             raise ValueError(f"obs_type must be one of {OBS_TYPES}, got {obs_type!r}")
         if render_mode not in (None, "rgb_array"):
@@ -76,6 +109,24 @@ class MujocoTaskEnv(gym.Env):
         unknown = [name for name in names if name not in self.available_cameras]
         if not names or unknown:
             raise ValueError(f"unknown camera(s) {unknown or names!r}; available: {self.available_cameras}")
+        self.perturbations = pert.PerturbationLevels(
+            camera=camera, robot_init=robot_init, noise=noise, language=language, layout=layout, light=light,
+            background=background,
+        )
+        if instruction is not None:
+            count = len(self.instructions)
+            if isinstance(instruction, bool) or not isinstance(instruction, (int, np.integer)) or not 0 <= instruction < max(count, 1):
+                raise ValueError(f"instruction must be an index 0..{max(count - 1, 0)} into {type(self).__name__}.instructions, got {instruction!r}")
+            if language:
+                raise ValueError(f"pass either instruction={instruction!r} or the language perturbation (language={language!r}), not both")
+        if self.perturbations.layout and self.clutter_region is None:
+            raise ValueError(f"{type(self).__name__} defines no clutter_region, so layout={layout!r} is not available")
+        self._instruction_index = 0 if instruction is None else int(instruction)
+        self.instruction: str = self.instructions[self._instruction_index] if self.instructions else ""
+        """The episode's instruction (``info["instruction"]`` at reset)."""
+        self._perturbation_rngs: dict[str, np.random.Generator] | None = None
+        self._noise_key = 0
+        self._frame_index = 0
         self.obs_type = obs_type
         self.camera_config = CameraConfig(names=names, image_size=int(image_size))
         self.render_mode = render_mode
@@ -94,6 +145,7 @@ class MujocoTaskEnv(gym.Env):
         if abs(self.n_substeps * self.model.opt.timestep - self.control_dt) > 1e-9:
             raise ValueError(f"control_dt {self.control_dt} is not a multiple of timestep {self.model.opt.timestep}")
         self._renderer: mujoco.Renderer | None = None
+        self._perturbation_state = pert.PerturbationState(self.model, self.perturbations) if self.perturbations.active() else None
         self.observation_space = self._make_observation_space()
 
     # ----------------------------------------------------------------- hooks for subclasses
@@ -123,6 +175,26 @@ class MujocoTaskEnv(gym.Env):
         return {}
 
     # ----------------------------------------------------------------- helpers for tasks
+    def perturbation_mjcf(self) -> pert.SceneAdditions:
+        """MJCF assets and bodies the perturbations add to the scene (empty strings if none).
+
+        Task families include it when they build their model (distractors, backdrop wall, pattern
+        material); ``.document()`` gives it as a whole ``<mujoco>`` document for MjSpec.
+        """
+        return pert.scene_additions(self.perturbations, self.backdrop)
+
+    def robot_init_offset(self, size: int) -> np.ndarray:
+        """Offsets (rad) the ``robot_init`` perturbation adds to ``size`` initial arm joint angles.
+
+        Zeros at level 0; drawn from the perturbation's own generator, so the task's
+        ``np_random`` stream is untouched. Task families add it where they set the home pose.
+        """
+        level = self.perturbations.robot_init
+        if not level or self._perturbation_rngs is None:
+            return np.zeros(size)
+        half_width = pert.MAGNITUDES.of("robot_init", level).joint_noise
+        return self._perturbation_rngs["robot_init"].uniform(-half_width, half_width, size)
+
     def set_free_body(self, body: str, position, yaw: float = 0.0) -> None:
         """Place a free-jointed body at ``position`` rotated by ``yaw`` about z, at rest."""
         joint = self.model.body(body).jntadr[0]
@@ -185,7 +257,13 @@ class MujocoTaskEnv(gym.Env):
             size = self.camera_config.image_size
             self._renderer = mujoco.Renderer(self.model, height=size, width=size)
         self._renderer.update_scene(self.data, camera=camera)
-        return self._renderer.render()
+        image = self._renderer.render()
+        if self.perturbations.noise:
+            # One generator per (episode, frame, camera): render() repeats the observed frame exactly.
+            index = self.camera_config.names.index(camera) if camera in self.camera_config.names else len(self.camera_config.names)
+            rng = np.random.default_rng([self._noise_key, self._frame_index, index])
+            image = pert.add_sensor_noise(image, pert.MAGNITUDES.of("noise", self.perturbations.noise).sigma, rng)
+        return image
 
     def _pixels(self):
         names = self.camera_config.names
@@ -204,12 +282,34 @@ class MujocoTaskEnv(gym.Env):
     # ---------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if seed is not None or self._perturbation_rngs is None:
+            self._perturbation_rngs = pert.axis_generators(seed)
+        rngs, state = self._perturbation_rngs, self._perturbation_state
         mujoco.mj_resetData(self.model, self.data)
+        if state is not None:
+            state.apply_appearance(self.model, rngs)
+            self._upload_textures(state.changed_textures)
         self._reset_task()
+        if state is not None:
+            state.apply_layout(self.model, self.data, rngs["layout"], self.clutter_region)
         mujoco.mj_forward(self.model, self.data)
         self._contact_pairs = None
+        self._frame_index = 0
+        if self.perturbations.noise:
+            self._noise_key = int(rngs["noise"].integers(2**63))
+        if self.perturbations.language:
+            self.instruction = pert.reword_instruction(self.instructions, self.perturbations.language, rngs["language"])
         success = self._is_success()
-        return self._observation(), {"is_success": bool(success), **self._task_info()}
+        info = {"is_success": bool(success), "instruction": self.instruction, **self._task_info()}
+        return self._observation(), info
+
+    def _upload_textures(self, textures: list[int]) -> None:
+        # A live renderer holds its own copy of the textures; a new one reads them from the model.
+        if self._renderer is None or not textures:
+            return
+        self._renderer._gl_context.make_current()
+        for texture in textures:
+            mujoco.mjr_uploadTexture(self.model, self._renderer._mjr_context, texture)
 
     def _action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """float64 copies of the action space's bounds, refreshed if the space is replaced."""
@@ -224,6 +324,7 @@ class MujocoTaskEnv(gym.Env):
         action = validate_action(action, self.action_space, self._action_bounds())
         self._apply_action(action)
         self._contact_pairs = None
+        self._frame_index += 1
         success = bool(self._is_success())
         reward = float(self._reward())
         terminated = success and self.terminate_on_success

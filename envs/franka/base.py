@@ -43,6 +43,9 @@ class FrankaTaskEnv(MujocoTaskEnv):
 
     available_cameras: ClassVar[tuple[str, ...]] = CAMERA_NAMES
     default_camera: ClassVar[str] = "front"
+    # Perturbation hooks (SUITE): where `layout` puts distractors, where `background` puts a wall.
+    clutter_region: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((0.28, 0.75), (-0.32, 0.32))
+    backdrop: ClassVar[tuple[tuple[float, float, float], tuple[float, float, float]]] = ((-0.75, 0.0, 0.4), (0.02, 1.8, 1.2))
 
     def __init__(self, *, control: EndEffectorControlConfig | None = None, robot_init_noise: float = 0.02, **kwargs):
         """``kwargs`` are MujocoTaskEnv's: obs_type, cameras, image_size, render_mode,
@@ -71,7 +74,10 @@ class FrankaTaskEnv(MujocoTaskEnv):
 
     # ------------------------------------------------------------------ MujocoTaskEnv hooks
     def _build_model(self, high_quality_render: bool) -> mujoco.MjModel:
-        model = build_model(self._props(), high_quality_render)
+        props = self._props()
+        extra = self.perturbation_mjcf()  # perturbation distractors/backdrop (SUITE); empty by default
+        props = Props(props.worldbody + extra.worldbody, props.assets + extra.assets, props.contact)
+        model = build_model(props, high_quality_render)
         self.controller = DifferentialIKController(model, HOME_QPOS, self.control_config)
         self._finger_qpos = np.array([model.joint(name).qposadr[0] for name in FINGER_JOINTS])
         self._finger_slice = contiguous_index(self._finger_qpos)  # a view per step instead of a fancy-indexed copy
@@ -91,7 +97,7 @@ class FrankaTaskEnv(MujocoTaskEnv):
 
     def _reset_task(self) -> None:
         noise = self.np_random.uniform(-self.robot_init_noise, self.robot_init_noise, size=HOME_QPOS.shape)
-        self.data.qpos[self.controller.qpos_index] = HOME_QPOS + noise
+        self.data.qpos[self.controller.qpos_index] = HOME_QPOS + noise + self.robot_init_offset(HOME_QPOS.size)
         self.data.qpos[self._finger_qpos] = FINGER_TRAVEL
         self._place_objects()
         mujoco.mj_forward(self.model, self.data)

@@ -59,6 +59,8 @@ class EpisodeInfo:
     """(H, W, 3) of every frame."""
     action_dim: int
     """Size of one physical action."""
+    instruction: str = ""
+    """The episode's language instruction (``info["instruction"]`` at reset; '' when the env has none)."""
 
 
 @dataclass(frozen=True)
@@ -173,6 +175,7 @@ def write_episode(
         "image_shape": list(info.image_shape),
         "action_dim": info.action_dim,
         "seed": seed,
+        "instruction": info.instruction,
     }
     storage.update_metadata({"dataset_id": f"latent_gym/{safe_name}-v0", "minari_version": minari_version, "latent_gym": own})
     sidecar = dict(own, num_steps=num_steps, action_space=serialize_space(action_space), has_state=state is not None)
@@ -295,6 +298,7 @@ def episode_info(dataset_dir: Path, source: EpisodeSource | None = None) -> Epis
             camera=record["camera"],
             image_shape=tuple(record["image_shape"]),
             action_dim=int(record["action_dim"]),
+            instruction=record.get("instruction", ""),
         )
     metadata = read_metadata(dataset_dir)
     storage = _open_storage(dataset_dir)

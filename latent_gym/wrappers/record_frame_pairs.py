@@ -14,7 +14,8 @@ PIXEL_SOURCES = ("auto", "observation", "render")
 
 
 class RecordFramePairs(gym.Wrapper):
-    """Record frames o_0..o_T, actions, rewards and ``info["is_success"]`` of each episode.
+    """Record frames o_0..o_T, actions, rewards and ``info["is_success"]`` of each episode (and its
+    ``info["instruction"]`` at reset, in the episode metadata).
 
     Frames come from the observation (key ``"pixels"``; ``camera`` picks one entry when it holds
     several cameras) or, for envs without pixel observations, from ``render()`` with
@@ -76,6 +77,7 @@ class RecordFramePairs(gym.Wrapper):
         self._episodes_written = 0
         self._episode: dict[str, list] | None = None
         self._seed: int | None = None
+        self._instruction = ""
         self.last_episode_dir: str | None = None
         """Folder of the most recently written episode."""
 
@@ -86,6 +88,7 @@ class RecordFramePairs(gym.Wrapper):
             self._write()
         obs, info = self.env.reset(seed=seed, options=options)
         self._seed = seed
+        self._instruction = str(info.get("instruction", getattr(self.env.unwrapped, "instruction", "")) or "")
         self._episode = {
             "pixels": [self._frame(obs)],
             "state": [obs["state"]] if self._has_state(obs) else None,
@@ -165,7 +168,9 @@ class RecordFramePairs(gym.Wrapper):
             is_success=np.asarray(episode["is_success"]),
             state=None if episode["state"] is None else np.stack(episode["state"]),
             seed=self._seed,
-            info=EpisodeInfo(self.env_id, self.task_id, self.camera, tuple(pixels.shape[1:]), int(actions.shape[1])),
+            info=EpisodeInfo(
+                self.env_id, self.task_id, self.camera, tuple(pixels.shape[1:]), int(actions.shape[1]), self._instruction
+            ),
             action_space=action_space,
             env_spec=getattr(self.env, "spec", None),
             writer_token=self._writer_token,

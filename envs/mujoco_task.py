@@ -179,7 +179,7 @@ class MujocoTaskEnv(gym.Env):
         """MJCF assets and bodies the perturbations add to the scene (empty strings if none).
 
         Task families include it when they build their model (distractors, backdrop wall, pattern
-        material); ``.document()`` gives it as a whole ``<mujoco>`` document for MjSpec.
+        material); ``.attach_to(spec)`` adds it to an ``MjSpec``.
         """
         return pert.scene_additions(self.perturbations, self.backdrop)
 

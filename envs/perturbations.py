@@ -342,11 +342,30 @@ class SceneAdditions:
     worldbody: str = ""
     """Children of ``<worldbody>`` (distractor bodies, the backdrop wall)."""
 
-    def document(self) -> str:
-        """A whole MJCF document holding both ('' when there is nothing to add)."""
-        if not (self.assets or self.worldbody):
-            return ""
-        return f"<mujoco><asset>{self.assets}</asset><worldbody>{self.worldbody}</worldbody></mujoco>"
+    def __bool__(self) -> bool:
+        return bool(self.assets or self.worldbody)
+
+    def attach_to(self, spec: mujoco.MjSpec) -> None:
+        """Add the same to an ``MjSpec`` (task families that build their scene with MjSpec).
+
+        The pattern texture and material are added through the spec API: attaching a child spec
+        that carries textures to a scene that has its own breaks MuJoCo 3.3's texture ids.
+        """
+        if self.assets:
+            texture = spec.add_texture()
+            texture.name, texture.type, texture.builtin = PATTERN_NAME, mujoco.mjtTexture.mjTEXTURE_2D, mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+            texture.width = texture.height = PATTERN_SIZE
+            texture.rgb1, texture.rgb2 = (0.7, 0.7, 0.7), (0.4, 0.4, 0.4)
+            material = spec.add_material()
+            material.name, material.texrepeat, material.texuniform = PATTERN_NAME, (3.0, 3.0), True
+            textures = list(material.textures)
+            textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = PATTERN_NAME
+            material.textures = textures
+        if self.worldbody:
+            extra = mujoco.MjSpec.from_string(f"<mujoco><worldbody>{self.worldbody}</worldbody></mujoco>")
+            frame = spec.worldbody.add_frame()
+            for body in list(extra.worldbody.bodies):
+                frame.attach_body(body, "", "")
 
 
 def scene_additions(levels: PerturbationLevels, backdrop: tuple[tuple[float, ...], tuple[float, ...]] | None) -> SceneAdditions:
@@ -361,7 +380,9 @@ def scene_additions(levels: PerturbationLevels, backdrop: tuple[tuple[float, ...
             kind, size = _DISTRACTOR_SHAPES[index % len(_DISTRACTOR_SHAPES)]
             name = f"{DISTRACTOR_PREFIX}{index}"
             parts.append(
-                f'<body name="{name}" pos="{10 + index} 10 {distractor_half_height(index)}"><freejoint name="{name}"/>'
+                # Built below the table (placed at every reset): a far-away build pose would grow the
+                # model's extent and with it the renderer's near clipping plane.
+                f'<body name="{name}" pos="0 0 {-0.3 - 0.08 * index:.2f}"><freejoint name="{name}"/>'
                 f'<geom name="{name}" type="{kind}" size="{" ".join(map(str, size))}" mass="0.08" '
                 f'rgba="0.5 0.5 0.5 1" friction="1 0.005 0.0001"/></body>'
             )

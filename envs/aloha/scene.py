@@ -75,7 +75,7 @@ def _use_convex_hull(arm: mujoco.MjSpec, mesh_dir: Path, mesh_name: str) -> None
 
 
 @lru_cache(maxsize=8)
-def _compiled_scene(props_file: str, high_quality_render: bool, extra_mjcf: str = "") -> mujoco.MjModel:
+def _compiled_scene(props_file: str, high_quality_render: bool, extra=None) -> mujoco.MjModel:
     scene = mujoco.MjSpec.from_file(str(asset_path("scene.xml")))
     mesh_dir = aloha_mesh_dir()
     for side in SIDES:
@@ -89,22 +89,19 @@ def _compiled_scene(props_file: str, high_quality_render: bool, extra_mjcf: str 
     props_frame = scene.worldbody.add_frame()
     for body in list(props.worldbody.bodies):
         props_frame.attach_body(body, "", "")
-    if extra_mjcf:  # bodies the perturbations add (distractors, backdrop wall)
-        extra = mujoco.MjSpec.from_string(extra_mjcf)
-        extra_frame = scene.worldbody.add_frame()
-        for body in list(extra.worldbody.bodies):
-            extra_frame.attach_body(body, "", "")
+    if extra:  # what the perturbations add (distractors, backdrop wall): a perturbations.SceneAdditions
+        extra.attach_to(scene)
     return scene.compile()
 
 
-def build_scene(props_file: str, high_quality_render: bool = False, extra_mjcf: str = "") -> mujoco.MjModel:
+def build_scene(props_file: str, high_quality_render: bool = False, extra=None) -> mujoco.MjModel:
     """A fresh model of the workcell with the props of ``props_file`` (a file in assets/aloha).
 
     ``high_quality_render=False`` draws low-poly convex hulls for the gripper meshes (see
     ``LOW_POLY_MESHES``). Compiling is cached per (file, quality); each call returns a copy so that
     envs can change their own model's settings.
     """
-    return copy.copy(_compiled_scene(props_file, high_quality_render, extra_mjcf))
+    return copy.copy(_compiled_scene(props_file, high_quality_render, extra or None))
 
 
 @dataclass(frozen=True)

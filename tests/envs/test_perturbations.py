@@ -167,6 +167,8 @@ def test_layout_places_distractors_clear_of_the_task(env_id):
         assert len(state.distractor_bodies) == count
         # The task's own qpos (a prefix: the distractors' free joints come last) is that of level 0.
         np.testing.assert_array_equal(other.data.qpos[: base.model.nq], base.data.qpos)
+        # Distractors are built inside the scene: the extent (and the renderer's clipping planes) stays.
+        assert other.model.stat.extent == pytest.approx(base.model.stat.extent, rel=0.1)
         region = other.clutter_region
         for body, geom in zip(state.distractor_bodies, state.distractor_geoms):
             x, y, z = other.data.xpos[body]

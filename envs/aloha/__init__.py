@@ -6,4 +6,8 @@ ALOHA_TASKS: list[tuple[str, str, int]] = [
     ("AlohaInsertion-v0", "latent_gym.envs.aloha.tasks:AlohaInsertionEnv", 400),
     ("AlohaLiftPot-v0", "latent_gym.envs.aloha.tasks:AlohaLiftPotEnv", 400),
     ("AlohaPressStapler-v0", "latent_gym.envs.aloha.tasks:AlohaPressStaplerEnv", 400),
+    ("AlohaTurnSwitch-v0", "latent_gym.envs.aloha.robotwin:AlohaTurnSwitchEnv", 400),
+    ("AlohaAdjustBottle-v0", "latent_gym.envs.aloha.robotwin:AlohaAdjustBottleEnv", 400),
+    ("AlohaPlaceContainerPlate-v0", "latent_gym.envs.aloha.robotwin:AlohaPlaceContainerPlateEnv", 400),
+    ("AlohaRotateQRCode-v0", "latent_gym.envs.aloha.robotwin:AlohaRotateQRCodeEnv", 400),
 ]

@@ -13,7 +13,8 @@ ALONG_Y = np.array([0.0, 1.0, 0.0])
 OPEN, CLOSED = 1.0, 0.0
 
 
-def _tup(vector) -> tuple[float, float, float]:
+def as_tuple(vector) -> tuple[float, float, float]:
+    """A position as the plain float tuple a :class:`Waypoint` stores."""
     return tuple(float(v) for v in vector)
 
 
@@ -23,6 +24,13 @@ class AlohaTransferCubeEnv(AlohaTaskEnv):
     Success: the cube is held by the left gripper only (touching the left fingers, not the right
     fingers and not the table).
     """
+
+    instructions = (
+        "hand the red cube from the right arm to the left arm",
+        "pick up the red cube with the right gripper and pass it to the left gripper",
+        "transfer the cube from the right hand to the left hand",
+        "grab the cube with the right arm, then give it to the left arm",
+    )
 
     def _props(self) -> str:
         return "transfer_cube.xml"
@@ -74,15 +82,15 @@ class AlohaTransferCubeEnv(AlohaTaskEnv):
         if step < self.HANDOVER_STEP:
             grasp = cube + 0.012 * np.array([0.5, 0, 0.86])
             right = [
-                Waypoint(0, _tup(self.pinch_position("right")), self.pinch_quat("right"), OPEN),
-                Waypoint(40, _tup(grasp + [0.03, 0, 0.08]), pick, OPEN),
-                Waypoint(65, _tup(grasp), pick, OPEN),
-                Waypoint(80, _tup(grasp), pick, CLOSED),
-                Waypoint(self.HANDOVER_STEP - 5, _tup(self.MEET + [0.03, 0, 0]), hold, CLOSED),
+                Waypoint(0, as_tuple(self.pinch_position("right")), self.pinch_quat("right"), OPEN),
+                Waypoint(40, as_tuple(grasp + [0.03, 0, 0.08]), pick, OPEN),
+                Waypoint(65, as_tuple(grasp), pick, OPEN),
+                Waypoint(80, as_tuple(grasp), pick, CLOSED),
+                Waypoint(self.HANDOVER_STEP - 5, as_tuple(self.MEET + [0.03, 0, 0]), hold, CLOSED),
             ]
             left = [
-                Waypoint(0, _tup(self.pinch_position("left")), self.pinch_quat("left"), OPEN),
-                Waypoint(self.HANDOVER_STEP - 5, _tup(self.MEET + [-0.15, 0, 0]), receive, OPEN),
+                Waypoint(0, as_tuple(self.pinch_position("left")), self.pinch_quat("left"), OPEN),
+                Waypoint(self.HANDOVER_STEP - 5, as_tuple(self.MEET + [-0.15, 0, 0]), receive, OPEN),
             ]
             return ExpertPlan(left=left, right=right, replan_at=(self.HANDOVER_STEP,))
         # Aim the left fingers at the cube's side facing the left arm, where it really is; asked
@@ -90,25 +98,25 @@ class AlohaTransferCubeEnv(AlohaTaskEnv):
         # hand. Steps count from the hand-over, so each new plan continues the old one.
         start = self.HANDOVER_STEP
         take = cube + [-0.025, 0, 0]
-        right_hold = _tup(self.MEET + [0.03, 0, 0])
+        right_hold = as_tuple(self.MEET + [0.03, 0, 0])
         left = [
-            Waypoint(start, _tup(self.MEET + [-0.15, 0, 0]), receive, OPEN),
-            Waypoint(start + 15, _tup(take + [-0.06, 0, 0]), receive, OPEN),
-            Waypoint(start + 35, _tup(take), receive, OPEN),
-            Waypoint(start + 50, _tup(take), receive, CLOSED),
-            Waypoint(start + 85, _tup(take), receive, CLOSED),
-            Waypoint(start + 115, _tup(take + [-0.08, 0, 0.03]), receive, CLOSED),
+            Waypoint(start, as_tuple(self.MEET + [-0.15, 0, 0]), receive, OPEN),
+            Waypoint(start + 15, as_tuple(take + [-0.06, 0, 0]), receive, OPEN),
+            Waypoint(start + 35, as_tuple(take), receive, OPEN),
+            Waypoint(start + 50, as_tuple(take), receive, CLOSED),
+            Waypoint(start + 85, as_tuple(take), receive, CLOSED),
+            Waypoint(start + 115, as_tuple(take + [-0.08, 0, 0.03]), receive, CLOSED),
         ]
         right = [
             Waypoint(start, right_hold, hold, CLOSED),
             Waypoint(start + 55, right_hold, hold, CLOSED),
             Waypoint(start + 70, right_hold, hold, OPEN),
-            Waypoint(start + 100, _tup(np.array(right_hold) + [0.1, 0, 0.05]), hold, OPEN),
+            Waypoint(start + 100, as_tuple(np.array(right_hold) + [0.1, 0, 0.05]), hold, OPEN),
         ]
         return ExpertPlan(left=left, right=right, replan_at=tuple(range(start + 10, start + 46, 5)))
 
 
-def _top_grasp(side: str, steepness: float | None = 1.7) -> tuple[float, float, float, float]:
+def top_grasp_quat(side: str, steepness: float | None = 1.7) -> tuple[float, float, float, float]:
     """Gripper pointing down (``steepness`` = drop per unit run towards the centre line; None =
     straight down), fingers closing along y.
 
@@ -128,6 +136,13 @@ class AlohaLiftPotEnv(AlohaTaskEnv):
     Success: each gripper touches its handle and the pot's bottom is at least ``LIFTED_HEIGHT``
     above the table while the pot stays within ``MAX_TILT`` of level.
     """
+
+    instructions = (
+        "lift the pot by both handles",
+        "grasp the two handles of the pot and raise it off the table",
+        "use both arms to pick up the pot by its handles",
+        "hold the pot by its handles and lift it level",
+    )
 
     def _props(self) -> str:
         return "lift_pot.xml"
@@ -167,13 +182,13 @@ class AlohaLiftPotEnv(AlohaTaskEnv):
         for side, sign in (("left", -1), ("right", 1)):
             handle = pot + [sign * self.HANDLE_OFFSET, 0, 0.07]
             grasp = handle + [0, 0, 0.008]
-            quat = _top_grasp(side)
+            quat = top_grasp_quat(side)
             paths[side] = [
-                Waypoint(0, _tup(self.pinch_position(side)), self.pinch_quat(side), OPEN),
-                Waypoint(45, _tup(grasp + [sign * 0.03, 0, 0.08]), quat, OPEN),
-                Waypoint(70, _tup(grasp), quat, OPEN),
-                Waypoint(85, _tup(grasp), quat, CLOSED),
-                Waypoint(130, _tup(grasp + [0, 0, 0.12]), quat, CLOSED),
+                Waypoint(0, as_tuple(self.pinch_position(side)), self.pinch_quat(side), OPEN),
+                Waypoint(45, as_tuple(grasp + [sign * 0.03, 0, 0.08]), quat, OPEN),
+                Waypoint(70, as_tuple(grasp), quat, OPEN),
+                Waypoint(85, as_tuple(grasp), quat, CLOSED),
+                Waypoint(130, as_tuple(grasp + [0, 0, 0.12]), quat, CLOSED),
             ]
         return ExpertPlan(left=paths["left"], right=paths["right"])
 
@@ -184,6 +199,13 @@ class AlohaPressStaplerEnv(AlohaTaskEnv):
 
     Success: the top is pressed to within ``PRESSED_ANGLE`` of closed.
     """
+
+    instructions = (
+        "press the stapler down",
+        "push the top of the stapler closed",
+        "press down on the stapler with the arm next to it",
+        "use the arm on the stapler's side to press it shut",
+    )
 
     def _props(self) -> str:
         return "press_stapler.xml"
@@ -219,18 +241,18 @@ class AlohaPressStaplerEnv(AlohaTaskEnv):
         # Press near the front end of the top, with closed fingers pointing almost straight down.
         top = self.data.xpos[self.body_id("stapler_top")]
         press = self.body_position("stapler") + [0, -0.045, 0.0]
-        quat = _top_grasp(side, steepness=3.0)
+        quat = top_grasp_quat(side, steepness=3.0)
         above = press + [0, 0, top[2] + 0.07]
         paths = {
-            other: [Waypoint(0, _tup(self.pinch_position(other)), self.pinch_quat(other), OPEN)]
+            other: [Waypoint(0, as_tuple(self.pinch_position(other)), self.pinch_quat(other), OPEN)]
             for other in ("left", "right")
         }
         paths[side] = [
-            Waypoint(0, _tup(self.pinch_position(side)), self.pinch_quat(side), OPEN),
-            Waypoint(40, _tup(above), quat, CLOSED),
-            Waypoint(75, _tup(press + [0, 0, 0.03]), quat, CLOSED),
-            Waypoint(95, _tup(press + [0, 0, 0.03]), quat, CLOSED),
-            Waypoint(120, _tup(above), quat, CLOSED),
+            Waypoint(0, as_tuple(self.pinch_position(side)), self.pinch_quat(side), OPEN),
+            Waypoint(40, as_tuple(above), quat, CLOSED),
+            Waypoint(75, as_tuple(press + [0, 0, 0.03]), quat, CLOSED),
+            Waypoint(95, as_tuple(press + [0, 0, 0.03]), quat, CLOSED),
+            Waypoint(120, as_tuple(above), quat, CLOSED),
         ]
         return ExpertPlan(left=paths["left"], right=paths["right"])
 
@@ -241,6 +263,13 @@ class AlohaInsertionEnv(AlohaTaskEnv):
 
     Success: the peg touches the pin inside the socket while neither part touches the table.
     """
+
+    instructions = (
+        "insert the peg into the socket in mid-air",
+        "pick up the socket with the left arm and the peg with the right arm, then push the peg into the socket",
+        "lift the red peg and the blue socket and fit one into the other",
+        "hold both parts in the air and slide the peg into the socket",
+    )
 
     def _props(self) -> str:
         return "insertion.xml"
@@ -290,7 +319,7 @@ class AlohaInsertionEnv(AlohaTaskEnv):
         return self.data.xpos[body_id] + self.data.xmat[body_id].reshape(3, 3)[:, 0] * sign * self.PART_HALF_LENGTH
 
     def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
-        left_quat, right_quat = _top_grasp("left", None), _top_grasp("right", None)
+        left_quat, right_quat = top_grasp_quat("left", None), top_grasp_quat("right", None)
         # Grasp the socket 2.5 cm from its outer end and the peg 3 cm from its outer end.
         socket_hold = self.MEET + [-0.14, 0, 0]
         peg_hold = self.MEET + [0.16, 0, 0]
@@ -299,18 +328,18 @@ class AlohaInsertionEnv(AlohaTaskEnv):
             socket_grasp = self._part_end("socket", -1) + [0.025, 0, 0.012]
             peg_grasp = self._part_end("peg", 1) + [-0.03, 0, 0.018]
             left = [
-                Waypoint(0, _tup(self.pinch_position("left")), self.pinch_quat("left"), OPEN),
-                Waypoint(40, _tup(socket_grasp + [0, 0, 0.08]), left_quat, OPEN),
-                Waypoint(65, _tup(socket_grasp), left_quat, OPEN),
-                Waypoint(80, _tup(socket_grasp), left_quat, CLOSED),
-                Waypoint(self.ALIGN_STEP - 10, _tup(socket_hold), left_quat, CLOSED),
+                Waypoint(0, as_tuple(self.pinch_position("left")), self.pinch_quat("left"), OPEN),
+                Waypoint(40, as_tuple(socket_grasp + [0, 0, 0.08]), left_quat, OPEN),
+                Waypoint(65, as_tuple(socket_grasp), left_quat, OPEN),
+                Waypoint(80, as_tuple(socket_grasp), left_quat, CLOSED),
+                Waypoint(self.ALIGN_STEP - 10, as_tuple(socket_hold), left_quat, CLOSED),
             ]
             right = [
-                Waypoint(0, _tup(self.pinch_position("right")), self.pinch_quat("right"), OPEN),
-                Waypoint(40, _tup(peg_grasp + [0, 0, 0.08]), right_quat, OPEN),
-                Waypoint(65, _tup(peg_grasp), right_quat, OPEN),
-                Waypoint(80, _tup(peg_grasp), right_quat, CLOSED),
-                Waypoint(self.ALIGN_STEP - 10, _tup(peg_hold), right_quat, CLOSED),
+                Waypoint(0, as_tuple(self.pinch_position("right")), self.pinch_quat("right"), OPEN),
+                Waypoint(40, as_tuple(peg_grasp + [0, 0, 0.08]), right_quat, OPEN),
+                Waypoint(65, as_tuple(peg_grasp), right_quat, OPEN),
+                Waypoint(80, as_tuple(peg_grasp), right_quat, CLOSED),
+                Waypoint(self.ALIGN_STEP - 10, as_tuple(peg_hold), right_quat, CLOSED),
             ]
             return ExpertPlan(left=left, right=right, replan_at=(self.ALIGN_STEP,))
         # Line the peg's tip up with the socket's mouth as the parts really sit in the hands, then
@@ -327,14 +356,14 @@ class AlohaInsertionEnv(AlohaTaskEnv):
             offset = commanded["right"] - pinch
             aligned += offset - socket_axis * (socket_axis @ offset)
         left = [
-            Waypoint(start, _tup(socket_hold), left_quat, CLOSED),
-            Waypoint(start + 100, _tup(socket_hold), left_quat, CLOSED),
+            Waypoint(start, as_tuple(socket_hold), left_quat, CLOSED),
+            Waypoint(start + 100, as_tuple(socket_hold), left_quat, CLOSED),
         ]
         right = [
-            Waypoint(start, _tup(peg_hold), right_quat, CLOSED),
-            Waypoint(start + 25, _tup(aligned + 0.02 * socket_axis), right_quat, CLOSED),
-            Waypoint(start + 35, _tup(aligned + 0.02 * socket_axis), right_quat, CLOSED),
-            Waypoint(start + 75, _tup(aligned - 0.045 * socket_axis), right_quat, CLOSED),
-            Waypoint(start + 100, _tup(aligned - 0.045 * socket_axis), right_quat, CLOSED),
+            Waypoint(start, as_tuple(peg_hold), right_quat, CLOSED),
+            Waypoint(start + 25, as_tuple(aligned + 0.02 * socket_axis), right_quat, CLOSED),
+            Waypoint(start + 35, as_tuple(aligned + 0.02 * socket_axis), right_quat, CLOSED),
+            Waypoint(start + 75, as_tuple(aligned - 0.045 * socket_axis), right_quat, CLOSED),
+            Waypoint(start + 100, as_tuple(aligned - 0.045 * socket_axis), right_quat, CLOSED),
         ]
         return ExpertPlan(left=left, right=right, replan_at=tuple(range(start + 10, start + 71, 5)))

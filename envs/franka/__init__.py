@@ -8,4 +8,9 @@ FRANKA_TASKS: list[tuple[str, str, int]] = [
     ("FrankaStackBlocks-v0", "latent_gym.envs.franka.pick_place:FrankaStackBlocksEnv", 450),
     ("FrankaOpenDrawer-v0", "latent_gym.envs.franka.drawer:FrankaOpenDrawerEnv", 250),
     ("FrankaCloseDrawer-v0", "latent_gym.envs.franka.drawer:FrankaCloseDrawerEnv", 250),
+    ("FrankaStackBowls-v0", "latent_gym.envs.franka.pick_place:FrankaStackBowlsEnv", 450),
+    ("FrankaPlaceBlockInDrawer-v0", "latent_gym.envs.franka.drawer:FrankaPlaceBlockInDrawerEnv", 450),
+    ("FrankaOpenDrawerPlaceBlock-v0", "latent_gym.envs.franka.drawer:FrankaOpenDrawerPlaceBlockEnv", 700),
+    ("FrankaPushBlock-v0", "latent_gym.envs.franka.push:FrankaPushBlockEnv", 300),
+    ("FrankaPressButton-v0", "latent_gym.envs.franka.push:FrankaPressButtonEnv", 200),
 ]

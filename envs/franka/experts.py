@@ -58,6 +58,9 @@ class Waypoint:
     contact: bool = False
     """The motion to this waypoint makes or keeps contact (descending onto an object, pulling a
     handle, pushing): the human style moves slowly and straight there."""
+    max_speed: float | None = None
+    """Cap (m/s) on the commanded tool speed in both styles (a push at the action limit would kick
+    the object away); None = no cap beyond the action limit."""
 
 
 @dataclass(frozen=True)
@@ -128,42 +131,68 @@ def tool_position_and_yaw(env: FrankaTaskEnv) -> tuple[np.ndarray, float]:
     return position, float(np.arctan2(rotation[1, 0], rotation[0, 0]))
 
 
-def pick_phases(env: FrankaTaskEnv, body: str, phase: int, grasp_offset: float = GRASP_OFFSET) -> Waypoint | None:
-    """Phases 0-3 of every pick of a cube-like ``body``: above, down, close, up. ``None`` past phase 3.
+def pick_phases(
+    env: FrankaTaskEnv,
+    body: str,
+    phase: int,
+    grasp_offset: float = GRASP_OFFSET,
+    lift_height: float = CRUISE_HEIGHT,
+    yaw_offset: float = 0.0,
+) -> Waypoint | None:
+    """Phases 0-3 of every pick of a cube-like ``body``: above, down, close, up to ``lift_height``.
+    ``None`` past phase 3. ``yaw_offset``: added to the body's folded yaw (pi/2 grasps the other
+    pair of faces).
 
     Once the fingers close, targets come from the tool's own pose, not the object's: the held
     object follows the tool, and chasing it would feed every slip back into the motion.
     """
     if phase <= 1:
         position, yaw = env.body_position(body), body_yaw(env, body)
+        if yaw_offset:
+            yaw = fold_yaw(yaw + yaw_offset)
         if phase == 0:
             return Waypoint(position + (0, 0, 0.08), yaw, OPEN, tolerance=0.015)
         return Waypoint(position + (0, 0, grasp_offset), yaw, OPEN, tolerance=0.006, contact=True)
-    return close_and_lift(env, phase, body)
+    return close_and_lift(env, phase, body, lift_height)
 
 
-def close_and_lift(env: FrankaTaskEnv, phase: int, body: str) -> Waypoint | None:
-    """Phases 2-3 of a pick: close the gripper where the tool is, then lift to the cruise height."""
+def close_and_lift(
+    env: FrankaTaskEnv, phase: int, body: str, lift_height: float = CRUISE_HEIGHT, max_speed: float | None = None
+) -> Waypoint | None:
+    """Phases 2-3 of a pick: close the gripper where the tool is, then lift to ``lift_height``
+    (at most ``max_speed``, m/s)."""
     tool, yaw = tool_position_and_yaw(env)
     if phase == 2:
         return Waypoint(tool, yaw, CLOSED, tolerance=0.02, settle_steps=3)
     if phase == 3:
-        return Waypoint(np.array([*tool[:2], CRUISE_HEIGHT]), yaw, CLOSED, tolerance=0.02, holding=body)
+        lifted = np.array([*tool[:2], lift_height])
+        return Waypoint(lifted, yaw, CLOSED, tolerance=0.02, holding=body, max_speed=max_speed)
     return None
 
 
 def carry_and_release(
-    env: FrankaTaskEnv, phase: int, body: str, target: np.ndarray, release_height: float, first_phase: int = 4
+    env: FrankaTaskEnv,
+    phase: int,
+    body: str,
+    target: np.ndarray,
+    release_height: float,
+    first_phase: int = 4,
+    cruise_height: float = CRUISE_HEIGHT,
+    yaw: float | None = None,
+    max_speed: float | None = None,
 ) -> Waypoint | None:
-    """Phases ``first_phase`` .. +3 after a pick: over ``target``, down to ``release_height``, open, back up."""
-    _, yaw = tool_position_and_yaw(env)
-    above = np.array([target[0], target[1], CRUISE_HEIGHT])
+    """Phases ``first_phase`` .. +3 after a pick: over ``target`` at ``cruise_height``, down to
+    ``release_height``, open, back up. ``yaw``: turn the tool to it on the way (None: keep the
+    current one); ``max_speed`` (m/s): cap on the carry with the object."""
+    if yaw is None:
+        _, yaw = tool_position_and_yaw(env)
+    above = np.array([target[0], target[1], cruise_height])
     release = np.array([target[0], target[1], release_height])
     step = phase - first_phase
     if step == 0:
-        return Waypoint(above, yaw, CLOSED, tolerance=0.01, holding=body)
+        return Waypoint(above, yaw, CLOSED, tolerance=0.01, holding=body, max_speed=max_speed)
     if step == 1:
-        return Waypoint(release, yaw, CLOSED, tolerance=0.008, holding=body, contact=True)
+        return Waypoint(release, yaw, CLOSED, tolerance=0.008, holding=body, contact=True, max_speed=max_speed)
     if step == 2:
         return Waypoint(release, yaw, OPEN, tolerance=0.02, settle_steps=3)
     if step == 3:
@@ -353,6 +382,14 @@ class WaypointExpert:
             # tool by the servo lag, and correcting the measured error again would oscillate.
             controller = self.env.controller
             action[:3] = (position - controller.goal_position) / config.max_translation
+            if waypoint.max_speed is not None:
+                speed = waypoint.max_speed
+                if self.style == "human" and waypoint.contact:
+                    speed = min(speed, self._contact_speed)
+                limit = speed * self.env.control_dt / config.max_translation
+                size = float(np.linalg.norm(action[:3]))
+                if size > limit:
+                    action[:3] *= limit / size
             action[3:6] = rotation_vector(rotation @ controller.goal_rotation.T) / config.max_rotation
             action[6] = waypoint.gripper
         if self.noise > 0:

@@ -1,4 +1,4 @@
-"""Pick-and-place tasks: lift a cube, place a block into a bowl, stack two blocks."""
+"""Pick-and-place tasks: lift a cube, place a block into a bowl, stack two blocks, stack two bowls."""
 
 from __future__ import annotations
 
@@ -8,17 +8,32 @@ import numpy as np
 
 from latent_gym.envs.franka.base import FrankaTaskEnv, closeness, unit_clip
 from latent_gym.envs.franka.controller import norm
-from latent_gym.envs.franka.experts import GRASP_OFFSET, Waypoint, carry_and_release, pick_phases
-from latent_gym.envs.franka.props import bowl, combine, cube
+from latent_gym.envs.franka.experts import (
+    GRASP_OFFSET,
+    OPEN,
+    Waypoint,
+    carry_and_release,
+    close_and_lift,
+    fold_yaw,
+    pick_phases,
+)
+from latent_gym.envs.franka.props import bowl, combine, cube, free_bowl
 from latent_gym.envs.franka.scene import Props
 
 CUBE_HALF = 0.02
 BOWL_INNER_RADIUS = 0.065
 BOWL_HEIGHT = 0.04
 RED, GREEN, BLUE = (0.85, 0.15, 0.12, 1), (0.15, 0.65, 0.2, 1), (0.15, 0.35, 0.85, 1)
+YELLOW = (0.92, 0.75, 0.15, 1)
 # Object placement region on the table (m, base frame) and yaw range (rad).
 REGION_X, REGION_Y = (0.38, 0.62), (-0.18, 0.18)
 MAX_YAW = np.pi / 4
+
+
+def reach_and_grasp_reward(env: FrankaTaskEnv, body: str) -> float:
+    """0..0.5: approach ``body`` with the tool, +0.25 while grasping it."""
+    tool = env._tool_position()
+    return 0.25 * closeness(norm(tool - env._body_xpos(body))) + 0.25 * env.grasping(body)
 
 
 class _PickTask(FrankaTaskEnv):
@@ -37,9 +52,7 @@ class _PickTask(FrankaTaskEnv):
         return float(self.np_random.uniform(-MAX_YAW, MAX_YAW))
 
     def _reach_and_grasp_reward(self, body: str) -> float:
-        """0..0.5: approach ``body`` with the tool, +0.25 while grasping it."""
-        tool = self._tool_position()
-        return 0.25 * closeness(norm(tool - self._body_xpos(body))) + 0.25 * self.grasping(body)
+        return reach_and_grasp_reward(self, body)
 
 
 class FrankaLiftCubeEnv(_PickTask):
@@ -158,3 +171,94 @@ class FrankaStackBlocksEnv(_PickTask):
         # Release with the held block's bottom just above the base block's top face.
         release_height = base[2] + 1.25 * CUBE_HALF + CUBE_HALF + GRASP_OFFSET + 0.008
         return carry_and_release(self, phase, "block", base, release_height)
+
+
+class FrankaStackBowlsEnv(_PickTask):
+    """Pick the small yellow bowl up by its rim and put it into the big blue bowl."""
+
+    instructions: ClassVar[tuple[str, ...]] = (
+        "stack the yellow bowl in the blue bowl",
+        "put the small yellow bowl into the big blue bowl",
+        "place the yellow bowl inside the blue one",
+        "nest the yellow bowl in the blue bowl",
+    )
+    BIG_RADIUS, BIG_HEIGHT = 0.075, 0.045
+    SMALL_RADIUS, SMALL_HEIGHT, SMALL_WALLS = 0.04, 0.04, 10
+    RIM_DEPTH = 0.014
+    """How far below the small bowl's rim the tool centre grasps its wall."""
+    CARRY_SPEED = 0.2
+    """Cap (m/s) on moving the held bowl: a one-sided rim grasp slips when jerked at the action limit."""
+    NESTED_HEIGHT = 0.02
+    """The small bowl's bottom must be below this height (m): resting in the big bowl, not on its rim."""
+
+    def __init__(self, **kwargs):
+        self._geoms_of: dict[str, frozenset[int]] = {}
+        super().__init__(**kwargs)
+
+    def _props(self) -> Props:
+        return combine(
+            free_bowl("small_bowl", self.SMALL_RADIUS, self.SMALL_HEIGHT, YELLOW, walls=self.SMALL_WALLS),
+            bowl("big_bowl", self.BIG_RADIUS, self.BIG_HEIGHT, BLUE),
+        )
+
+    def _place_objects(self) -> None:
+        small_xy, big_xy = self._sample_positions(2, 0.2)
+        self.set_free_body("small_bowl", (*small_xy, 0.0), float(self.np_random.uniform(0, 2 * np.pi)))
+        self.model.body_pos[self.body_id("big_bowl")] = (*big_xy, 0.0)
+
+    def nested(self) -> bool:
+        offset = self._body_xpos("small_bowl") - self._body_xpos("big_bowl")
+        return bool(norm(offset[:2]) < 0.03 and self._body_xpos("small_bowl")[2] < self.NESTED_HEIGHT)
+
+    def _is_success(self) -> bool:
+        return self.nested() and not self.grasping("small_bowl")
+
+    def grasping(self, body_name: str) -> bool:
+        """Both pads touch ``body_name``, or one does while the fingers stand open by about a wall's thickness.
+
+        A thin light rim is held with almost no squeeze, so one pad's contact comes and goes; the
+        fingers only stop short of closing while there is a wall between them.
+        """
+        if super().grasping(body_name):
+            return True
+        if not 0.004 < self.gripper_opening() < 0.02:
+            return False
+        if body_name not in self._geoms_of:
+            self._geoms_of[body_name] = self.body_geoms(body_name)  # asked every step: looked up once
+        geoms = self._geoms_of[body_name]
+        pairs = self.contact_pairs()
+        return any(self.touching(pairs, (pad,), geoms) for pad in self._pad_geoms)
+
+    def _reward(self) -> float:
+        if self._is_success():
+            return 1.0
+        distance = norm((self._body_xpos("small_bowl") - self._body_xpos("big_bowl"))[:2])
+        return self._reach_and_grasp_reward("small_bowl") + 0.5 * closeness(distance, 5.0) * self.grasping("small_bowl")
+
+    def _rim_grasp(self) -> tuple[np.ndarray, float]:
+        """(tool position, yaw) pinching the small bowl's wall whose fingers-across yaw is nearest zero."""
+        rotation = self.data.xmat[self.body_id("small_bowl")].reshape(3, 3)
+        bowl_yaw = float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+        angles = bowl_yaw + 2 * np.pi * np.arange(self.SMALL_WALLS) / self.SMALL_WALLS
+        # Fingers close along the wall's outward direction: tool yaw = wall angle - 90 degrees.
+        yaws = np.array([fold_yaw(angle - np.pi / 2) for angle in angles])
+        wall = int(np.argmin(np.abs(yaws)))
+        radius = self.SMALL_RADIUS + 0.004  # the wall's mid-thickness
+        centre = self._body_xpos("small_bowl")
+        position = centre + radius * np.array([np.cos(angles[wall]), np.sin(angles[wall]), 0.0])
+        position[2] = centre[2] + self.SMALL_HEIGHT - self.RIM_DEPTH
+        return position, float(yaws[wall])
+
+    def expert_plan(self, phase: int) -> Waypoint | None:
+        if phase <= 1:
+            grasp, yaw = self._rim_grasp()
+            if phase == 0:
+                return Waypoint(grasp + (0, 0, 0.08), yaw, OPEN, tolerance=0.015)
+            return Waypoint(grasp, yaw, OPEN, tolerance=0.006, contact=True)
+        if phase <= 3:
+            return close_and_lift(self, phase, "small_bowl", max_speed=self.CARRY_SPEED)
+        # Carry the grasp point to where it is when the small bowl sits centred in the big one.
+        held_offset = self._tool_position() - self._body_xpos("small_bowl")
+        target = self._body_xpos("big_bowl") + held_offset
+        release_height = 0.008 + 0.012 + held_offset[2]  # bottom 12 mm above the big bowl's base
+        return carry_and_release(self, phase, "small_bowl", target, release_height, max_speed=self.CARRY_SPEED)

@@ -1,4 +1,7 @@
-"""MJCF fragments of the task objects: cubes, a bowl and a cabinet with one drawer."""
+"""MJCF fragments of the task objects: cubes, bowls, a cabinet with one drawer, buttons and a goal marker.
+
+All low-poly primitives (boxes, cylinders, capsules): they render fast on CPU and collide cheaply.
+"""
 
 from __future__ import annotations
 
@@ -48,6 +51,76 @@ def bowl(name: str, inner_radius: float, height: float, color, walls: int = 14, 
         worldbody=f"""
     <body name="{name}" pos="0.5 0.2 0">
       {body}
+    </body>"""
+    )
+
+
+def free_bowl(name: str, inner_radius: float, height: float, color, walls: int = 10, mass: float = 0.04) -> Props:
+    """A bowl that can be picked up by its rim: a free body with ``walls`` wall boxes on a base.
+
+    The base collides as a square inscribed in the drawn disc (box contacts are stable, a
+    cylinder resting on another cylinder rocks on a single contact point), and the walls stand on
+    the base so that only the base touches the table.
+    """
+    thickness, base = 0.008, 0.006
+    outer = inner_radius + thickness
+    half_width = 1.15 * outer * np.tan(np.pi / walls)
+    square = outer / np.sqrt(2)
+    geoms = [
+        f'<geom name="{name}_base" type="box" size="{square:.4f} {square:.4f} {base / 2}" pos="0 0 {base / 2}" group="3" '
+        f'mass="{mass / 2}" friction="1 0.02 0.001"/>',
+        f'<geom type="cylinder" size="{outer:.4f} {base / 2}" pos="0 0 {base / 2}" rgba="{_rgba(color)}" '
+        'contype="0" conaffinity="0" mass="0"/>',
+    ]
+    for index in range(walls):
+        angle = 2 * np.pi * index / walls
+        radius = inner_radius + thickness / 2
+        geoms.append(
+            f'<geom name="{name}_wall{index}" type="box" size="{thickness / 2} {half_width:.4f} {(height - base) / 2:.4f}" '
+            f'pos="{radius * np.cos(angle):.4f} {radius * np.sin(angle):.4f} {base + (height - base) / 2:.4f}" '
+            f'euler="0 0 {angle:.4f}" rgba="{_rgba(color)}" mass="{mass / (2 * walls):.4f}" friction="1.2 0.02 0.001" condim="4"/>'
+        )
+    body = "\n      ".join(geoms)
+    return Props(
+        worldbody=f"""
+    <body name="{name}" pos="0.5 -0.2 0">
+      <freejoint name="{name}_free"/>
+      {body}
+    </body>"""
+    )
+
+
+def button(name: str, color, radius: float = 0.025, housing_height: float = 0.03, travel: float = 0.015) -> Props:
+    """A push button: a fixed square housing with a round cap on a sprung vertical slide.
+
+    The cap's slide joint ``{name}_press`` reads 0 up and ``travel`` fully pressed; its spring
+    returns it when released.
+    """
+    housing = radius + 0.012
+    cap_height = 0.012
+    return Props(
+        worldbody=f"""
+    <body name="{name}" pos="0.5 0 0">
+      <geom name="{name}_housing" type="box" size="{housing} {housing} {housing_height / 2}" pos="0 0 {housing_height / 2}"
+            rgba="0.2 0.2 0.22 1"/>
+      <body name="{name}_cap" pos="0 0 {housing_height + cap_height / 2}">
+        <joint name="{name}_press" type="slide" axis="0 0 -1" range="0 {travel}" stiffness="60" springref="0"
+               damping="2" armature="0.01"/>
+        <geom name="{name}_cap_geom" type="cylinder" size="{radius} {cap_height / 2}" rgba="{_rgba(color)}" mass="0.02"/>
+      </body>
+    </body>""",
+        # The cap slides inside the housing; their contact would only fight the joint.
+        contact=f'<exclude body1="{name}" body2="{name}_cap"/>',
+    )
+
+
+def goal_marker(name: str, radius: float, color) -> Props:
+    """A flat disc on the table that marks a goal region (drawn only: nothing collides with it)."""
+    return Props(
+        worldbody=f"""
+    <body name="{name}" pos="0.5 0 0">
+      <geom name="{name}_disc" type="cylinder" size="{radius} 0.001" pos="0 0 0.001" rgba="{_rgba(color)}"
+            contype="0" conaffinity="0"/>
     </body>"""
     )
 

@@ -1,7 +1,8 @@
 """Success rate of the scripted experts over seeded episodes, for any latent_gym task id.
 
-    MUJOCO_GL=egl python benchmarks/expert_success.py                      # every id, 50 episodes
+    MUJOCO_GL=egl python benchmarks/expert_success.py                      # every id, 50 episodes, human style
     python benchmarks/expert_success.py --ids latent_gym/FrankaLiftCube-v0 --episodes 10 --noise 0 0.1
+    python benchmarks/expert_success.py --suite franka --style both        # every Franka id, both styles
 
 Episode ``i`` uses env seed ``--seed + i`` and the same expert noise seed, so reruns repeat
 exactly. Observations are state vectors (the experts read privileged state, pixels are not
@@ -31,15 +32,21 @@ from latent_gym.latent_envs import task_ids  # noqa: E402
 RESULTS = Path(__file__).parent / "results" / "expert_success.md"
 
 
-def run_episodes(env_id: str, episodes: int, noise: float, seed: int, obs_type: str = "state") -> dict[str, float]:
-    """Success rate and episode lengths of the expert on ``env_id``."""
+STYLE_CHOICES = {"human": ("human",), "fast": ("fast",), "both": ("human", "fast")}
+
+
+def run_episodes(
+    env_id: str, episodes: int, noise: float, seed: int, style: str = "human", obs_type: str = "state"
+) -> dict[str, float]:
+    """Success rate and episode lengths of the ``style`` expert on ``env_id``."""
     env = gym.make(env_id, obs_type=obs_type)
     successes, lengths = [], []
     start = time.perf_counter()
     try:
-        for episode in tqdm(range(episodes), desc=f"{env_id} noise={noise:g}", unit="ep", leave=False):
+        for episode in tqdm(range(episodes), desc=f"{env_id} {style} noise={noise:g}", unit="ep", leave=False):
             obs, info = env.reset(seed=seed + episode)
-            expert = seed_expert(make_expert(env, noise=noise), seed + episode)  # seeds its action noise
+            # Seeds its action noise (and a human-style expert's pacing).
+            expert = seed_expert(make_expert(env, noise=noise, style=style), seed + episode)
             steps, done = 0, False
             while not done:
                 obs, _, terminated, truncated, info = env.step(expert(obs))
@@ -61,6 +68,8 @@ def run_episodes(env_id: str, episodes: int, noise: float, seed: int, obs_type: 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ids", nargs="*", help="env ids (default: every registered latent_gym task id)")
+    parser.add_argument("--suite", choices=("franka", "aloha"), help="only the ids of one robot's tasks")
+    parser.add_argument("--style", choices=sorted(STYLE_CHOICES), default="human", help="expert pace(s) to run")
     parser.add_argument("--episodes", type=int, default=50, help="seeded episodes per id and noise level")
     parser.add_argument("--noise", nargs="*", type=float, default=[0.0], help="expert action-noise std(s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
@@ -70,20 +79,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1 or any(not np.isfinite(n) or n < 0 for n in args.noise):
         parser.error(f"--episodes must be >= 1 and noise >= 0, got {args.episodes} and {args.noise}")
     ids = args.ids or task_ids()
+    if args.suite:
+        prefix = f"latent_gym/{args.suite.capitalize()}"
+        ids = [env_id for env_id in ids if env_id.startswith(prefix)]
     unknown = [i for i in ids if i not in gym.registry]
     if unknown:
         parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
 
     rows = []
     for env_id in ids:
-        for noise in args.noise:
-            result = run_episodes(env_id, args.episodes, noise, args.seed)
-            rows.append([
-                env_id, f"{noise:g}", str(args.episodes), f"{100 * result['success']:.0f}%",
-                f"{result['mean_steps']:.1f}", f"{result['mean_steps_success']:.1f}", f"{result['seconds']:.0f}",
-            ])  # fmt: skip
-            print(_row(rows[-1]), flush=True)
-    table = _table(["env", "noise", "episodes", "success", "mean steps", "mean steps (successes)", "wall s"], rows)
+        for style in STYLE_CHOICES[args.style]:
+            for noise in args.noise:
+                result = run_episodes(env_id, args.episodes, noise, args.seed, style)
+                rows.append([
+                    env_id, style, f"{noise:g}", str(args.episodes), f"{100 * result['success']:.0f}%",
+                    f"{result['mean_steps']:.1f}", f"{result['mean_steps_success']:.1f}", f"{result['seconds']:.0f}",
+                ])  # fmt: skip
+                print(_row(rows[-1]), flush=True)
+    header = ["env", "style", "noise", "episodes", "success", "mean steps", "mean steps (successes)", "wall s"]
+    table = _table(header, rows)
     print("\n" + table)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/expert_success.py " + " ".join(argv)

@@ -284,6 +284,7 @@ class FrankaOpenDrawerPlaceBlockEnv(_BlockInDrawerTask):
         "open the drawer, then drop the red block into the drawer",
         "first open the cabinet drawer, then put the red block in",
     )
+    long_horizon: ClassVar[bool] = True
     OPEN_DISTANCE = 0.12
     """Opening (m) the first step must reach; the block needs room to go in."""
 

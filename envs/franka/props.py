@@ -94,7 +94,7 @@ def button(name: str, color, radius: float = 0.025, housing_height: float = 0.03
     """A push button: a fixed square housing with a round cap on a sprung vertical slide.
 
     The cap's slide joint ``{name}_press`` reads 0 up and ``travel`` fully pressed; its spring
-    returns it when released.
+    returns it when released (preloaded 5 mm, so the cap's own weight does not sag it off the stop).
     """
     housing = radius + 0.012
     cap_height = 0.012
@@ -104,7 +104,7 @@ def button(name: str, color, radius: float = 0.025, housing_height: float = 0.03
       <geom name="{name}_housing" type="box" size="{housing} {housing} {housing_height / 2}" pos="0 0 {housing_height / 2}"
             rgba="0.2 0.2 0.22 1"/>
       <body name="{name}_cap" pos="0 0 {housing_height + cap_height / 2}">
-        <joint name="{name}_press" type="slide" axis="0 0 -1" range="0 {travel}" stiffness="60" springref="0"
+        <joint name="{name}_press" type="slide" axis="0 0 -1" range="0 {travel}" stiffness="60" springref="-0.005"
                damping="2" armature="0.01"/>
         <geom name="{name}_cap_geom" type="cylinder" size="{radius} {cap_height / 2}" rgba="{_rgba(color)}" mass="0.02"/>
       </body>

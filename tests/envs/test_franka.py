@@ -38,6 +38,11 @@ def test_every_task_is_registered():
         "FrankaStackBlocks-v0",
         "FrankaOpenDrawer-v0",
         "FrankaCloseDrawer-v0",
+        "FrankaStackBowls-v0",
+        "FrankaPlaceBlockInDrawer-v0",
+        "FrankaOpenDrawerPlaceBlock-v0",
+        "FrankaPushBlock-v0",
+        "FrankaPressButton-v0",
     }
     for env_id in FRANKA_IDS:
         assert env_id in gym.registry
@@ -186,9 +191,9 @@ def test_gripper_command_opens_and_closes(make):
     assert state[7] > 0.075
 
 
-def _run_expert(env, seed, noise=0.0, max_steps=None):
+def _run_expert(env, seed, noise=0.0, max_steps=None, style="human"):
     obs, info = env.reset(seed=seed)
-    expert = make_expert(env, noise=noise)
+    expert = make_expert(env, noise=noise, style=style)
     expert.reset(seed=seed)
     for step in range(max_steps or 10_000):
         obs, reward, terminated, truncated, info = env.step(expert(obs))
@@ -201,13 +206,13 @@ def test_success_terminates_the_episode_with_reward_one(make):
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
     info, terminated, truncated, steps = _run_expert(env, seed=0)
     assert info["is_success"] and terminated and not truncated
-    assert steps < 60
+    assert steps < 150
     assert env.unwrapped._reward() == 1.0
 
 
 def test_success_can_be_configured_not_to_terminate(make):
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state", terminate_on_success=False, max_episode_steps=40)
-    info, terminated, truncated, steps = _run_expert(env, seed=0)
+    info, terminated, truncated, steps = _run_expert(env, seed=0, style="fast")
     assert not terminated and truncated and steps == 40
     assert info["is_success"]  # still lifted when the time limit hits
 
@@ -242,8 +247,9 @@ def test_noisy_expert_actions_differ_but_stay_in_bounds(make):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("style", ["human", "fast"])
 @pytest.mark.parametrize("env_id", FRANKA_IDS)
-def test_expert_succeeds_at_least_90_percent(env_id, make):
+def test_expert_succeeds_at_least_90_percent(env_id, style, make):
     env = make(env_id, obs_type="state")
-    successes = [_run_expert(env, seed=1000 + episode)[0]["is_success"] for episode in range(10)]
+    successes = [_run_expert(env, seed=1000 + episode, style=style)[0]["is_success"] for episode in range(10)]
     assert np.mean(successes) >= 0.9, successes

@@ -74,3 +74,99 @@ def test_unseeded_noise_follows_the_env_seed_without_consuming_it(lift_env):
     second = make_expert(lift_env, noise=0.2)(None)
     assert lift_env.unwrapped.np_random.random() == after_first  # env stream untouched
     np.testing.assert_array_equal(first, second)
+
+
+# ---------------------------------------------------------------------------------- styles
+from latent_gym.envs.franka import FRANKA_TASKS  # noqa: E402
+from latent_gym.envs.franka.experts import CLOSED, HumanMotionConfig, minimum_jerk  # noqa: E402
+
+FRANKA_IDS = [f"latent_gym/{name}" for name, _, _ in FRANKA_TASKS]
+
+
+def _episode(env, seed, style, expert_seed=None, max_steps=None):
+    """Run one expert episode; returns (actions, tool positions, info, steps)."""
+    obs, info = env.reset(seed=seed)
+    expert = make_expert(env, style=style)
+    if expert_seed is not None:
+        expert.reset(seed=expert_seed)
+    base = env.unwrapped
+    actions, tools = [], [base.tool_pose()[0]]
+    for _ in range(max_steps or 10_000):
+        action = expert(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        actions.append(action)
+        tools.append(base.tool_pose()[0])
+        if terminated or truncated:
+            break
+    return np.array(actions), np.array(tools), info, len(actions)
+
+
+@pytest.mark.parametrize("style", ["human", "fast"])
+@pytest.mark.parametrize("env_id", FRANKA_IDS)
+def test_expert_solves_a_seeded_episode_in_both_styles(env_id, style):
+    env = gym.make(env_id, obs_type="state")
+    try:
+        _, _, info, steps = _episode(env, seed=3, style=style, expert_seed=3)
+    finally:
+        env.close()
+    assert info["is_success"], (env_id, style, steps)
+
+
+def test_human_style_is_slower_and_smoother_than_fast(lift_env):
+    """LiftCube: human episodes last 60-150 steps at a few tenths of a m/s; fast ones move at the action limit."""
+    lengths, peak_speeds, peak_action_changes = {}, {}, {}
+    for style in ("human", "fast"):
+        runs = [_episode(lift_env, seed, style, expert_seed=seed) for seed in range(3)]
+        assert all(info["is_success"] for _, _, info, _ in runs)
+        lengths[style] = np.mean([steps for *_, steps in runs])
+        speeds = [np.linalg.norm(np.diff(tools, axis=0), axis=1) / 0.05 for _, tools, _, _ in runs]
+        peak_speeds[style] = max(speed.max() for speed in speeds)
+        peak_action_changes[style] = max(np.abs(np.diff(actions[:, :3], axis=0)).max() for actions, *_ in runs)
+    assert 60 <= lengths["human"] <= 150, lengths
+    assert lengths["fast"] < 20, lengths
+    assert peak_speeds["human"] < 0.45 < 0.8 < peak_speeds["fast"], peak_speeds
+    assert peak_action_changes["human"] < 0.1 < peak_action_changes["fast"], peak_action_changes
+
+
+def test_human_style_pauses_when_the_gripper_closes(lift_env):
+    actions, tools, info, _ = _episode(lift_env, seed=1, style="human", expert_seed=1)
+    assert info["is_success"]
+    first_close = int(np.argmax(actions[:, 6] == CLOSED))
+    # The tool all but stops (< 3 cm/s, against 20-30 cm/s in transit) while the fingers close and the hand pauses.
+    still = np.linalg.norm(np.diff(tools[first_close : first_close + 7], axis=0), axis=1) / 0.05
+    assert still.max() < 0.03, still
+    assert HumanMotionConfig().gripper_pause_steps[0] >= 3
+
+
+def test_human_style_is_reproducible_per_seed_and_varies_across_seeds(lift_env):
+    first, _, _, _ = _episode(lift_env, seed=2, style="human", expert_seed=11)
+    again, _, _, _ = _episode(lift_env, seed=2, style="human", expert_seed=11)
+    other, _, _, _ = _episode(lift_env, seed=2, style="human", expert_seed=12)
+    np.testing.assert_array_equal(first, again)
+    assert len(first) != len(other) or not np.array_equal(first, other)
+
+
+def test_unseeded_human_expert_follows_the_env_seed(lift_env):
+    first, _, _, _ = _episode(lift_env, seed=5, style="human")
+    second, _, _, _ = _episode(lift_env, seed=5, style="human")
+    np.testing.assert_array_equal(first, second)
+
+
+def test_bad_style_raises_a_value_error_naming_it(lift_env):
+    with pytest.raises(ValueError, match="style"):
+        make_expert(lift_env, style="teleop")
+    with pytest.raises(ValueError, match="style"):
+        lift_env.unwrapped.make_expert(style="slow")
+
+
+def test_human_motion_config_validates_its_ranges():
+    with pytest.raises(ValueError, match="free_speed"):
+        HumanMotionConfig(free_speed=(0.3, 0.2))
+    with pytest.raises(ValueError, match="gripper_pause_steps"):
+        HumanMotionConfig(gripper_pause_steps=(-1, 2))
+
+
+def test_minimum_jerk_starts_and_ends_at_rest():
+    assert minimum_jerk(0.0) == 0.0 and minimum_jerk(1.0) == 1.0 and minimum_jerk(0.5) == pytest.approx(0.5)
+    assert minimum_jerk(0.01) < 1e-4 and minimum_jerk(0.99) > 1 - 1e-4
+    assert minimum_jerk(-1) == 0.0 and minimum_jerk(2) == 1.0

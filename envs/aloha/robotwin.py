@@ -133,7 +133,7 @@ class AlohaTurnSwitchEnv(_OneArmTask):
         switch = self.body_position("rocker")
         press = switch + [0, self.start_sign * self.PRESS_OFFSET, 0]
         quat = top_grasp_quat(self.acting_arm, steepness=3.0)
-        above, pressed = press + [0, 0, 0.09], press + [0, 0, 0.012]
+        above, pressed = press + [0, 0, 0.09], press + [0, 0, 0.02]
         path = [
             self._start(),
             Waypoint(40, as_tuple(above), quat, CLOSED),
@@ -194,7 +194,7 @@ class AlohaAdjustBottleEnv(_OneArmTask):
     def _is_success(self) -> bool:
         height, upright = self._lift_and_uprightness()
         on_table = self._touches(self._bottle, {self.table_geom})
-        return height >= self.LIFTED_HEIGHT and upright >= np.cos(self.MAX_TILT) and not on_table
+        return bool(height >= self.LIFTED_HEIGHT and upright >= np.cos(self.MAX_TILT) and not on_table)
 
     def _reward(self) -> float:
         if self._is_success():

@@ -29,11 +29,25 @@ def home_action() -> np.ndarray:
     return np.tile(np.r_[HOME_ARM_QPOS, 1.0], 2).astype(np.float32)
 
 
-def test_suite_has_the_four_tasks_with_a_400_step_horizon():
+def test_suite_has_the_eight_tasks_with_a_400_step_horizon():
     names = [name for name, _, _ in ALOHA_TASKS]
-    assert names == ["AlohaTransferCube-v0", "AlohaInsertion-v0", "AlohaLiftPot-v0", "AlohaPressStapler-v0"]
-    for env_id in ALOHA_IDS:
-        assert gym.spec(env_id).max_episode_steps == 400
+    assert names == [
+        "AlohaTransferCube-v0", "AlohaInsertion-v0", "AlohaLiftPot-v0", "AlohaPressStapler-v0",
+        "AlohaTurnSwitch-v0", "AlohaAdjustBottle-v0", "AlohaPlaceContainerPlate-v0", "AlohaRotateQRCode-v0",
+    ]  # fmt: skip
+    for name, entry_point, horizon in ALOHA_TASKS:
+        assert horizon == 400
+        # One naming rule: the class is the id without its version, plus "Env".
+        assert entry_point.rsplit(":", 1)[1] == name.split("-v")[0] + "Env"
+
+
+@pytest.mark.parametrize("env_id", ALOHA_IDS)
+def test_every_task_declares_a_canonical_instruction_and_paraphrases(env_id):
+    env = make(env_id)
+    instructions = type(env.unwrapped).instructions
+    assert len(instructions) >= 4 and len(set(instructions)) == len(instructions)
+    assert all(isinstance(text, str) and text.strip() == text and len(text.split()) >= 3 for text in instructions)
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", ALOHA_IDS)

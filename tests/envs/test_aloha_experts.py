@@ -23,6 +23,10 @@ REQUIRED_SUCCESS = {
     "AlohaInsertion-v0": 0.6,
     "AlohaLiftPot-v0": 0.8,
     "AlohaPressStapler-v0": 0.8,
+    "AlohaTurnSwitch-v0": 0.9,
+    "AlohaAdjustBottle-v0": 0.9,
+    "AlohaPlaceContainerPlate-v0": 0.9,
+    "AlohaRotateQRCode-v0": 0.9,
 }
 
 
@@ -113,9 +117,9 @@ def test_expert_replans_on_a_new_episode():
     env.close()
 
 
-def success_rate(name: str, episodes: int, first_seed: int = 0) -> float:
+def success_rate(name: str, episodes: int, first_seed: int = 0, style: str = "human") -> float:
     env = state_env(name)
-    expert = lg_envs.make_expert(env)
+    expert = env.unwrapped.make_expert(style=style)
     successes = 0
     for seed in range(first_seed, first_seed + episodes):
         obs, info = env.reset(seed=seed)
@@ -128,7 +132,8 @@ def success_rate(name: str, episodes: int, first_seed: int = 0) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("style", ["human", "fast"])
 @pytest.mark.parametrize("name", list(REQUIRED_SUCCESS))
-def test_expert_success_rate(name):
+def test_expert_success_rate(name, style):
     # Seeds 1000+ are not the ones the experts were tuned on.
-    assert success_rate(name, episodes=10, first_seed=1000) >= REQUIRED_SUCCESS[name]
+    assert success_rate(name, episodes=10, first_seed=1000, style=style) >= REQUIRED_SUCCESS[name]

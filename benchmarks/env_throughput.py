@@ -13,8 +13,10 @@ wrappers) and image size it times, in one process with random actions:
   * overhead = env time per step / bare time per step - 1 (the loops alternate in blocks of 10
     steps so that load from other processes affects both alike).
 Peers at the same size: metaworld ``pick-place-v3`` (step + render) and gym-aloha
-``AlohaTransferCube-v0`` (pixel observations). Prints Markdown tables and writes them to
-``benchmarks/results/env_throughput.md``.
+``AlohaTransferCube-v0`` (pixel observations). Perturbed settings are timed the same way at
+``--perturbed-size``: every entry of each ``--suites`` suite (default ``aloha-8-hard``: clutter,
+lights and textured background) and every perturbation axis at level 3 on ``--axes-env``. Prints
+Markdown tables and writes them to ``benchmarks/results/env_throughput.md``.
 """
 
 from __future__ import annotations
@@ -35,7 +37,9 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.envs.perturbations import AXES, MAX_LEVEL  # noqa: E402
 from latent_gym.latent_envs import task_ids  # noqa: E402  (suites added later show up without editing this)
+from latent_gym.suites import get_suite, list_suites  # noqa: E402
 
 METAWORLD = "metaworld pick-place-v3"
 ALOHA = "gym_aloha AlohaTransferCube-v0"
@@ -63,7 +67,7 @@ def _random_stepper(env: gym.Env, seed: int = 0, render: bool = False) -> Callab
     return step
 
 
-def time_latent_gym(env_id: str, size: int, steps: int, block: int = 10) -> tuple[float, float]:
+def time_latent_gym(env_id: str, size: int, steps: int, block: int = 10, **kwargs) -> tuple[float, float]:
     """(env steps/s, bare MuJoCo steps/s) for one id at one image size.
 
     The two loops alternate in short blocks, so load from other processes hits both alike. Each
@@ -71,7 +75,7 @@ def time_latent_gym(env_id: str, size: int, steps: int, block: int = 10) -> tupl
     state: both simulate the same motion (MuJoCo is deterministic), and the replay ends in the
     state the env block reached.
     """
-    env = gym.make(env_id, image_size=size)
+    env = gym.make(env_id, image_size=size, **kwargs)
     try:
         base = env.unwrapped
         model, data, camera = base.model, base.data, base.camera_config.names[0]
@@ -164,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=200, help="timed env steps per measurement")
     parser.add_argument("--peer-steps", type=int, default=None, help="timed steps for the peers (default: --steps)")
     parser.add_argument("--no-peers", action="store_true", help="skip metaworld and gym-aloha")
+    parser.add_argument("--suites", nargs="*", default=["aloha-8-hard"], help=f"perturbed suites to time, one env per entry (of {list_suites()})")
+    parser.add_argument("--axes-env", default="latent_gym/FrankaLiftCube-v0", help="task timed under every axis at level 3 ('' to skip)")
+    parser.add_argument("--perturbed-size", type=int, default=128, help="image size of the perturbed timings")
     parser.add_argument("--output", type=Path, default=RESULTS, help="Markdown file for the tables")
     parser.add_argument("--peer-worker", nargs=3, metavar=("NAME", "SIZE", "STEPS"), help=argparse.SUPPRESS)
     argv = sys.argv[1:] if argv is None else argv
@@ -180,14 +187,32 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
     peer_steps = args.peer_steps or args.steps
 
+    # Perturbed settings: (row label, env id, kwargs), timed at --perturbed-size.
+    perturbed: list[tuple[str, str, dict]] = []
+    for suite_name in args.suites:
+        suite = get_suite(suite_name)
+        seen = set()
+        for entry in suite.entries:
+            if (entry.env_id, entry.label) not in seen:  # one timing per distinct setting
+                seen.add((entry.env_id, entry.label))
+                perturbed.append((f"{suite_name}: {entry.env_id} ({entry.label})", entry.env_id, dict(entry.kwargs)))
+    if args.axes_env:
+        perturbed += [(f"{args.axes_env} {axis}={MAX_LEVEL}", args.axes_env, {axis: MAX_LEVEL}) for axis in AXES]
+    sizes_needed = sorted(set(args.sizes) | ({args.perturbed_size} if perturbed else set()))
+
     jobs: list[tuple[str, int]] = [(i, s) for i in ids for s in args.sizes]
     if not args.no_peers:
-        jobs += [(peer, s) for peer in (METAWORLD, ALOHA) for s in args.sizes]
+        jobs += [(peer, s) for peer in (METAWORLD, ALOHA) for s in sizes_needed]
+    jobs += [(label, args.perturbed_size) for label, _, _ in perturbed]
+    settings = {label: (env_id, kwargs) for label, env_id, kwargs in perturbed}
     env_rate: dict[tuple[str, int], float] = {}
     bare_rate: dict[tuple[str, int], float] = {}
     for name, size in tqdm(jobs, desc="timing", unit="run"):
         if name in PEER_TIMERS:
             env_rate[name, size] = time_peer_in_subprocess(name, size, peer_steps)
+        elif name in settings:
+            env_id, kwargs = settings[name]
+            env_rate[name, size], bare_rate[name, size] = time_latent_gym(env_id, size, args.steps, **kwargs)
         else:
             env_rate[name, size], bare_rate[name, size] = time_latent_gym(name, size, args.steps)
 
@@ -218,6 +243,24 @@ def main(argv: list[str] | None = None) -> int:
         if aloha_ids:
             rows = [[n] + [f"{env_rate[n, s] / env_rate[ALOHA, s]:.1f}x" for s in sizes] for n in aloha_ids]
             parts.append(_table(["speed-up over gym-aloha AlohaTransferCube-v0"] + [f"{s}x{s}" for s in sizes], rows))
+    if perturbed:
+        size = args.perturbed_size
+        header = [f"perturbed (steps/s at {size}x{size})", "env", "bare MuJoCo (same scene)"]
+        if not args.no_peers:
+            header.append("vs metaworld pick-place-v3")
+        rows = []
+        for label, _, _ in perturbed:
+            row = [label, f"{env_rate[label, size]:.1f}", f"{bare_rate[label, size]:.1f}"]
+            if not args.no_peers:
+                row.append(f"{env_rate[label, size] / env_rate[METAWORLD, size]:.1f}x")
+            rows.append(row)
+        parts.append(_table(header, rows))
+        if not args.no_peers:
+            worst = min(env_rate[label, size] / env_rate[METAWORLD, size] for label, _, _ in perturbed)
+            parts.append(f"Slowest perturbed setting: {worst:.1f}x metaworld pick-place-v3 at {size}x{size} (target >= 15x).")
+    if not args.no_peers and 128 in args.sizes:
+        worst = min(env_rate[n, 128] / env_rate[METAWORLD, 128] for n in ids)
+        parts.append(f"Slowest task: {worst:.1f}x metaworld pick-place-v3 at 128x128 (target >= 15x).")
     report = "\n\n".join(parts) + "\n"
     print(report)
     args.output.parent.mkdir(parents=True, exist_ok=True)

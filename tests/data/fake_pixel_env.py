@@ -76,8 +76,8 @@ class FakePixelEnv(gym.Env):
     def render(self):
         return self._draw() if self.render_mode == "rgb_array" else None
 
-    def make_expert(self, noise: float = 0.0):
-        return FakeExpert(self, noise)
+    def make_expert(self, noise: float = 0.0, style: str = "human"):
+        return FakeExpert(self, noise)  # one pace: both styles move the same way
 
 
 class FakeExpert:

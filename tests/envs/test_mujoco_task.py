@@ -59,3 +59,14 @@ def test_bad_instruction_index_is_a_named_value_error(bad):
 def test_instruction_and_language_perturbation_exclude_each_other():
     with pytest.raises(ValueError, match=r"either instruction=1 or the language perturbation \(language=2\)"):
         gym.make(LIFT, obs_type="state", instruction=1, language=2)
+
+
+def test_vector_envs_report_each_sub_envs_instruction():
+    envs = gym.vector.SyncVectorEnv([lambda: gym.make(LIFT, obs_type="state", language=1) for _ in range(2)])
+    try:
+        _, infos = envs.reset(seed=[3, 4])
+        said = list(infos["instruction"])
+        assert len(said) == 2 and all(text in task_class(LIFT).instructions[1:] for text in said)
+        assert said == [envs.envs[0].unwrapped.instruction, envs.envs[1].unwrapped.instruction]
+    finally:
+        envs.close()

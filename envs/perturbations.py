@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, fields
+from functools import lru_cache
+from statistics import NormalDist
 from typing import Any
 
 import mujoco
@@ -97,7 +99,8 @@ class NoiseLevel:
     """Sensor noise, added to the rendered pixels (a fresh draw every frame, reproducible by seed)."""
 
     sigma: float
-    """Standard deviation of the per-pixel, per-channel Gaussian noise, in grey levels (0-255)."""
+    """Standard deviation of the per-pixel, per-channel Gaussian noise, in grey levels (0-255;
+    drawn from a 256-quantile table, so tails stop at 2.9 sigma)."""
 
 
 @dataclass(frozen=True)
@@ -596,13 +599,30 @@ def _random_pattern(rng: np.random.Generator, height: int, width: int) -> np.nda
     return colours[np.asarray(mask, dtype=int)].astype(np.uint8)
 
 
+@lru_cache(maxsize=8)
+def _noise_tables(sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """(positive part, negative part) as uint8 lookup tables of 256 equiprobable Gaussian values.
+
+    Entry ``i`` is the ``(i + 0.5) / 256`` quantile of N(0, sigma^2), rounded: a random byte then
+    indexes a Gaussian sample (tails cut at 2.9 sigma).
+    """
+    quantiles = np.array([NormalDist().inv_cdf((i + 0.5) / 256) for i in range(256)]) * sigma
+    values = np.round(quantiles)
+    return np.clip(values, 0, 255).astype(np.uint8), np.clip(-values, 0, 255).astype(np.uint8)
+
+
 def add_sensor_noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
-    """``image`` (HxWx3 uint8) plus Gaussian noise of std ``sigma`` grey levels, as a new uint8 array."""
-    noise = rng.standard_normal(image.shape, dtype=np.float32)
-    noise *= sigma
-    noise += image
-    np.clip(noise, 0, 255, out=noise)
-    return noise.astype(np.uint8)
+    """``image`` (HxWx3 uint8) plus Gaussian noise of std ``sigma`` grey levels, as a new uint8 array.
+
+    One random byte per pixel and channel picks a quantile of the Gaussian (see
+    :func:`_noise_tables`); OpenCV's saturating add/subtract clip at 0 and 255. About 8x faster
+    than drawing float normals, so a noisy frame costs a fraction of a render.
+    """
+    import cv2
+
+    positive, negative = _noise_tables(float(sigma))
+    index = np.frombuffer(rng.bytes(image.size), np.uint8).reshape(image.shape)
+    return cv2.subtract(cv2.add(np.ascontiguousarray(image), cv2.LUT(index, positive)), cv2.LUT(index, negative))
 
 
 def levels_from_kwargs(kwargs: dict[str, Any]) -> PerturbationLevels:

@@ -41,6 +41,9 @@ class AlohaTaskEnv(MujocoTaskEnv):
     available_cameras: ClassVar[tuple[str, ...]] = CAMERA_NAMES
     default_camera: ClassVar[str] = "top"
     control_dt: ClassVar[float] = 0.02
+    # Perturbation hooks (SUITE): where `layout` puts distractors, where `background` puts a wall.
+    clutter_region: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((-0.32, 0.32), (0.2, 0.8))
+    backdrop: ClassVar[tuple[tuple[float, float, float], tuple[float, float, float]]] = ((0.0, 1.5, 0.3), (1.6, 0.02, 1.1))
     # -------------------------------------------------------------------- model and state
     elapsed_steps: int = 0
     """Control steps since the last reset (the scripted experts index their plans by it)."""
@@ -50,7 +53,7 @@ class AlohaTaskEnv(MujocoTaskEnv):
     # The constructor is MujocoTaskEnv's (obs_type, cameras, image_size, render_mode,
     # terminate_on_success, high_quality_render); it calls this first.
     def _build_model(self, high_quality_render: bool) -> mujoco.MjModel:
-        model = build_scene(self._props(), high_quality_render)
+        model = build_scene(self._props(), high_quality_render, self.perturbation_mjcf())
         self.arms = tuple(ArmIndex.from_model(model, side) for side in SIDES)
         low = np.concatenate([np.r_[arm.joint_range[:, 0], 0.0] for arm in self.arms])
         high = np.concatenate([np.r_[arm.joint_range[:, 1], 1.0] for arm in self.arms])
@@ -72,7 +75,7 @@ class AlohaTaskEnv(MujocoTaskEnv):
         self.elapsed_steps = 0
         self.episode_index += 1
         for arm in self.arms:
-            self.data.qpos[arm.qpos] = HOME_ARM_QPOS
+            self.data.qpos[arm.qpos] = HOME_ARM_QPOS + self.robot_init_offset(len(HOME_ARM_QPOS))
             finger = gripper_to_finger(HOME_GRIPPER)
             self.data.qpos[list(arm.finger_qpos)] = (finger, -finger)
         self._apply_targets(np.tile(np.r_[HOME_ARM_QPOS, HOME_GRIPPER], 2))

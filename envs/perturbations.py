@@ -420,9 +420,7 @@ class PerturbationState:
         self.cameras = np.flatnonzero(model.cam_bodyid == 0)
         """Cameras fixed in the world (the ones ``camera`` moves)."""
         self.cam_pos, self.cam_quat, self.cam_fovy = model.cam_pos.copy(), model.cam_quat.copy(), model.cam_fovy.copy()
-        self.light = {
-            name: getattr(model, name).copy() for name in ("light_dir", "light_pos", "light_diffuse", "light_ambient", "light_specular")
-        }
+        self.light = {name: getattr(model, name).copy() for name in ("light_dir", "light_diffuse", "light_ambient")}
         self.headlight = (model.vis.headlight.ambient.copy(), model.vis.headlight.diffuse.copy())
         geom_names = _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom)
         body_of_geom = model.geom_bodyid
@@ -453,8 +451,8 @@ class PerturbationState:
         """Geoms that wear the pattern material at the textures level (table top, backdrop)."""
         self.geom_matid = model.geom_matid.copy()
         pattern_textures = [] if self.pattern_material < 0 else [int(t) for t in np.atleast_1d(model.mat_texid[self.pattern_material]) if t >= 0]
-        self.floor_textures = self._floor_textures(model, material_names) + pattern_textures
-        self.tex_data = {tex: model.tex_data[self._tex_slice(model, tex)].copy() for tex in self.floor_textures}
+        self.patterned_textures = self._floor_textures(model, material_names) + pattern_textures
+        """Textures the textures level rewrites each reset (the floor's and the pattern material's)."""
         self.changed_textures: list[int] = []
         """Textures rewritten at the last reset (the renderer must upload them again)."""
 
@@ -525,13 +523,13 @@ class PerturbationState:
         if self.pattern_material >= 0:
             model.geom_matid[self.textured_geoms] = self.pattern_material
             model.mat_rgba[self.pattern_material] = (1.0, 1.0, 1.0, 1.0)
-        for tex in self.floor_textures:
+        for tex in self.patterned_textures:
             height, width = int(model.tex_height[tex]), int(model.tex_width[tex])
             model.tex_data[self._tex_slice(model, tex)] = _random_pattern(rng, height, width).reshape(-1)
             self.changed_textures.append(tex)
         for geom in self.background_geoms:  # show the patterns' own colours
             material = int(model.geom_matid[geom])
-            if material >= 0 and set(np.atleast_1d(model.mat_texid[material]).tolist()) & set(self.floor_textures):
+            if material >= 0 and set(np.atleast_1d(model.mat_texid[material]).tolist()) & set(self.patterned_textures):
                 model.mat_rgba[material, :3] = 1.0
 
     def apply_layout(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator, region) -> None:

@@ -10,9 +10,9 @@ Two styles follow the same waypoints. ``"fast"`` walks the plan one plan step pe
 and interpolates the pose linearly (the original experts). ``"human"`` moves the way an ALOHA
 teleoperator does, who drives the joints through a leader arm: IK only at the waypoints
 (keyframes), minimum-jerk interpolation of the joint angles between them (each keyframe is
-approached and left at rest), the plan clock slowed by a per-episode factor, and a short pause
-after every grasp and release, the factor and the pause lengths drawn per episode from the
-expert's seeded generator. Joint-space keyframes also avoid the fast style's occasional
+approached and left at rest), the plan clock slowed by a per-episode factor, a short pause
+after every grasp and release, and a bend in the first (free-space) approach; the factor, the
+pause lengths and the bend are drawn per episode from the expert's seeded generator. Joint-space keyframes also avoid the fast style's occasional
 wrist spin: where the forearm roll and the wrist rotation are redundant, per-step IK can swap
 between their two splits from one step to the next (a jump of up to 2.5 rad of both joints).
 """
@@ -72,12 +72,16 @@ EXPERT_STYLES = ("human", "fast")
 
 @dataclass(frozen=True)
 class HumanPacing:
-    """How the ``"human"`` style paces a plan; every range is drawn from uniformly once per episode."""
+    """How the ``"human"`` style paces a plan; each episode draws its own values from these."""
 
     slowdown: tuple[float, float] = (1.25, 1.6)
     """Control steps per plan step (the fast style takes 1)."""
     pause_steps: tuple[int, int] = (4, 12)
     """Control steps the plan clock stands still after each grasp or release, inclusive."""
+    approach_spread: float = 0.05
+    """Standard deviation (rad) of a per-episode offset of the waist, shoulder and elbow halfway
+    along each arm's first segment (from rest towards the object: free space in every task), so
+    that the approach path differs from episode to episode."""
 
 
 def gripper_quat(pointing: np.ndarray, finger_axis: np.ndarray) -> tuple[float, float, float, float]:
@@ -204,6 +208,7 @@ class WaypointExpert:
         self._clock: PlanClock | None = None
         self._joints: dict[str, np.ndarray] = {}
         self._keyframes: dict[str, list[np.ndarray]] = {}
+        self._approach: dict[str, np.ndarray] = {}
         self._last: tuple[int, np.ndarray] | None = None
 
     @staticmethod
@@ -219,12 +224,15 @@ class WaypointExpert:
         self._plan = None
 
     def _new_clock(self) -> PlanClock:
+        """The episode's plan clock; in the human style also draws the episode's approach offsets."""
         if self.style == "fast":
             return PlanClock("fast", self.pacing, None)
         rng = self._pacing_rng
         if rng is None:
             rng = np.random.default_rng(int(copy.deepcopy(self.env.np_random).integers(2**63)))
-        return PlanClock("human", self.pacing, rng)
+        clock = PlanClock("human", self.pacing, rng)
+        self._approach = {side: rng.normal(0.0, self.pacing.approach_spread, 3) for side in ("left", "right")}
+        return clock
 
     def _targets(self, step: int) -> np.ndarray:
         env = self.env
@@ -247,6 +255,8 @@ class WaypointExpert:
             self._plan = ExpertPlan(plan.left, plan.right, tuple(s for s in plan.replan_at if s > plan_step))
             if self.style == "human":
                 self._keyframes = {side: self._solve_keyframes(side, path) for side, path in self._paths()}
+                if not new_episode:
+                    self._approach = {}  # a later plan's first segment may end at contact
         targets = np.zeros(14)
         for (side, path), offset in zip(self._paths(), (0, 7)):
             if self.style == "human":
@@ -280,8 +290,13 @@ class WaypointExpert:
         for index in range(1, len(path)):
             before, after = path[index - 1], path[index]
             if plan_step <= after.step:
-                progress = minimum_jerk((plan_step - before.step) / max(1, after.step - before.step))
+                fraction = (plan_step - before.step) / max(1, after.step - before.step)
+                progress = minimum_jerk(fraction)
                 joints = keyframes[index - 1] + progress * (keyframes[index] - keyframes[index - 1])
+                if index == 1 and side in self._approach:
+                    # A bump that peaks halfway and starts and ends at rest: the path bends, its ends stay.
+                    joints = joints.copy()
+                    joints[:3] += self._approach[side] * (4.0 * fraction * (1.0 - fraction)) ** 2
                 return joints, before.gripper + progress * (after.gripper - before.gripper)
         return keyframes[-1], path[-1].gripper
 

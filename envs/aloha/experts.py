@@ -112,19 +112,15 @@ def minimum_jerk(fraction: float) -> float:
     return fraction**3 * (10.0 - 15.0 * fraction + 6.0 * fraction**2)
 
 
-def interpolate(waypoints: list[Waypoint], step: float, smooth: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
-    """(position, quat, gripper) at plan ``step``; holds the last waypoint after it.
-
-    ``smooth``: a minimum-jerk profile inside each segment instead of constant speed.
-    """
+def interpolate(waypoints: list[Waypoint], step: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(position, quat, gripper) at plan ``step``, linear between waypoints (the fast style); holds the
+    last waypoint after it."""
     if step <= waypoints[0].step:
         first = waypoints[0]
         return np.array(first.position), np.array(first.quat), first.gripper
     for before, after in zip(waypoints, waypoints[1:]):
         if step <= after.step:
             fraction = (step - before.step) / max(1, after.step - before.step)
-            if smooth:
-                fraction = minimum_jerk(fraction)
             position = (1 - fraction) * np.array(before.position) + fraction * np.array(after.position)
             quat = _slerp(np.array(before.quat), np.array(after.quat), fraction)
             gripper = (1 - fraction) * before.gripper + fraction * after.gripper

@@ -48,24 +48,27 @@ class _OneArmTask(AlohaTaskEnv):
         self.acting_arm = "left" if self.np_random.random() < 0.5 else "right"
         return -1.0 if self.acting_arm == "left" else 1.0
 
-    def _fingers(self, side: str | None = None) -> frozenset[int]:
-        return self.arms[0 if (side or self.acting_arm) == "left" else 1].finger_geoms
+    def _fingers(self) -> frozenset[int]:
+        """Finger pad geoms of the acting arm."""
+        return self.arms[0 if self.acting_arm == "left" else 1].finger_geoms
 
     def _touches(self, geoms, other) -> bool:
         return self.touching(self.contact_pairs(), geoms, other)
 
-    def _free_body_up_axis(self, body: str) -> np.ndarray:
+    def _up_axis(self, body: str) -> np.ndarray:
+        """``body``'s local z axis in world coordinates."""
         return self.data.xmat[self.body_id(body)].reshape(3, 3)[:, 2]
 
-    def _plan_with_idle_partner(self, path: list[Waypoint], replan_at: tuple[float, ...] = ()) -> ExpertPlan:
+    def _plan_with_idle_partner(self, path: list[Waypoint]) -> ExpertPlan:
         """The acting arm follows ``path``; the other arm holds its rest pose."""
         idle = "right" if self.acting_arm == "left" else "left"
         rest = [Waypoint(0, as_tuple(self.pinch_position(idle)), self.pinch_quat(idle), OPEN)]
         if self.acting_arm == "left":
-            return ExpertPlan(left=path, right=rest, replan_at=replan_at)
-        return ExpertPlan(left=rest, right=path, replan_at=replan_at)
+            return ExpertPlan(left=path, right=rest)
+        return ExpertPlan(left=rest, right=path)
 
     def _start(self) -> Waypoint:
+        """The acting arm where it is at step 0, gripper open."""
         side = self.acting_arm
         return Waypoint(0, as_tuple(self.pinch_position(side)), self.pinch_quat(side), OPEN)
 
@@ -189,7 +192,7 @@ class AlohaAdjustBottleEnv(_OneArmTask):
 
     def _lift_and_uprightness(self) -> tuple[float, float]:
         """(height of the bottle's centre, cosine of the cap's angle from straight up)."""
-        return float(self.body_position("bottle")[2]), float(self._free_body_up_axis("bottle")[2])
+        return float(self.body_position("bottle")[2]), float(self._up_axis("bottle")[2])
 
     def _is_success(self) -> bool:
         height, upright = self._lift_and_uprightness()
@@ -207,7 +210,7 @@ class AlohaAdjustBottleEnv(_OneArmTask):
     def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
         side = self.acting_arm
         bottle = self.body_position("bottle")
-        cap = self._free_body_up_axis("bottle")
+        cap = self._up_axis("bottle")
         cap_direction = np.array([cap[0], cap[1], 0.0]) / np.linalg.norm(cap[:2])
         # Fingers across the bottle; turning about them from pointing down to pointing at the cap
         # takes the cap from horizontal to straight up.
@@ -264,7 +267,7 @@ class AlohaPlaceContainerPlateEnv(_OneArmTask):
         return float(np.linalg.norm((self.body_position("container") - self.body_position("plate"))[:2]))
 
     def _is_success(self) -> bool:
-        upright = self._free_body_up_axis("container")[2] >= np.cos(self.MAX_TILT)
+        upright = self._up_axis("container")[2] >= np.cos(self.MAX_TILT)
         return bool(
             self._offset_from_plate() <= self.ON_PLATE_RADIUS
             and upright
@@ -343,7 +346,7 @@ class AlohaRotateQRCodeEnv(_OneArmTask):
         return _wrap(np.arctan2(rotation[1, 0], rotation[0, 0]))
 
     def _is_success(self) -> bool:
-        flat = self._free_body_up_axis("tag")[2] >= np.cos(np.deg2rad(10))
+        flat = self._up_axis("tag")[2] >= np.cos(np.deg2rad(10))
         return bool(
             abs(self.tag_yaw()) <= self.MAX_YAW_ERROR
             and flat

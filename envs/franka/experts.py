@@ -224,6 +224,11 @@ class WaypointExpert:
     the goal at each waypoint at the action limit). ``seed``: the action noise and the human-style
     variety; ``None`` derives it from (a copy of) the env's generator, so the same env seed gives
     the same demonstration without consuming the env's own random stream.
+
+    The same ``noise`` weighs more in the human style: its steps move the goal by 0.3-1.5 cm where
+    fast steps move it 5 cm, and it spends ten times longer next to the objects. Measured on
+    seeds 0-9: noise 0.05 keeps LiftCube and PlaceBlock at 100% (StackBowls 60%), noise 0.1 drops
+    them to 60% and 20%. The human style's own per-seed variety already diversifies the data.
     """
 
     def __init__(

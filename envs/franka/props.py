@@ -67,10 +67,14 @@ def free_bowl(name: str, inner_radius: float, height: float, color, walls: int =
     half_width = 1.15 * outer * np.tan(np.pi / walls)
     square = outer / np.sqrt(2)
     geoms = [
-        f'<geom name="{name}_base" type="box" size="{square:.4f} {square:.4f} {base / 2}" pos="0 0 {base / 2}" group="3" '
-        f'mass="{mass / 2}" friction="1 0.02 0.001"/>',
-        f'<geom type="cylinder" size="{outer:.4f} {base / 2}" pos="0 0 {base / 2}" rgba="{_rgba(color)}" '
-        'contype="0" conaffinity="0" mass="0"/>',
+        (
+            f'<geom name="{name}_base" type="box" size="{square:.4f} {square:.4f} {base / 2}" pos="0 0 {base / 2}" '
+            f'group="3" mass="{mass / 2}" friction="1 0.02 0.001"/>'
+        ),
+        (
+            f'<geom type="cylinder" size="{outer:.4f} {base / 2}" pos="0 0 {base / 2}" rgba="{_rgba(color)}" '
+            'contype="0" conaffinity="0" mass="0"/>'
+        ),
     ]
     for index in range(walls):
         angle = 2 * np.pi * index / walls

@@ -1,4 +1,4 @@
-"""Scripted experts of the Franka tasks: plan progress, retries and noise."""
+"""Scripted experts of the Franka tasks: plan progress, retries, noise and the human and fast styles."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import pytest
 
 import latent_gym  # noqa: F401
 from latent_gym.envs import make_expert
-from latent_gym.envs.franka.experts import body_yaw
+from latent_gym.envs.franka import FRANKA_TASKS
+from latent_gym.envs.franka.experts import CLOSED, HumanMotionConfig, body_yaw, minimum_jerk
 from latent_gym.envs.franka.pick_place import CUBE_HALF
 
 
@@ -21,7 +22,6 @@ def lift_env():
 
 
 def test_every_franka_task_has_a_plan_and_follows_the_naming_rule():
-    from latent_gym.envs.franka import FRANKA_TASKS
     from latent_gym.envs.franka.base import FrankaTaskEnv
 
     for name, entry_point, _ in FRANKA_TASKS:
@@ -77,9 +77,6 @@ def test_unseeded_noise_follows_the_env_seed_without_consuming_it(lift_env):
 
 
 # ---------------------------------------------------------------------------------- styles
-from latent_gym.envs.franka import FRANKA_TASKS  # noqa: E402
-from latent_gym.envs.franka.experts import CLOSED, HumanMotionConfig, minimum_jerk  # noqa: E402
-
 FRANKA_IDS = [f"latent_gym/{name}" for name, _, _ in FRANKA_TASKS]
 
 
@@ -124,7 +121,8 @@ def test_human_style_is_slower_and_smoother_than_fast(lift_env):
         peak_action_changes[style] = max(np.abs(np.diff(actions[:, :3], axis=0)).max() for actions, *_ in runs)
     assert 60 <= lengths["human"] <= 150, lengths
     assert lengths["fast"] < 20, lengths
-    assert peak_speeds["human"] < 0.45 < 0.8 < peak_speeds["fast"], peak_speeds
+    assert peak_speeds["human"] < 0.45, peak_speeds  # a few tenths of a m/s
+    assert peak_speeds["fast"] > 0.8, peak_speeds
     assert peak_action_changes["human"] < 0.1 < peak_action_changes["fast"], peak_action_changes
 
 

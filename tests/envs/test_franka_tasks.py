@@ -36,7 +36,7 @@ def _settle(env, steps: int = 5):
 
 @pytest.mark.parametrize("name", [name for name, _, _ in FRANKA_TASKS])
 def test_every_task_has_a_canonical_instruction_and_three_paraphrases(name):
-    cls = gym.envs.registration.load_env_creator(dict((n, e) for n, e, _ in FRANKA_TASKS)[name])
+    cls = gym.envs.registration.load_env_creator({n: e for n, e, _ in FRANKA_TASKS}[name])
     instructions = cls.instructions
     assert len(instructions) >= 4 and len(set(instructions)) == len(instructions)
     assert all(isinstance(text, str) and text.strip() == text and text for text in instructions)

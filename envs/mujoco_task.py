@@ -113,16 +113,21 @@ class MujocoTaskEnv(gym.Env):
             camera=camera, robot_init=robot_init, noise=noise, language=language, layout=layout, light=light,
             background=background,
         )
+        if not self.instructions:
+            raise TypeError(
+                f"{type(self).__name__} declares no instructions; every task sets "
+                "instructions: ClassVar[tuple[str, ...]] = (canonical, paraphrase, ...)"
+            )
         if instruction is not None:
             count = len(self.instructions)
-            if isinstance(instruction, bool) or not isinstance(instruction, (int, np.integer)) or not 0 <= instruction < max(count, 1):
-                raise ValueError(f"instruction must be an index 0..{max(count - 1, 0)} into {type(self).__name__}.instructions, got {instruction!r}")
+            if isinstance(instruction, bool) or not isinstance(instruction, (int, np.integer)) or not 0 <= instruction < count:
+                raise ValueError(f"instruction must be an index 0..{count - 1} into {type(self).__name__}.instructions, got {instruction!r}")
             if language:
                 raise ValueError(f"pass either instruction={instruction!r} or the language perturbation (language={language!r}), not both")
         if self.perturbations.layout and self.clutter_region is None:
             raise ValueError(f"{type(self).__name__} defines no clutter_region, so layout={layout!r} is not available")
         self._instruction_index = 0 if instruction is None else int(instruction)
-        self.instruction: str = self.instructions[self._instruction_index] if self.instructions else ""
+        self.instruction: str = self.instructions[self._instruction_index]
         """The episode's instruction (``info["instruction"]`` at reset)."""
         self._perturbation_rngs: dict[str, np.random.Generator] | None = None
         self._noise_key = 0

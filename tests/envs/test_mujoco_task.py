@@ -70,3 +70,10 @@ def test_vector_envs_report_each_sub_envs_instruction():
         assert said == [envs.envs[0].unwrapped.instruction, envs.envs[1].unwrapped.instruction]
     finally:
         envs.close()
+
+
+def test_a_task_without_instructions_is_refused():
+    cls = task_class(LIFT)
+    bare = type("NoWordsEnv", (cls,), {"instructions": ()})
+    with pytest.raises(TypeError, match="NoWordsEnv declares no instructions"):
+        bare(obs_type="state")

@@ -311,9 +311,7 @@ class MujocoTaskEnv(gym.Env):
         # A live renderer holds its own copy of the textures; a new one reads them from the model.
         if self._renderer is None or not textures:
             return
-        self._renderer._gl_context.make_current()
-        for texture in textures:
-            mujoco.mjr_uploadTexture(self.model, self._renderer._mjr_context, texture)
+        self._renderer.upload_textures(self.model, textures)
 
     def _action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """float64 copies of the action space's bounds, refreshed if the space is replaced."""

@@ -124,6 +124,13 @@ class TaskRenderer:
         with restored_gl_context():
             return self._renderer.render()
 
+    def upload_textures(self, model: mujoco.MjModel, textures: list[int]) -> None:
+        """Send changed textures of ``model`` to this renderer's GL copy of them."""
+        with restored_gl_context():
+            self._renderer._gl_context.make_current()
+            for texture in textures:
+                mujoco.mjr_uploadTexture(model, self._renderer._mjr_context, texture)
+
     def close(self) -> None:
         with restored_gl_context(closing=self._renderer):
             self._renderer.close()

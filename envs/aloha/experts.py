@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from latent_gym.envs import EXPERT_STYLES
 from latent_gym.envs.aloha.ik import ArmIK
 
 if TYPE_CHECKING:
@@ -65,9 +66,6 @@ class ExpertPlan:
             for before, after in zip(path, path[1:])
             if before.gripper != after.gripper
         }
-
-
-EXPERT_STYLES = ("human", "fast")
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The ALOHA tasks: props placement, success conditions, rewards and expert waypoints."""
+"""The bimanual ALOHA tasks (gym-aloha's two and two more): placement, success, rewards, expert plans."""
 
 from __future__ import annotations
 

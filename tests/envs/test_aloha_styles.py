@@ -103,3 +103,25 @@ def test_minimum_jerk_profile_starts_and_ends_at_rest():
     assert minimum_jerk(0.0) == 0.0 and minimum_jerk(1.0) == pytest.approx(1.0) and minimum_jerk(0.5) == pytest.approx(0.5)
     epsilon = 1e-4
     assert minimum_jerk(epsilon) / epsilon < 1e-6 and (1 - minimum_jerk(1 - epsilon)) / epsilon < 1e-6
+
+
+def test_human_approach_bends_between_the_same_end_points():
+    from latent_gym.envs.aloha.experts import WaypointExpert
+
+    def targets(spread: float) -> np.ndarray:
+        env = gym.make("latent_gym/AlohaPressStapler-v0", obs_type="state")
+        pacing = HumanPacing(slowdown=(1.5, 1.5), pause_steps=(5, 5), approach_spread=spread)
+        expert = WaypointExpert(env.unwrapped, seed=0, pacing=pacing)
+        obs, _ = env.reset(seed=0)
+        actions = []
+        for _ in range(70):  # the first segment ends at plan step 40 = control step 60
+            action = expert(obs)
+            actions.append(action)
+            obs, *_ = env.step(action)
+        env.close()
+        return np.array(actions)
+
+    straight, bent = targets(0.0), targets(0.05)
+    np.testing.assert_allclose(bent[0], straight[0])
+    np.testing.assert_allclose(bent[60:], straight[60:], atol=1e-6)
+    assert np.abs(bent[30] - straight[30]).max() > 0.01

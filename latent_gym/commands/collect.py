@@ -15,6 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", choices=POLICIES, default="expert", help="scripted expert or uniform random actions")
     parser.add_argument("--episodes", type=int, required=True, help="total episodes over all shards")
     parser.add_argument("--noise", type=float, default=0.0, help="std of Gaussian noise on expert actions")
+    parser.add_argument("--expert-style", choices=("human", "fast"), default="human", help="pace of the scripted expert")
     parser.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i")
     parser.add_argument("--out", required=True, help="recording folder")
     parser.add_argument("--image-size", type=int, default=128, help="square frame side in pixels")
@@ -35,7 +36,7 @@ def shard_argument(text: str) -> Shard:
 def run(args: argparse.Namespace) -> int:
     config = CollectConfig(
         env_id=args.env, out=args.out, episodes=args.episodes, policy=args.policy, noise=args.noise,
-        seed=args.seed, image_size=args.image_size, camera=args.camera, task=args.task, shard=args.shard,
+        expert_style=args.expert_style, seed=args.seed, image_size=args.image_size, camera=args.camera, task=args.task, shard=args.shard,
         resume=args.resume, max_steps=args.max_steps, show_progress=not args.no_progress,
     )
     result = collect(config)

@@ -27,6 +27,9 @@ class DemoConfig:
     """Noisy-expert episodes to record (10% are held out for validation and scoring)."""
     noise: float = 0.1
     """Std of the Gaussian noise on the expert's normalized actions (diverse data)."""
+    expert_style: str = "fast"
+    """Pace of the scripted expert. ``fast`` keeps the main job a few CPU minutes long (human-paced
+    episodes are ~8x longer and fail under this much noise); ``latent-gym collect`` defaults to ``human``."""
     image_size: int = 64
     """Frame side in pixels for recording, training and scoring."""
     steps: int = 400
@@ -79,7 +82,7 @@ def score_in_env_loop(config: DemoConfig, lam) -> list[dict]:
     try:
         for episode in range(config.score_episodes):
             obs, _ = env.reset(seed=config.seed + config.episodes + episode)
-            expert = make_expert(env, noise=config.noise)
+            expert = make_expert(env, noise=config.noise, style=config.expert_style)
             expert.reset()
             while True:
                 obs, _, terminated, truncated, info = env.step(expert(obs))
@@ -182,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
     quiet = ["--no-progress"] if args.no_progress else []
     try:
         _run_command(["collect", "--env", config.env, "--policy", "expert", "--episodes", str(config.episodes),
-                      "--noise", str(config.noise), "--seed", str(config.seed), "--image-size", str(config.image_size),
+                      "--noise", str(config.noise), "--expert-style", config.expert_style, "--seed", str(config.seed), "--image-size", str(config.image_size),
                       "--out", str(data), "--resume", *quiet])
     except SystemExit:
         if not existed and out.is_dir() and not any(out.iterdir()):

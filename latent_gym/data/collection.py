@@ -36,6 +36,10 @@ class CollectConfig:
     """``expert`` (the task's scripted expert) or ``random`` (uniform actions)."""
     noise: float = 0.0
     """Std of Gaussian noise added to expert actions (normalized action units)."""
+    expert_style: str = "human"
+    """Pace of latent_gym's scripted experts: ``human`` (smooth, teleoperation speed, paused at
+    grasps; the default) or ``fast`` (at the action limits). Human-paced experts are slower than
+    the noise: keep ``noise`` at 0.03 or less with them."""
     seed: int = 0
     """Episode i uses seed ``seed + i``."""
     image_size: int = 128
@@ -60,6 +64,10 @@ class CollectConfig:
             raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
         if self.policy not in POLICIES:
             raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
+        from latent_gym.envs import EXPERT_STYLES
+
+        if self.expert_style not in EXPERT_STYLES:
+            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
         if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
             raise ValueError(f"noise must be a finite number >= 0, got {self.noise!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
@@ -132,7 +140,7 @@ def _record(config: CollectConfig, family, env: gym.Env, out: Path, recorder, re
         for done_now, i in enumerate(todo, start=1):
             seed = config.seed + i
             obs, _ = env.reset(seed=seed)
-            policy = family.policy(config.policy, env, config.noise, seed)
+            policy = family.policy(config.policy, env, config.noise, seed, config.expert_style)
             success = False
             while True:
                 obs, _, terminated, truncated, info = env.step(policy(obs))

@@ -92,13 +92,13 @@ class EnvFamily:
         # Envs that know no image_size/cameras arguments: render, and let the recorder resize.
         return gym.make(self.env_id, render_mode="rgb_array")
 
-    def policy(self, kind: str, env: gym.Env, noise: float, seed: int) -> Callable:
+    def policy(self, kind: str, env: gym.Env, noise: float, seed: int, style: str = "human") -> Callable:
         if kind == "random":
             return RandomPolicy(env.action_space, seed)
         from latent_gym.envs import make_expert
 
         try:
-            expert = make_expert(env, noise)
+            expert = make_expert(env, noise, style=style)
         except TypeError as error:
             raise ValueError(f"{error}; use --policy random for {self.env_id}") from None
         return seed_expert(expert, seed)
@@ -138,10 +138,10 @@ class MetaworldFamily(EnvFamily):
         )
         return MetaworldConventions(env)
 
-    def policy(self, kind: str, env: gym.Env, noise: float, seed: int) -> Callable:
+    def policy(self, kind: str, env: gym.Env, noise: float, seed: int, style: str = "human") -> Callable:
         if kind == "random":
             return RandomPolicy(env.action_space, seed)
-        return MetaworldExpert(self.task, noise, seed)
+        return MetaworldExpert(self.task, noise, seed)  # Meta-World's own policy has one pace
 
 
 def env_family(env_id: str, task: str | None, image_size: int, camera: str | None) -> EnvFamily:

@@ -14,7 +14,7 @@ from latent_gym.data.minari_io import EPISODES_DIR, read_episode_record, recorde
 
 COLLECTION_FILE = "collection.json"
 # Settings that must agree for shards to form one dataset (the shard itself may differ).
-COMPATIBLE_SETTINGS = ("env_id", "task", "policy", "noise", "seed", "episodes", "image_size", "camera", "max_steps")
+COMPATIBLE_SETTINGS = ("env_id", "task", "policy", "noise", "expert_style", "seed", "episodes", "image_size", "camera", "max_steps")
 
 
 @dataclass(frozen=True)

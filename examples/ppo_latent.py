@@ -5,7 +5,7 @@ The agent picks latent actions in [-1, 1]^d_z; LatentActionSpace decodes them in
 --lam/--decoder, a tiny LAM and decoder are built first from a few expert episodes.
 
     python examples/ppo_latent.py --total-timesteps 20000 --obs-type state
-    python examples/ppo_latent.py --obs-type pixels --image-size 64 --lam runs/lam --decoder runs/decoder.safetensors
+    python examples/ppo_latent.py --obs-type pixels --image-size 64 --lam runs/lam --decoder runs/decoder
 """
 
 from __future__ import annotations
@@ -18,12 +18,13 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
-from latent_gym.latent_rl import LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs, parse_dataclass_args
+from latent_gym.cli import parse_script_args
+from latent_gym.rl import FLAGS, LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs
 
 
 @dataclass
 class Args(LatentRLArgs):
-    """PPO in a LAM's latent action space (shared flags: latent_gym.latent_rl.LatentRLArgs)."""
+    """PPO in a LAM's latent action space (shared flags: latent_gym.rl.LatentRLArgs)."""
 
     out: str = "runs/ppo_latent"
     """Output folder: training_curve.png, results.json, ppo_agent.zip and the tiny pipeline."""
@@ -54,4 +55,4 @@ def main(args: Args) -> float:
 
 
 if __name__ == "__main__":
-    main(parse_dataclass_args(Args))
+    main(parse_script_args(Args, flags=FLAGS))

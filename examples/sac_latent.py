@@ -17,12 +17,13 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
-from latent_gym.latent_rl import LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs, parse_dataclass_args
+from latent_gym.cli import parse_script_args
+from latent_gym.rl import FLAGS, LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs
 
 
 @dataclass
 class Args(LatentRLArgs):
-    """SAC in a LAM's latent action space (shared flags: latent_gym.latent_rl.LatentRLArgs)."""
+    """SAC in a LAM's latent action space (shared flags: latent_gym.rl.LatentRLArgs)."""
 
     out: str = "runs/sac_latent"
     """Output folder: training_curve.png, results.json, sac_agent.zip and the tiny pipeline."""
@@ -53,4 +54,4 @@ def main(args: Args) -> float:
 
 
 if __name__ == "__main__":
-    main(parse_dataclass_args(Args))
+    main(parse_script_args(Args, flags=FLAGS))

@@ -10,13 +10,15 @@ The LAM is untrained unless --lam is given, so the numbers show the plumbing, no
 
 from __future__ import annotations
 
-import argparse
 import json
+from dataclasses import dataclass
+from typing import Literal
 
 import gymnasium as gym
 import numpy as np
 import torch
 
+from latent_gym.cli import parse_script_args
 from latent_gym.decoders import DecoderConfig, FitConfig, LatentActionPairs, fit_decoder
 from latent_gym.third_party import SUITES, make_third_party_env, scripted_or_random_policy
 from latent_gym.wrappers import AnnotateLatentActions, LatentActionSpace, ScoreLatentActions
@@ -74,13 +76,21 @@ def run_suite(suite: str, image_size: int = 32, steps: int = 20, lam_dir: str | 
     }
 
 
-def main(argv: list[str] | None = None) -> list[dict]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--suites", nargs="+", choices=SUITES, default=list(SUITES), help="suites to run")
-    parser.add_argument("--image-size", type=int, default=32, help="square frame side")
-    parser.add_argument("--steps", type=int, default=20, help="steps of each rollout")
-    parser.add_argument("--lam", default=None, help="LAM checkpoint directory (default: an untrained tiny LAPO)")
-    args = parser.parse_args(argv)
+@dataclass(frozen=True)
+class Args:
+    """latent_gym's wrappers on third-party suites (each suite needs its package installed)."""
+
+    suites: tuple[Literal[SUITES], ...] = SUITES
+    """Suites to run."""
+    image_size: int = 32
+    """Square frame side."""
+    steps: int = 20
+    """Steps of each rollout."""
+    lam: str | None = None
+    """LAM checkpoint directory (default: an untrained tiny LAPO)."""
+
+
+def main(args: Args) -> list[dict]:
     torch.set_num_threads(1)
     results = [run_suite(suite, args.image_size, args.steps, args.lam) for suite in args.suites]
     print(json.dumps(results, indent=2))
@@ -88,4 +98,4 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    main(parse_script_args(Args))

@@ -2,42 +2,27 @@
 
 from __future__ import annotations
 
-import argparse
+import tyro
+from tyro.constructors import PrimitiveConstructorSpec
 
 from latent_gym.data.collection import CollectConfig, collect
-from latent_gym.data.policies import POLICIES
 from latent_gym.data.sharding import Shard
 
+Config = CollectConfig
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--env", required=True, help="Gymnasium id, e.g. latent_gym/FrankaLiftCube-v0 or Meta-World/MT1")
-    parser.add_argument("--task", default=None, help="task of a multi-task suite, e.g. pick-place-v3 for Meta-World/MT1")
-    parser.add_argument("--policy", choices=POLICIES, default="expert", help="scripted expert or uniform random actions")
-    parser.add_argument("--episodes", type=int, required=True, help="total episodes over all shards")
-    parser.add_argument("--noise", type=float, default=0.0, help="std of Gaussian noise on expert actions")
-    parser.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i")
-    parser.add_argument("--out", required=True, help="recording folder")
-    parser.add_argument("--image-size", type=int, default=128, help="square frame side in pixels")
-    parser.add_argument("--camera", default=None, help="camera to record (default: the env's default)")
-    parser.add_argument("--shard", type=shard_argument, default=Shard(), metavar="I/N", help="collect episodes i with i %% N == I")
-    parser.add_argument("--resume", action="store_true", help="continue an interrupted recording at --out")
-    parser.add_argument("--max-steps", type=int, default=None, help="truncate episodes after this many steps")
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+FLAGS = {
+    CollectConfig: {
+        "env_id": tyro.conf.arg(aliases=("--env",)),
+        "show_progress": tyro.conf.arg(aliases=("--progress",)),  # so --no-progress, as in every command
+        "shard": PrimitiveConstructorSpec(
+            nargs=1, metavar="I/N", instance_from_str=lambda args: Shard.parse(args[0]),
+            is_instance=lambda value: isinstance(value, Shard), str_from_instance=lambda shard: [str(shard)],
+        ),  # fmt: skip
+    },
+}
 
 
-def shard_argument(text: str) -> Shard:
-    try:
-        return Shard.parse(text)
-    except ValueError as error:  # argparse shows ArgumentTypeError messages, not ValueError ones
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
-def run(args: argparse.Namespace) -> int:
-    config = CollectConfig(
-        env_id=args.env, out=args.out, episodes=args.episodes, policy=args.policy, noise=args.noise,
-        seed=args.seed, image_size=args.image_size, camera=args.camera, task=args.task, shard=args.shard,
-        resume=args.resume, max_steps=args.max_steps, show_progress=not args.no_progress,
-    )
+def run(config: CollectConfig) -> int:
     result = collect(config)
-    print(f"recorded {result.recorded} episode(s), {result.skipped} already present; {result.total} in {args.out}")
+    print(f"recorded {result.recorded} episode(s), {result.skipped} already present; {result.total} in {config.out}")
     return 0

@@ -7,92 +7,27 @@ Every stage resumes: rerunning the same command skips finished work.
 
 from __future__ import annotations
 
-import argparse
-import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+import tyro
+
+from latent_gym.pipeline import PipelineConfig, run_pipeline
 
 
 @dataclass(frozen=True)
-class DemoConfig:
-    """The embedded default of the main job; every field is a flag of ``latent-gym demo``."""
+class Config:
+    """The main job on its embedded default: record, train, fit, score, summarize."""
 
     out: str = "runs/demo"
-    """Output folder: data/, lam/, decoder.safetensors, proxy_metrics.json, predictions.png, summary.md."""
-    env: str = "latent_gym/FrankaLiftCube-v0"
-    """Task whose expert episodes are recorded and in whose loop the LAM is scored."""
-    episodes: int = 24
-    """Noisy-expert episodes to record (10% are held out for validation and scoring)."""
-    noise: float = 0.1
-    """Std of the Gaussian noise on the expert's normalized actions (diverse data)."""
-    image_size: int = 64
-    """Frame side in pixels for recording, training and scoring."""
-    steps: int = 400
-    """LAM training steps (AdamW, batch ``batch_size``)."""
-    batch_size: int = 32
-    """LAM training batch size."""
-    latent_dim: int = 32
-    """d_z of the LAM (the paper's default)."""
-    regularizer: str = "vae"
-    """LAM regularizer (the paper recommends VAE with lambda 1e-7)."""
-    score_episodes: int = 4
-    """Episodes of the env loop scored with ScoreLatentActions (seeds after the recorded ones)."""
-    seed: int = 0
-    """Seed of collection, training and scoring."""
-
-    def __post_init__(self):
-        for name in ("episodes", "image_size", "steps", "batch_size", "latent_dim", "score_episodes"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if self.episodes < 2:
-            raise ValueError(f"episodes must be at least 2 (one is held out), got {self.episodes!r}")
+    """Output folder: data/, lam/, decoder/, proxy_metrics.json, env_loop_metrics.json, predictions.png, summary.md."""
+    pipeline: Annotated[PipelineConfig, tyro.conf.OmitArgPrefixes] = PipelineConfig()
+    """What the pipeline builds (its flags stand at the top level: ``--episodes``, ``--steps``, ...)."""
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    defaults = DemoConfig()
-    for name, value in asdict(defaults).items():
-        parser.add_argument(f"--{name.replace('_', '-')}", type=type(value), default=value, help=f"default {value!r}")
-    parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
-
-
-def _run_command(argv: list[str]) -> None:
-    from latent_gym.cli import main
-
-    print(f"\n$ latent-gym {' '.join(argv)}", flush=True)
-    status = main(argv)
-    if status:  # the subcommand has already said why, in one line
-        raise SystemExit(status)
-
-
-def score_in_env_loop(config: DemoConfig, lam) -> list[dict]:
-    """Run the noisy expert with ScoreLatentActions; one ``info["lam_metrics"]`` per episode."""
-    import gymnasium as gym
-
-    from latent_gym.envs import make_expert
-    from latent_gym.wrappers import ScoreLatentActions
-
-    env = ScoreLatentActions(gym.make(config.env, image_size=config.image_size), lam)
-    summaries = []
-    try:
-        for episode in range(config.score_episodes):
-            obs, _ = env.reset(seed=config.seed + config.episodes + episode)
-            expert = make_expert(env, noise=config.noise)
-            expert.reset()
-            while True:
-                obs, _, terminated, truncated, info = env.step(expert(obs))
-                if terminated or truncated:
-                    summaries.append({**info["lam_metrics"], "is_success": bool(info["is_success"])})
-                    break
-        # The probes hold out whole episodes, so they need two at least.
-        summaries.append({"probes": env.fit_probes() if config.score_episodes >= 2 else None})
-    finally:
-        env.close()
-    return summaries
-
-
+FLAGS = {PipelineConfig: {"score": tyro.conf.Suppress}}  # the summary needs the scores
 def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) -> Path:
     """PNG grid of held-out o_t, real o_t+1, the FDM's prediction and the error."""
     import matplotlib
@@ -124,7 +59,7 @@ def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) 
     return path
 
 
-def _summary_markdown(config: DemoConfig, table: str, loop: list[dict], decoder_report: dict) -> str:
+def _summary_markdown(config: PipelineConfig, table: str, loop: list[dict], decoder_report: dict) -> str:
     from latent_gym.metrics.proxy import metric_cell
 
     episodes = [entry for entry in loop if "probes" not in entry]
@@ -171,46 +106,17 @@ def _summary_markdown(config: DemoConfig, table: str, loop: list[dict], decoder_
     ])
 
 
-def run(args: argparse.Namespace) -> int:
-    config = DemoConfig(**{name: getattr(args, name) for name in DemoConfig.__dataclass_fields__})
-    import gymnasium as gym
-
-    gym.spec(config.env)  # an unknown id or an env module that does not import fails before anything is written
-    out = Path(config.out)
-    existed = out.exists()
-    data, lam_dir, decoder = out / "data", out / "lam", out / "decoder.safetensors"
-    quiet = ["--no-progress"] if args.no_progress else []
-    try:
-        _run_command(["collect", "--env", config.env, "--policy", "expert", "--episodes", str(config.episodes),
-                      "--noise", str(config.noise), "--seed", str(config.seed), "--image-size", str(config.image_size),
-                      "--out", str(data), "--resume", *quiet])
-    except SystemExit:
-        if not existed and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # collect left nothing behind; neither does the demo
-        raise
-    train = ["train-lam", "--data", str(data), "--paradigm", "lapo", "--regularizer", config.regularizer,
-             "--latent-dim", str(config.latent_dim), "--steps", str(config.steps), "--batch-size", str(config.batch_size),
-             "--seed", str(config.seed), "--val-every", "0", "--out", str(lam_dir), *quiet]
-    if (lam_dir / "config.json").exists():
-        train.append("--resume")
-    _run_command(train)
-    _run_command(["fit-decoder", "--lam", str(lam_dir), "--data", str(data), "--out", str(decoder),
-                  "--env", config.env, "--seed", str(config.seed), *quiet])
-    _run_command(["score", "--lam", str(lam_dir), "--data", str(data), "--json", str(out / "proxy_metrics.json"), "--force", *quiet])
-
-    from latent_gym.decoders import read_decoder_json
+def run(config: Config) -> int:
+    from latent_gym.decoders import read_decoder_info
     from latent_gym.lam import load
     from latent_gym.metrics.proxy import markdown_table
 
-    lam = load(lam_dir)
-    scores = json.loads((out / "proxy_metrics.json").read_text())
-    table = markdown_table(scores["results"])
-    print(f"\nscoring {config.score_episodes} expert episodes of {config.env} inside the env loop", flush=True)
-    loop = score_in_env_loop(config, lam)
-    (out / "env_loop_metrics.json").write_text(json.dumps(loop, indent=2))
-    png = plot_predictions(lam, data, out, seed=config.seed)
-    decoder_report = read_decoder_json(decoder)["report"]
-    summary = _summary_markdown(config, table, loop, decoder_report)
+    result = run_pipeline(config.pipeline, config.out)
+    out = Path(config.out)
+    table = markdown_table(result.proxy_metrics["results"])
+    png = plot_predictions(load(result.lam), result.data, out, seed=config.pipeline.seed)
+    decoder_report = read_decoder_info(result.decoder)["extra"]["report"]
+    summary = _summary_markdown(config.pipeline, table, result.env_loop, decoder_report)
     (out / "summary.md").write_text(summary)
     print("\n" + summary)
     print(f"wrote {out / 'summary.md'}, {png}, {out / 'proxy_metrics.json'}")

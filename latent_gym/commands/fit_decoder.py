@@ -7,45 +7,51 @@ MSE on held-out episodes is printed and stored in the decoder's JSON.
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from latent_gym.decoders.config import DECODER_KINDS, DecoderConfig, FitConfig
+import tyro
 
-
-def _hidden_sizes(text: str) -> tuple[int, ...]:
-    try:
-        sizes = tuple(int(part) for part in text.split(",") if part.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"hidden sizes must be comma-separated integers, got {text!r}") from None
-    return sizes
+from latent_gym.decoders.config import DecoderConfig, FitConfig
+from latent_gym.decoders.heads import HEADS
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    defaults = FitConfig()
-    parser.add_argument("--lam", required=True, help="LAM checkpoint directory (latent-gym train-lam --out)")
-    parser.add_argument("--data", required=True, help="dataset path (latent-gym collect --out)")
-    parser.add_argument("--out", required=True, help="decoder checkpoint FILE.safetensors (FILE.json is written beside it)")
-    parser.add_argument("--kind", choices=DECODER_KINDS, default="mlp", help="decoder architecture (default: mlp)")
-    parser.add_argument("--hidden-sizes", type=_hidden_sizes, default=(256, 256), help="MLP widths, e.g. 256,256")
-    parser.add_argument("--condition-on-obs", action="store_true", help="also read o_t through a small conv encoder")
-    parser.add_argument("--obs-image-size", type=int, default=64, help="side o_t is resized to for the conv encoder")
-    parser.add_argument("--steps", type=int, default=defaults.steps, help="optimizer steps")
-    parser.add_argument("--lr", type=float, default=defaults.lr, help="learning rate")
-    parser.add_argument("--batch-size", type=int, default=defaults.batch_size, help="pairs per step")
-    parser.add_argument("--weight-decay", type=float, default=defaults.weight_decay, help="AdamW weight decay")
-    parser.add_argument("--early-stopping-fraction", type=float, default=defaults.early_stopping_fraction,
-                        help="fraction of training episodes set aside to pick the best step (0: keep the last)")
-    parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of init, batches and the episode split")
-    parser.add_argument("--val-fraction", type=float, default=defaults.val_fraction, help="fraction of episodes held out")
-    parser.add_argument("--range-quantile", type=float, default=defaults.range_quantile,
-                        help="latent range for the unit box: [q, 1-q] quantiles of training latents (0 = min/max)")
-    parser.add_argument("--encode-batch-size", type=int, default=256, help="frame pairs per lam.encode call")
-    parser.add_argument("--num-threads", type=int, default=0,
-                        help="torch threads (0 keeps torch's default; 1 is often fastest on a busy shared CPU)")
-    parser.add_argument("--env", default=None, help="optional env id whose action size the decoder must match")
-    parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
+@dataclass(frozen=True)
+class Config:
+    """Fit a latent-to-physical action decoder on the IDM latents of a recording."""
+
+    lam: str
+    """LAM checkpoint directory (``latent-gym train-lam --out``)."""
+    data: str
+    """Recording (``latent-gym collect --out``)."""
+    out: str
+    """Decoder checkpoint directory (config.json + model.safetensors)."""
+    kind: str = DecoderConfig.kind
+    """Decoder head registered in ``latent_gym.decoders.heads.HEADS``: "linear" or "mlp"."""
+    hidden_sizes: tuple[int, ...] = DecoderConfig.hidden_sizes
+    """Widths of the MLP's hidden layers, e.g. ``--hidden-sizes 256 256``."""
+    condition_on_obs: bool = DecoderConfig.condition_on_obs
+    """Also read o_t through a small conv encoder."""
+    obs_image_size: int = DecoderConfig.obs_image_size
+    """Side o_t is resized to for the conv encoder."""
+    fit: Annotated[FitConfig, tyro.conf.OmitArgPrefixes] = FitConfig()
+    """How the decoder is fitted: steps, learning rate, batches, split."""
+    encode_batch_size: int = 256
+    """Frame pairs per ``lam.encode`` call."""
+    num_threads: int = 0
+    """torch threads (0 keeps torch's default; 1 is often fastest on a busy shared CPU)."""
+    env: str | None = None
+    """Gymnasium id whose action size the decoder must match (checked before fitting)."""
+    progress: bool = True
+    """Show progress bars."""
+
+    def __post_init__(self) -> None:
+        HEADS.check(self.kind)
+        if isinstance(self.encode_batch_size, bool) or self.encode_batch_size < 1:
+            raise ValueError(f"encode_batch_size must be a positive integer, got {self.encode_batch_size!r}")
+        if isinstance(self.num_threads, bool) or self.num_threads < 0:
+            raise ValueError(f"num_threads must be an integer >= 0, got {self.num_threads!r}")
 
 
 def format_report(report: dict[str, Any]) -> str:
@@ -73,31 +79,27 @@ def _env_action_shape(env_id: str) -> tuple[int, ...]:
         env.close()
 
 
-def run(args: argparse.Namespace) -> int:
+def run(config: Config) -> int:
     from latent_gym.atomic_files import check_writable
     from latent_gym.decoders.checkpoint import save_decoder
     from latent_gym.decoders.fitting import fit_decoder_on_dataset
 
-    for flag, path in (("--lam", args.lam), ("--data", args.data)):
+    for flag, path in (("--lam", config.lam), ("--data", config.data)):
         if not Path(path).exists():
             raise FileNotFoundError(f"{flag} {path!r} does not exist")
-    check_writable(args.out, "--out")
-    if args.num_threads > 0:
+    check_writable(Path(config.out) / "config.json", "--out")
+    if config.num_threads > 0:
         import torch
 
-        torch.set_num_threads(args.num_threads)
-    fit = FitConfig(
-        steps=args.steps, lr=args.lr, batch_size=args.batch_size, seed=args.seed, weight_decay=args.weight_decay,
-        early_stopping_fraction=args.early_stopping_fraction, val_fraction=args.val_fraction,
-        range_quantile=args.range_quantile,
-    )  # fmt: skip
+        torch.set_num_threads(config.num_threads)
     decoder, report = fit_decoder_on_dataset(
-        args.lam, args.data, kind=args.kind, hidden_sizes=args.hidden_sizes, condition_on_obs=args.condition_on_obs,
-        obs_image_size=args.obs_image_size, fit=fit, encode_batch_size=args.encode_batch_size,
-        progress=not args.no_progress, env_action_shape=_env_action_shape(args.env) if args.env else None,
+        config.lam, config.data, kind=config.kind, hidden_sizes=config.hidden_sizes,
+        condition_on_obs=config.condition_on_obs, obs_image_size=config.obs_image_size, fit=config.fit,
+        encode_batch_size=config.encode_batch_size, progress=config.progress,
+        env_action_shape=_env_action_shape(config.env) if config.env else None,
     )  # fmt: skip
-    weights_path = save_decoder(decoder, args.out, report)
-    print(f"physical-action error of the {args.kind} decoder (d_z={decoder.latent_dim} -> d_a={decoder.action_dim}):")
+    directory = save_decoder(decoder, config.out, report)
+    print(f"physical-action error of the {config.kind} decoder (d_z={decoder.latent_dim} -> d_a={decoder.action_dim}):")
     print(format_report(report))
-    print(f"decoder written to {weights_path} (+ {weights_path.with_suffix('.json').name})")
+    print(f"decoder written to {directory} (config.json + model.safetensors)")
     return 0

@@ -2,18 +2,30 @@
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass
+
+import tyro
 
 from latent_gym.data.sharding import merge_recordings
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("shards", nargs="+", metavar="SHARD", help="recording folders to join")
-    parser.add_argument("--out", required=True, help="new recording folder")
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+@dataclass(frozen=True)
+class Config:
+    """Join the recordings of ``latent-gym collect --shard I/N`` runs into one dataset."""
+
+    shards: tyro.conf.Positional[tuple[str, ...]]
+    """Recording folders to join."""
+    out: str
+    """New recording folder."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def __post_init__(self) -> None:
+        if not self.shards:
+            raise ValueError(f"merge needs at least one shard folder, got {list(self.shards)!r}")
 
 
-def run(args: argparse.Namespace) -> int:
-    count = merge_recordings(args.shards, args.out, show_progress=not args.no_progress)
-    print(f"merged {len(args.shards)} shard(s): {count} episode(s) in {args.out}")
+def run(config: Config) -> int:
+    count = merge_recordings(list(config.shards), config.out, show_progress=config.progress)
+    print(f"merged {len(config.shards)} shard(s): {count} episode(s) in {config.out}")
     return 0

@@ -11,26 +11,49 @@ checkpoints already scored with the same settings (unless --force).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 
+@dataclass(frozen=True)
+class Config:
+    """Score LAM checkpoints on a recording: probes, SSIM/MSE gains, composite."""
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lam", nargs="+", required=True, metavar="DIR", help="LAM checkpoint folder(s) (model.safetensors + config.json)")
-    parser.add_argument("--data", required=True, metavar="PATH", help="recorded dataset (from `latent-gym collect`)")
-    parser.add_argument("--json", metavar="OUT", help="write the metrics here (and reuse the ones already in it)")
-    parser.add_argument("--val-fraction", type=float, metavar="F", default=0.1, help="fraction of episodes held out (default 0.1, as train-lam)")
-    parser.add_argument("--split-seed", type=int, metavar="S", default=0, help="seed of the episode split (default 0, as train-lam)")
-    parser.add_argument("--max-pairs", type=int, metavar="N", default=None, help="use at most this many train and held-out transitions each (seeded subset)")
-    parser.add_argument("--batch-size", type=int, metavar="B", default=64, help="frame pairs per LAM call (default 64)")
-    parser.add_argument("--probe-seed", type=int, metavar="S", default=0, help="seed of the probes' initialization and batches")
-    parser.add_argument("--device", metavar="DEV", default="cpu", help="torch device for the LAMs (default cpu)")
-    parser.add_argument("--force", action="store_true", help="rescore checkpoints already in --json")
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    lam: tuple[str, ...]
+    """LAM checkpoint folder(s) (model.safetensors + config.json)."""
+    data: str
+    """Recorded dataset (from ``latent-gym collect``)."""
+    json: str | None = None
+    """Write the metrics here (and reuse the ones already in it)."""
+    val_fraction: float = 0.1
+    """Fraction of episodes held out (as train-lam)."""
+    split_seed: int = 0
+    """Seed of the episode split (as train-lam)."""
+    max_pairs: int | None = None
+    """Use at most this many train and held-out transitions each (seeded subset)."""
+    batch_size: int = 64
+    """Frame pairs per LAM call."""
+    probe_seed: int = 0
+    """Seed of the probes' initialization and batches."""
+    device: str = "cpu"
+    """torch device for the LAMs."""
+    force: bool = False
+    """Rescore checkpoints already in ``json``."""
+    progress: bool = True
+    """Show the progress bars."""
+
+    def __post_init__(self) -> None:
+        if not self.lam:
+            raise ValueError(f"lam must name at least one checkpoint folder, got {list(self.lam)!r}")
+        if not 0 < self.val_fraction < 1:
+            raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction!r}")
+        if self.max_pairs is not None and self.max_pairs < 2:
+            raise ValueError(f"max_pairs must be at least 2, got {self.max_pairs!r}")
+        if self.batch_size < 1:
+            raise ValueError(f"batch_size must be positive, got {self.batch_size!r}")
 
 
 def _subset(transitions, max_pairs: int | None, seed: int):
@@ -68,21 +91,16 @@ def _json_safe(value):
     return None if isinstance(value, float) and math.isnan(value) else value
 
 
-def _check_arguments(args) -> None:
-    if not 0 < args.val_fraction < 1:
-        raise ValueError(f"--val-fraction must be in (0, 1), got {args.val_fraction!r}")
-    if args.max_pairs is not None and args.max_pairs < 2:
-        raise ValueError(f"--max-pairs must be at least 2, got {args.max_pairs!r}")
-    if args.batch_size < 1:
-        raise ValueError(f"--batch-size must be positive, got {args.batch_size!r}")
-    missing = [directory for directory in args.lam if not Path(directory).is_dir()]
+def _check_paths(config: Config) -> None:
+    missing = [directory for directory in config.lam if not Path(directory).is_dir()]
     if missing:
         raise FileNotFoundError(f"LAM checkpoint folder(s) not found: {', '.join(missing)}")
-    if not Path(args.data).exists():
-        raise FileNotFoundError(f"dataset not found: {args.data}")
+    if not Path(config.data).exists():
+        raise FileNotFoundError(f"dataset not found: {config.data}")
 
 
-def _score_all(args) -> dict[str, dict]:
+def score_checkpoints(config: Config) -> dict[str, dict]:
+    """Metrics of every checkpoint in ``config.lam``, by folder (written to ``config.json``, the metrics file, as each finishes)."""
     from tqdm import tqdm
 
     from latent_gym import lam as lam_module
@@ -90,29 +108,29 @@ def _score_all(args) -> dict[str, dict]:
     from latent_gym.metrics import proxy_metrics
 
     settings = {
-        "data": str(Path(args.data).resolve()),
-        "val_fraction": args.val_fraction,
-        "split_seed": args.split_seed,
-        "max_pairs": args.max_pairs,
-        "probe_seed": args.probe_seed,
+        "data": str(Path(config.data).resolve()),
+        "val_fraction": config.val_fraction,
+        "split_seed": config.split_seed,
+        "max_pairs": config.max_pairs,
+        "probe_seed": config.probe_seed,
         "gains": "pooled+mean+median",  # results of older versions (ssim_gain = per-pair mean) are scored again
     }
-    json_path = Path(args.json) if args.json else None
-    previous = {} if args.force else _read_previous(json_path, settings)
-    train = _subset(load_transitions(args.data, "train", args.val_fraction, args.split_seed), args.max_pairs, args.split_seed)
-    val = _subset(load_transitions(args.data, "val", args.val_fraction, args.split_seed), args.max_pairs, args.split_seed)
+    json_path = Path(config.json) if config.json else None
+    previous = {} if config.force else _read_previous(json_path, settings)
+    train = _subset(load_transitions(config.data, "train", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed)
+    val = _subset(load_transitions(config.data, "val", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed)
     results: dict[str, dict] = {}
-    for directory in args.lam:
+    for directory in config.lam:
         fingerprint = _fingerprint(Path(directory))
         cached = previous.get(directory)
         if cached is not None and cached.get("checkpoint") == fingerprint:
             results[directory] = cached
             continue
-        model = lam_module.load(directory, device=args.device)
+        model = lam_module.load(directory, device=config.device)
         # Encoding visits every pair once; scoring the FDM visits the held-out ones again.
         total = len(train.obs) + len(val.obs) + (len(val.obs) if model.can_predict else 0)
-        with tqdm(total=total, desc=f"score {directory}", unit="pair", disable=args.no_progress, file=sys.stderr) as bar:
-            metrics = proxy_metrics(model, train, val, batch_size=args.batch_size, seed=args.probe_seed, progress=bar.update)
+        with tqdm(total=total, desc=f"score {directory}", unit="pair", disable=not config.progress, file=sys.stderr) as bar:
+            metrics = proxy_metrics(model, train, val, batch_size=config.batch_size, seed=config.probe_seed, progress=bar.update)
         results[directory] = {**{key: _json_safe(value) for key, value in metrics.items()}, "checkpoint": fingerprint}
         if json_path is not None:
             # Written after every checkpoint, so an interrupted run resumes where it stopped.
@@ -121,10 +139,10 @@ def _score_all(args) -> dict[str, dict]:
     return results
 
 
-def run(args) -> int:
+def run(config: Config) -> int:
     from latent_gym.metrics import markdown_table
 
-    _check_arguments(args)
-    results = _score_all(args)
+    _check_paths(config)
+    results = score_checkpoints(config)
     print(markdown_table(results))
     return 0

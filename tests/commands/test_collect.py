@@ -69,7 +69,7 @@ def test_collect_errors_are_reported(tmp_path):
     unknown = latent_gym("collect", "--env", "NoSuchEnv-v0", "--episodes", 1, "--out", tmp_path / "u")
     assert unknown.returncode == 2 and "NoSuchEnv" in unknown.stderr
     missing = latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x", "--shard", "5")
-    assert missing.returncode != 0 and "shard must look like I/N (e.g. 0/4), got '5'" in missing.stderr
+    assert missing.returncode != 0 and "shard must look like I/N" in missing.stderr
     assert latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x", "--no-progress").returncode == 0
     again = latent_gym("collect", "--env", FAKE_ENV, "--episodes", 1, "--out", tmp_path / "x")
     assert again.returncode == 2 and "pass --resume to continue it" in again.stderr

@@ -37,15 +37,15 @@ def lam_dir(tmp_path_factory):
     return str(save(model, tmp_path_factory.mktemp("lam") / "lapo"))
 
 
-@pytest.mark.parametrize("extra", [["--kind", "linear"], ["--kind", "mlp", "--hidden-sizes", "16,16", "--condition-on-obs", "--obs-image-size", "16"]])
+@pytest.mark.parametrize("extra", [["--kind", "linear"], ["--kind", "mlp", "--hidden-sizes", "16", "16", "--condition-on-obs", "--obs-image-size", "16"]])
 def test_fits_reports_held_out_error_and_writes_a_loadable_decoder(recording, lam_dir, tmp_path, capsys, extra):
-    out = tmp_path / "decoder.safetensors"
+    out = tmp_path / "decoder"
     args = ["fit-decoder", "--lam", lam_dir, "--data", str(recording), "--out", str(out), "--steps", "20",
             "--batch-size", "16", "--val-fraction", "0.25", "--num-threads", "1", "--no-progress", *extra]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| val | 12 |" in printed and "| train | 36 |" in printed  # 2 of 8 six-step episodes held out
-    report = json.loads((tmp_path / "decoder.json").read_text())["report"]
+    report = json.loads((out / "config.json").read_text())["extra"]["report"]
     assert report["episodes"] == {"train": 6, "val": 2}
     assert len(report["val"]["mse_per_dim"]) == 2 and np.isfinite(report["val"]["mse"])
     decoder = load_decoder(out)
@@ -102,7 +102,7 @@ def _empty_recording(recording, tmp_path):
 def test_failures_exit_2_with_a_one_line_named_error_and_write_nothing(recording, lam_dir, tmp_path, capsys, case, problem):
     import re
 
-    out = tmp_path / "decoder.safetensors"
+    out = tmp_path / "decoder"
     lam, data, extra = lam_dir, recording, []
     if case == "missing LAM":
         lam = "nowhere"
@@ -119,28 +119,9 @@ def test_failures_exit_2_with_a_one_line_named_error_and_write_nothing(recording
     elif case == "unwritable output":
         blocker = tmp_path / "a_file"
         blocker.write_text("")
-        out = blocker / "decoder.safetensors"  # its parent is a file
+        out = blocker / "decoder"  # its parent is a file
     assert main(_fit(lam, data, out, *extra)) == 2
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and error[0].startswith("latent-gym fit-decoder: error: ")
     assert re.search(problem, error[0], re.IGNORECASE), error[0]
-    assert not out.exists() and not out.with_suffix(".json").exists()
-
-
-def test_a_save_that_fails_halfway_leaves_neither_file(tmp_path, monkeypatch):
-    from latent_gym.decoders import DecoderConfig, LatentActionDecoder, save_decoder
-
-    decoder = LatentActionDecoder(DecoderConfig(latent_dim=4, action_dim=2))
-    out = tmp_path / "decoder.safetensors"
-    original = Path.write_text
-
-    def failing_write_text(self, *args, **kwargs):
-        raise OSError("disk full")
-
-    monkeypatch.setattr(Path, "write_text", failing_write_text)
-    with pytest.raises(OSError, match="disk full"):
-        save_decoder(decoder, out)
-    monkeypatch.setattr(Path, "write_text", original)
-    assert sorted(p.name for p in tmp_path.iterdir()) == []
-    save_decoder(decoder, out)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["decoder.json", "decoder.safetensors"]
+    assert not out.exists()

@@ -96,7 +96,7 @@ def test_bad_inputs_are_reported(recording, checkpoints, tmp_path, capsys):
     assert main(["score", "--lam", checkpoints["lapo"], "--data", str(tmp_path / "nothing"), "--no-progress"]) == 2
     assert "dataset not found" in capsys.readouterr().err
     assert main(["score", "--lam", checkpoints["lapo"], "--data", str(recording), "--val-fraction", "1.5"]) == 2
-    assert "--val-fraction must be in (0, 1), got 1.5" in capsys.readouterr().err
+    assert "val_fraction must be in (0, 1), got 1.5" in capsys.readouterr().err
 
 
 def test_the_table_leads_with_pooled_gains_and_names_the_frozen_components(recording, checkpoints, tmp_path, capsys):

@@ -14,7 +14,7 @@ from square_recording import write_square_recording  # noqa: E402
 from latent_gym.cli import main  # noqa: E402
 
 TINY = ["--paradigm", "lapo", "--regularizer", "vae", "--reg-weight", "1e-7", "--latent-dim", "4",
-        "--lam-set", "width=8", "--lam-set", "depth=2", "--batch-size", "8", "--val-fraction", "0.2",
+        "--lam.width", "8", "--lam.depth", "2", "--batch-size", "8", "--val-fraction", "0.2",
         "--val-samples", "10", "--num-threads", "1", "--no-progress"]
 
 
@@ -45,24 +45,39 @@ def test_cli_smoke_run_with_progress_bar_then_resume(data, tmp_path):
     assert state["step"] == 9 and state["train_config"]["val_every"] == 3
 
 
-@pytest.mark.parametrize("flags, message", [
+def test_defaults_come_from_the_dataset_and_the_saved_run(data, tmp_path):
+    from latent_gym.commands import train_lam
+
+    config = train_lam.parse(["--data", data, "--out", str(tmp_path / "x"), "--seed", "3"], "latent-gym train-lam")
+    assert config.lam.image_size == 16 and config.lam.seed == 3, "frame size of the recording, seed of the run"
+    assert config.train.extra == {"argv": ["--data", data, "--out", str(tmp_path / "x"), "--seed", "3"]}
+    assert train_lam.parse(["--data", data, "--out", "x", "--lam.image-size", "32"], "p").lam.image_size == 32
+    out = tmp_path / "run"
+    assert main(["train-lam", "--data", data, "--out", str(out), "--steps", "2", "--val-every", "2", *TINY]) == 0
+    resumed = train_lam.parse(["--out", str(out), "--resume", "--steps", "5"], "latent-gym train-lam")
+    assert resumed.train.steps == 5 and resumed.train.val_every == 2 and resumed.train.data == data
+    assert resumed.lam.latent_dim == 4 and resumed.lam.width == 8 and resumed.train.progress
+
+
+@pytest.mark.parametrize("flags, problem", [
     (["--steps", "0"], "steps must be a positive integer, got 0"),
     (["--lr", "-1"], "lr must be a finite number > 0, got -1.0"),
-    (["--lam-set", "bogus=1"], "bogus"),
-    (["--latent-dim", "0"], "latent_dim must be an int >= 1, got 0"),
+    (["--latent-dim", "0"], "latent_dim"),
+    (["--lam.latent-dim", "0"], "latent_dim"),
+    (["--paradigm", "lapox"], "lapox"),
     (["--batch-size", "5000"], "fewer than one batch"),
 ])
-def test_bad_values_exit_2_with_a_message(data, tmp_path, capsys, flags, message):
+def test_bad_values_exit_2_with_one_line_naming_the_problem(data, tmp_path, capsys, flags, problem):
     code = main(["train-lam", "--data", data, "--out", str(tmp_path / "x"), *TINY, *flags])
     assert code == 2
-    assert message in capsys.readouterr().err
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("latent-gym train-lam: error: ") and problem in error[0]
+    assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("flags", [["--offsets", "1,x"], ["--paradigm", "lapox"], ["--lam-set", "=3"]])
+@pytest.mark.parametrize("flags", [["--offsets", "1", "x"], ["--steps", "many"], ["--lam.bogus", "3"], ["--lam-set", "width=8"]])
 def test_malformed_flags_are_rejected_by_the_parser(data, tmp_path, capsys, flags):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["train-lam", "--data", data, "--out", str(tmp_path / "x"), *flags])
-    assert exit_info.value.code == 2
+    assert main(["train-lam", "--data", data, "--out", str(tmp_path / "x"), *flags]) == 2
     assert flags[0] in capsys.readouterr().err
 
 

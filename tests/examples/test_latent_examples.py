@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
-TINY_PIPELINE = ["--pipeline-episodes", "2", "--pipeline-image-size", "16", "--pipeline-lam-steps", "2",
-                 "--pipeline-decoder-steps", "10"]  # fmt: skip
+TINY_PIPELINE = ["--pipeline.episodes", "2", "--pipeline.image-size", "16", "--pipeline.steps", "2",
+                 "--pipeline.decoder-steps", "10", "--pipeline.no-progress"]  # fmt: skip
 
 
 def run_example(script: str, *flags: str) -> subprocess.CompletedProcess:
@@ -40,14 +40,16 @@ def ppo_run(tmp_path_factory):
 def test_ppo_builds_the_tiny_pipeline_and_trains(ppo_run):
     out, result = ppo_run
     results = check_outputs(out, result)
-    assert (out / "pipeline" / "lam" / "config.json").is_file() and (out / "pipeline" / "decoder.json").is_file()
+    assert (out / "pipeline" / "lam" / "config.json").is_file() and (out / "pipeline" / "decoder" / "config.json").is_file()
     assert (out / "ppo_agent.zip").is_file()
-    assert results["args"]["total_timesteps"] == 128
+    assert results["args"]["total_timesteps"] == 128 and results["args"]["pipeline"]["episodes"] == 2
+    assert len(list((out / "pipeline" / "data" / "episodes").iterdir())) == 2, "--pipeline.episodes reached the pipeline"
+    assert json.loads((out / "pipeline" / "lam" / "config.json").read_text())["config"]["image_size"] == 16
 
 
 def test_sac_trains_with_a_given_lam_and_decoder(ppo_run, tmp_path):
     pipeline = ppo_run[0] / "pipeline"
     result = run_example("sac_latent.py", "--total-timesteps", "100", "--learning-starts", "40", "--batch-size", "16",
-                         "--lam", str(pipeline / "lam"), "--decoder", str(pipeline / "decoder.safetensors"), "--out", str(tmp_path))  # fmt: skip
+                         "--lam", str(pipeline / "lam"), "--decoder", str(pipeline / "decoder"), "--out", str(tmp_path))  # fmt: skip
     check_outputs(tmp_path, result)
     assert not (tmp_path / "pipeline").exists(), "given --lam/--decoder, no pipeline is built"

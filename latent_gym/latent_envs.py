@@ -3,7 +3,7 @@
 ``register_latent_envs()`` adds ``latent_gym/Latent-<Task>`` for each registered
 ``latent_gym/<Task>``::
 
-    env = gym.make("latent_gym/Latent-FrankaLiftCube-v0", lam="runs/lam", decoder="runs/decoder.safetensors",
+    env = gym.make("latent_gym/Latent-FrankaLiftCube-v0", lam="runs/lam", decoder="runs/decoder",
                    obs_type="state")
 
 The task is built with the remaining keyword arguments, optionally wrapped in
@@ -74,7 +74,7 @@ def _load_lam_and_decoder(what: str, lam: Any, decoder: Any):
         missing = " and ".join(name for name, value in (("lam", lam), ("decoder", decoder)) if value is None)
         raise ValueError(
             f"{what} needs {missing}: pass lam='path/to/lam_dir' (a LAM checkpoint) and "
-            "decoder='path/to/decoder.safetensors' (from latent-gym fit-decoder)"
+            "decoder='path/to/decoder_dir' (from latent-gym fit-decoder)"
         )
     lam_model = _load_lam(lam)
     decoder_model = load_decoder(decoder) if isinstance(decoder, (str, Path)) else decoder

@@ -8,8 +8,8 @@ action a_t. :class:`~latent_gym.wrappers.LatentActionSpace` uses one to let agen
 LAM's latent space; ``latent-gym fit-decoder`` fits one from a dataset.
 """
 
-from latent_gym.decoders.checkpoint import checkpoint_paths, load_decoder, read_decoder_json, save_decoder
-from latent_gym.decoders.config import DECODER_KINDS, DecoderConfig, FitConfig
+from latent_gym.decoders.checkpoint import load_decoder, read_decoder_info, save_decoder
+from latent_gym.decoders.config import DecoderConfig, FitConfig
 from latent_gym.decoders.fitting import (
     LatentActionPairs,
     action_errors,
@@ -18,21 +18,23 @@ from latent_gym.decoders.fitting import (
     fit_decoder_on_dataset,
     split_by_episode,
 )
+from latent_gym.decoders.heads import HEADS
 from latent_gym.decoders.modeling import LatentActionDecoder
+from latent_gym.decoders.protocol import Decoder
 
 __all__ = [
-    "DECODER_KINDS",
+    "HEADS",
+    "Decoder",
     "DecoderConfig",
     "FitConfig",
     "LatentActionDecoder",
     "LatentActionPairs",
     "action_errors",
-    "checkpoint_paths",
     "encode_episode_pairs",
     "fit_decoder",
     "fit_decoder_on_dataset",
     "load_decoder",
-    "read_decoder_json",
+    "read_decoder_info",
     "save_decoder",
     "split_by_episode",
 ]

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-DECODER_KINDS = ("linear", "mlp")
+from latent_gym.decoders.heads import HEADS
 
 
 def _check_positive_int(name: str, value: Any) -> None:
@@ -23,7 +23,8 @@ class DecoderConfig:
     action_dim: int
     """d_a: size of the physical actions it writes; must equal the env's action size."""
     kind: str = "mlp"
-    """"linear" (one affine layer) or "mlp" (hidden layers of ``hidden_sizes`` with GELU)."""
+    """Head registered in ``latent_gym.decoders.heads.HEADS``: "linear" (one affine layer) or
+    "mlp" (hidden layers of ``hidden_sizes`` with GELU)."""
     hidden_sizes: tuple[int, ...] = (256, 256)
     """Widths of the MLP's hidden layers (ignored when ``kind == "linear"``)."""
     condition_on_obs: bool = False
@@ -36,8 +37,7 @@ class DecoderConfig:
     def __post_init__(self) -> None:
         _check_positive_int("latent_dim", self.latent_dim)
         _check_positive_int("action_dim", self.action_dim)
-        if self.kind not in DECODER_KINDS:
-            raise ValueError(f"kind must be one of {DECODER_KINDS}, got {self.kind!r}")
+        HEADS.check(self.kind)
         object.__setattr__(self, "hidden_sizes", tuple(self.hidden_sizes))
         for width in self.hidden_sizes:
             _check_positive_int("every hidden size", width)

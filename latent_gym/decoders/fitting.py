@@ -186,7 +186,6 @@ def fit_decoder(
         "fit": {key: value for key, value in vars(fit).items()},
         "early_stopping": None if stop_pairs is None else {"best_step": best[1], "mse": best[0], "pairs": len(stop_pairs)},
     }
-    decoder.report = report
     return decoder, report
 
 

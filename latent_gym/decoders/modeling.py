@@ -6,7 +6,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from latent_gym.checkpoints import CheckpointMixin
 from latent_gym.decoders.config import DecoderConfig
+from latent_gym.decoders.heads import HEADS
 
 
 def check_latent_batch(latents, latent_dim: int, what: str = "latent action") -> tuple[np.ndarray, bool]:
@@ -61,14 +63,29 @@ class ObsEncoder(nn.Module):
         return self.net(frames)
 
 
-class LatentActionDecoder(nn.Module):
+class LatentActionDecoder(CheckpointMixin, nn.Module):
     """Maps latent actions z (in the LAM's units) and optionally o_t to physical actions.
 
     Normalization statistics live in buffers so they travel with the weights: inputs are
     standardized with the training latents' mean/std, outputs un-standardized with the
     actions' mean/std, and ``latent_low``/``latent_high`` is the per-dim latent range that
     the unit box [-1, 1] of :class:`~latent_gym.wrappers.LatentActionSpace` maps onto.
+    ``save(dir)`` / ``load(dir)`` come from :class:`~latent_gym.checkpoints.CheckpointMixin`.
     """
+
+    checkpoint_format = "latent_gym.decoder"
+    checkpoint_version = 2
+    config_class = DecoderConfig
+
+    @classmethod
+    def missing_checkpoint_hint(cls, directory):
+        # Version 1 wrote a file pair, decoder.safetensors + decoder.json, instead of a directory.
+        stem = directory.with_suffix("") if directory.suffix in (".safetensors", ".json") else directory
+        if any(stem.with_name(stem.name + suffix).is_file() for suffix in (".safetensors", ".json")):
+            return (f"; {str(stem)!r}.safetensors/.json is a decoder in the old two-file layout, which this "
+                    "latent_gym no longer reads: refit it into a directory with `latent-gym fit-decoder "
+                    f"--lam LAM_DIR --data DATA_DIR --out {stem}`")
+        return ""
 
     def __init__(self, config: DecoderConfig):
         super().__init__()
@@ -76,15 +93,7 @@ class LatentActionDecoder(nn.Module):
         d_z, d_a = config.latent_dim, config.action_dim
         self.obs_encoder = ObsEncoder(config.obs_feature_dim) if config.condition_on_obs else None
         in_dim = d_z + (config.obs_feature_dim if config.condition_on_obs else 0)
-        if config.kind == "linear":
-            self.head = nn.Linear(in_dim, d_a)
-        else:
-            layers: list[nn.Module] = []
-            width = in_dim
-            for hidden in config.hidden_sizes:
-                layers += [nn.Linear(width, hidden), nn.GELU()]
-                width = hidden
-            self.head = nn.Sequential(*layers, nn.Linear(width, d_a))
+        self.head = HEADS[config.kind].target(in_dim, d_a, config)
         self.register_buffer("latent_mean", torch.zeros(d_z))
         self.register_buffer("latent_std", torch.ones(d_z))
         self.register_buffer("latent_low", -torch.ones(d_z))

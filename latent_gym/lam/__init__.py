@@ -11,14 +11,17 @@ VQ-VAE, Sparsity and SIGReg regularizers, on a small CNN or a spatiotemporal tra
 
 from latent_gym.lam import regularizers
 from latent_gym.lam.checkpoint import load, read_checkpoint_info, save
-from latent_gym.lam.config import RECOMMENDED_REG_WEIGHTS, LAMConfig
+from latent_gym.lam.config import LAMConfig
 from latent_gym.lam.deltas import FlowEstimator
 from latent_gym.lam.model import CFDAEModel, IDMFDMModel, LatentActionModelModule, build
 from latent_gym.lam.protocol import LatentActionModel
+from latent_gym.lam.registries import DELTAS, PARADIGMS, REGULARIZERS
 
 __all__ = [
-    "RECOMMENDED_REG_WEIGHTS",
     "CFDAEModel",
+    "DELTAS",
+    "PARADIGMS",
+    "REGULARIZERS",
     "FlowEstimator",
     "IDMFDMModel",
     "LAMConfig",

@@ -4,20 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-PARADIGMS = ("lapo", "laof", "como", "cfd_ae")
-"""IDM-FDM paradigms (lapo, laof, como) and the consecutive-frame-difference autoencoder."""
-REGULARIZERS = ("ae", "vae", "vq", "sparsity", "sigreg")
-DELTAS = ("rgb", "dino", "flow")
+from latent_gym.config_checks import check_int, check_number, config_from_dict
+from latent_gym.lam import regularizers
+from latent_gym.lam.registries import DELTAS, PARADIGMS, REGULARIZERS
+
 BACKBONES = ("conv", "st_transformer")
 FLOW_BACKENDS = ("dis", "farneback", "raft")
 FEATURE_ENCODERS = ("auto", "dinov2", "random_conv")
-
-RECOMMENDED_REG_WEIGHTS = {"ae": 0.0, "vae": 1e-7, "vq": 1.0, "sparsity": 1e-5, "sigreg": 1e-3}
-"""The paper's recommended lambda_reg per regularizer (Section Q2 guidelines; AE has no L_reg)."""
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
@@ -35,10 +31,16 @@ class LAMConfig:
     (IDM sees o_t and a feature difference) or "cfd_ae" (autoencoder of a frame difference)."""
     regularizer: str = "vae"
     """Latent regularizer: "ae" (none), "vae" (KL to N(0, I)), "vq" (VQ-VAE codebook),
-    "sparsity" (L1/L2 energy + VCM) or "sigreg" (sliced Epps-Pulley Gaussianity test)."""
+    "sparsity" (L1/L2 energy + VCM), "sigreg" (sliced Epps-Pulley Gaussianity test), or any
+    other name in ``latent_gym.lam.registries.REGULARIZERS``."""
+    regularizer_options: dict[str, int | float | bool | None | str] = field(default_factory=dict)
+    """Fields of the chosen regularizer's options class; unset ones take its defaults. vq
+    (VQConfig): codebook_size 64, beta 0.25, ema_decay None, dead_code_threshold 0.01; sparsity
+    (SparsityConfig): lambda_l1 0.01, lambda_l2 1, lambda_v 0.1, lambda_c 0.001, lambda_m 0.1;
+    sigreg (SIGRegConfig): num_projections 256, t_max 3, num_points 17; ae and vae have none."""
     reg_weight: float | None = None
-    """lambda_reg in L = L_method + lambda_reg * L_reg; None takes the paper's recommended value
-    (VAE 1e-7, Sparsity 1e-5, SIGReg 1e-3, VQ 1, AE 0)."""
+    """lambda_reg in L = L_method + lambda_reg * L_reg; None takes the regularizer's registered
+    recommended value (the paper's: VAE 1e-7, Sparsity 1e-5, SIGReg 1e-3, VQ 1, AE 0)."""
     latent_dim: int = 32
     """d_z, the size of one latent action (the paper recommends 32)."""
     image_size: int = 64
@@ -78,34 +80,9 @@ class LAMConfig:
     """Local RAFT state-dict file (torchvision raft_large/raft_small layout)."""
     raft_model: str = "raft_small"
     """torchvision RAFT variant matching ``raft_weights``: "raft_small" or "raft_large"."""
-    vq_codebook_size: int = 64
-    """Number of codebook entries e_k (vq only)."""
-    vq_beta: float = 0.25
-    """Commitment weight beta_vq in ||sg[z]-e_k||^2 + beta ||z-sg[e_k]||^2 (vq only)."""
-    vq_ema_decay: float | None = None
-    """None: the codebook learns from the codebook loss term; a decay in (0, 1) (e.g. 0.99):
-    the codebook follows exponential moving averages of its assigned latents instead."""
-    vq_dead_code_threshold: float = 0.01
-    """A code whose running assignments per batch fall below this is restarted from a batch
-    latent; 0 disables restarts (vq only)."""
-    sigreg_num_projections: int = 256
-    """M, random unit directions drawn fresh every training step (sigreg only)."""
-    sigreg_t_max: float = 3.0
-    """Upper end of the Epps-Pulley integration grid [0, t_max] (sigreg only)."""
-    sigreg_num_points: int = 17
-    """Trapezoid nodes of the Epps-Pulley integral, odd (sigreg only)."""
-    sparsity_l1: float = 0.01
-    """lambda_l1 of the energy E(z) (sparsity only; paper value 0.01)."""
-    sparsity_l2: float = 1.0
-    """lambda_l2 of the energy E(z) (sparsity only; paper value 1)."""
-    vcm_variance: float = 0.1
-    """lambda_V of the VCM variance hinge (sparsity only; paper value 0.1)."""
-    vcm_covariance: float = 0.001
-    """lambda_C of the VCM off-diagonal covariance term (sparsity only; paper value 0.001)."""
-    vcm_mean: float = 0.1
-    """lambda_M of the VCM mean term (sparsity only; paper value 0.1)."""
     seed: int = 0
-    """Seed of the frozen random feature encoder and of SIGReg's direction stream."""
+    """Seed of the frozen random feature encoder and of regularizers that draw randomness
+    (SIGReg's direction stream)."""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -114,7 +91,9 @@ class LAMConfig:
     @property
     def effective_reg_weight(self) -> float:
         """lambda_reg actually used: reg_weight, or the paper's recommended value."""
-        return RECOMMENDED_REG_WEIGHTS[self.regularizer] if self.reg_weight is None else float(self.reg_weight)
+        if self.reg_weight is None:
+            return REGULARIZERS[self.regularizer].recommended_weight
+        return float(self.reg_weight)
 
     @property
     def effective_width(self) -> int:
@@ -126,10 +105,11 @@ class LAMConfig:
 
     @property
     def effective_delta(self) -> str | None:
-        """Delta used by como/cfd_ae (their defaults applied), None for lapo/laof."""
+        """Delta used by the paradigm (its registered default when unset), None for those
+        whose IDM reads both frames (lapo, laof)."""
         if self.delta is not None:
             return self.delta
-        return {"como": "dino", "cfd_ae": "rgb"}.get(self.paradigm)
+        return PARADIGMS[self.paradigm].default_delta
 
     @property
     def effective_feature_encoder(self) -> str:
@@ -140,7 +120,8 @@ class LAMConfig:
     @property
     def needs_flow(self) -> bool:
         """True where training targets include optical flow (laof, or cfd_ae on flow)."""
-        return self.paradigm == "laof" or (self.paradigm == "cfd_ae" and self.effective_delta == "flow")
+        delta = self.effective_delta
+        return PARADIGMS[self.paradigm].targets_flow or (delta is not None and DELTAS[delta].needs_flow)
 
     def resolved_components(self) -> dict[str, str]:
         """The frozen components this model really runs, "auto" resolved: ``feature_encoder``
@@ -149,49 +130,42 @@ class LAMConfig:
         Saved in checkpoints and shown in score tables (see :func:`describe_components`), so a
         random-conv "dino" model is never reported as a DINOv2 one."""
         components = {}
-        if self.paradigm in ("como", "cfd_ae") and self.effective_delta == "dino":
+        delta = self.effective_delta
+        if delta is not None and DELTAS[delta].uses_feature_encoder:
             components["feature_encoder"] = self.effective_feature_encoder
         if self.needs_flow:
             components["flow_backend"] = self.flow_backend
         return components
 
-    def regularizer_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``latent_gym.lam.regularizers.build(self.regularizer, ...)``."""
-        kwargs: dict[str, Any] = {"latent_dim": self.latent_dim}
-        if self.regularizer == "vq":
-            kwargs.update(codebook_size=self.vq_codebook_size, beta=self.vq_beta,
-                          ema_decay=self.vq_ema_decay, dead_code_threshold=self.vq_dead_code_threshold)
-        elif self.regularizer == "sigreg":
-            kwargs.update(num_projections=self.sigreg_num_projections, t_max=self.sigreg_t_max,
-                          num_points=self.sigreg_num_points, seed=self.seed)
-        elif self.regularizer == "sparsity":
-            kwargs.update(lambda_l1=self.sparsity_l1, lambda_l2=self.sparsity_l2, lambda_v=self.vcm_variance,
-                          lambda_c=self.vcm_covariance, lambda_m=self.vcm_mean)
-        return kwargs
-
     # -- validation -----------------------------------------------------------------------
     def validate(self) -> None:
         """Raise ValueError quoting the first bad field value."""
-        _choice("paradigm", self.paradigm, PARADIGMS)
-        _choice("regularizer", self.regularizer, REGULARIZERS)
+        PARADIGMS.check(self.paradigm)
+        REGULARIZERS.check(self.regularizer)
+        if not isinstance(self.regularizer_options, dict):
+            raise ValueError(f"regularizer_options must be a dict of option values, got {self.regularizer_options!r}")
+        try:
+            regularizers.options_of(self.regularizer, self.regularizer_options)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
         _choice("backbone", self.backbone, BACKBONES)
         _choice("flow_backend", self.flow_backend, FLOW_BACKENDS)
         _choice("feature_encoder", self.feature_encoder, FEATURE_ENCODERS)
         _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
         if self.reg_weight is not None:
-            _finite_number("reg_weight", self.reg_weight, minimum=0.0)
-        _positive_int("latent_dim", self.latent_dim)
-        _positive_int("image_size", self.image_size, minimum=8)
-        _positive_int("num_heads", self.num_heads)
-        _positive_int("patch_size", self.patch_size)
-        _positive_int("feature_dim", self.feature_dim)
-        _positive_int("dinov2_input_size", self.dinov2_input_size, minimum=14)
+            check_number("reg_weight", self.reg_weight, minimum=0.0)
+        check_int("latent_dim", self.latent_dim)
+        check_int("image_size", self.image_size, minimum=8)
+        check_int("num_heads", self.num_heads)
+        check_int("patch_size", self.patch_size)
+        check_int("feature_dim", self.feature_dim)
+        check_int("dinov2_input_size", self.dinov2_input_size, minimum=14)
         if self.dinov2_input_size % 14:
             raise ValueError(f"dinov2_input_size must be a multiple of 14 (the DINOv2 patch), got {self.dinov2_input_size!r}")
         if self.width is not None:
-            _positive_int("width", self.width)
+            check_int("width", self.width)
         if self.depth is not None:
-            _positive_int("depth", self.depth)
+            check_int("depth", self.depth)
         if self.backbone == "conv" and 2 ** self.effective_depth > self.image_size:
             raise ValueError(f"depth={self.effective_depth!r} halves image_size={self.image_size!r} below one pixel")
         if self.backbone == "st_transformer":
@@ -200,26 +174,15 @@ class LAMConfig:
             if self.effective_width % self.num_heads:
                 raise ValueError(f"width={self.effective_width!r} is not divisible by num_heads={self.num_heads!r}")
         if self.delta is not None:
-            _choice("delta", self.delta, DELTAS)
-            allowed = {"lapo": (), "laof": (), "como": ("dino", "rgb"), "cfd_ae": DELTAS}[self.paradigm]
+            DELTAS.check(self.delta)
+            allowed = PARADIGMS[self.paradigm].deltas
+            allowed = DELTAS.names() if allowed is None else allowed
             if self.delta not in allowed:
                 raise ValueError(f"delta={self.delta!r} does not apply to paradigm={self.paradigm!r}"
                                  f" (allowed: {list(allowed) or 'none, leave delta unset'})")
         if self.feature_encoder == "dinov2" and not self.dinov2_weights:
             raise ValueError("feature_encoder='dinov2' needs dinov2_weights: a local state-dict file or torch.hub "
                              "repo directory (nothing is downloaded); use feature_encoder='random_conv' to run without")
-        _positive_int("vq_codebook_size", self.vq_codebook_size, minimum=2)
-        _finite_number("vq_beta", self.vq_beta, minimum=0.0)
-        if self.vq_ema_decay is not None and not (0.0 < float(self.vq_ema_decay) < 1.0):
-            raise ValueError(f"vq_ema_decay must be None or in (0, 1), got {self.vq_ema_decay!r}")
-        _finite_number("vq_dead_code_threshold", self.vq_dead_code_threshold, minimum=0.0)
-        _positive_int("sigreg_num_projections", self.sigreg_num_projections)
-        _finite_number("sigreg_t_max", self.sigreg_t_max, minimum=1e-6)
-        _positive_int("sigreg_num_points", self.sigreg_num_points, minimum=3)
-        if self.sigreg_num_points % 2 == 0:
-            raise ValueError(f"sigreg_num_points must be odd, got {self.sigreg_num_points!r}")
-        for name in ("sparsity_l1", "sparsity_l2", "vcm_variance", "vcm_covariance", "vcm_mean"):
-            _finite_number(name, getattr(self, name), minimum=0.0)
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise ValueError(f"seed must be an int, got {self.seed!r}")
 
@@ -229,13 +192,17 @@ class LAMConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "LAMConfig":
-        if not isinstance(data, dict):
-            raise ValueError(f"a LAMConfig needs a JSON object, got {type(data).__name__}")
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown LAMConfig field(s) {unknown}; known fields: {sorted(known)}")
-        return cls(**data)
+        """The config of a dict of its fields; also reads version-1 checkpoints' flat
+        regularizer fields (``vq_codebook_size``, ...) into ``regularizer_options``."""
+        if isinstance(data, dict) and _VERSION_1_OPTIONS.keys() & data.keys():
+            data = dict(data)
+            chosen = data.get("regularizer", "vae")
+            options = {option: data.pop(key) for key, (regularizer, option) in _VERSION_1_OPTIONS.items()
+                       if key in data and regularizer == chosen}
+            for key in _VERSION_1_OPTIONS.keys() & data.keys():
+                del data[key]  # options of regularizers the model does not use
+            data.setdefault("regularizer_options", options)
+        return config_from_dict(cls, data, "LAMConfig")
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, sort_keys=True)
@@ -261,16 +228,17 @@ def describe_components(components: dict[str, str] | None) -> str:
                      for key, value in components.items())
 
 
+# Version-1 LAMConfig fields -> (regularizer, option): options were flat fields then.
+_VERSION_1_OPTIONS = {
+    "vq_codebook_size": ("vq", "codebook_size"), "vq_beta": ("vq", "beta"), "vq_ema_decay": ("vq", "ema_decay"),
+    "vq_dead_code_threshold": ("vq", "dead_code_threshold"), "sigreg_num_projections": ("sigreg", "num_projections"),
+    "sigreg_t_max": ("sigreg", "t_max"), "sigreg_num_points": ("sigreg", "num_points"),
+    "sparsity_l1": ("sparsity", "lambda_l1"), "sparsity_l2": ("sparsity", "lambda_l2"),
+    "vcm_variance": ("sparsity", "lambda_v"), "vcm_covariance": ("sparsity", "lambda_c"),
+    "vcm_mean": ("sparsity", "lambda_m"),
+}
+
+
 def _choice(name: str, value: Any, options: tuple[str, ...]) -> None:
     if value not in options:
         raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
-
-
-def _positive_int(name: str, value: Any, minimum: int = 1) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
-        raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
-
-
-def _finite_number(name: str, value: Any, minimum: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < minimum:
-        raise ValueError(f"{name} must be a finite number >= {minimum}, got {value!r}")

@@ -11,6 +11,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from latent_gym.checkpoints import CheckpointMixin
 from latent_gym.lam import regularizers
 from latent_gym.lam.regularizers.base import evaluating
 from latent_gym.lam.backbones import (
@@ -21,22 +22,28 @@ from latent_gym.lam.backbones import (
     SpatioTemporalFDM,
 )
 from latent_gym.lam.config import BACKBONE_DEFAULTS, LAMConfig
-from latent_gym.lam.deltas import DeltaExtractor, FlowEstimator
+from latent_gym.lam.deltas import FlowEstimator, build_delta
 from latent_gym.lam.deltas import flow_target as _flow_target
+from latent_gym.lam.registries import PARADIGMS
 from latent_gym.lam.inputs import check_pair, to_model_images, to_model_latents
 
 
-class LatentActionModelModule(nn.Module):
-    """Base: input checking/conversion, regularizer, the L = L_method + lambda_reg L_reg sum."""
+class LatentActionModelModule(CheckpointMixin, nn.Module):
+    """Base: input checking/conversion, regularizer, the L = L_method + lambda_reg L_reg sum,
+    and ``save(dir)`` / ``load(dir)`` (:class:`~latent_gym.checkpoints.CheckpointMixin`)."""
 
     can_predict = False
+    checkpoint_format = "latent_gym.lam"
+    checkpoint_version = 2
+    config_class = LAMConfig
 
     def __init__(self, config: LAMConfig) -> None:
         super().__init__()
         self.config = config
         self.latent_dim, self.image_size = config.latent_dim, config.image_size
         self.reg_weight = config.effective_reg_weight
-        self.regularizer = regularizers.build(config.regularizer, **config.regularizer_kwargs())
+        self.regularizer = regularizers.build(config.regularizer, config.latent_dim, config.seed,
+                                              **config.regularizer_options)
 
     # -- subclass hooks -----------------------------------------------------------------------
     def encoder_input(self, obs, next_obs, flow=None) -> torch.Tensor:
@@ -53,12 +60,13 @@ class LatentActionModelModule(nn.Module):
         the codebook (VQ); eval mode is deterministic."""
         return self.regularizer(self.encoder(self.encoder_input(obs, next_obs, flow)))
 
-    def compute_loss(self, obs, next_obs, flow: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+    def compute_loss(self, obs, next_obs, flow: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """L = L_method + lambda_reg * L_reg for a batch of pairs (float (B, 3, H, W) in [0, 1]).
 
         ``flow`` optionally passes precomputed optical flow (B, 2, H, W) in pixels for LAOF /
         flow-delta models (otherwise it is estimated from the frames here). Returns the loss
-        tensor and float statistics: ``loss``, ``method_loss``, the paradigm's terms
+        tensor and detached scalar-tensor statistics (reduced by the trainer once per log
+        interval, never synchronized here): ``loss``, ``method_loss``, the paradigm's terms
         (``recon_loss``, ``flow_loss``, ``delta_loss``), ``reg_loss``, ``reg_weight`` and the
         regularizer's statistics prefixed with its name (e.g. ``vq/perplexity``)."""
         device = self.device
@@ -70,10 +78,9 @@ class LatentActionModelModule(nn.Module):
         loss = method + self.reg_weight * reg_loss
         stats = {"loss": loss, "method_loss": method, "reg_loss": reg_loss, **terms}
         stats.update({f"{self.config.regularizer}/{key}": value for key, value in reg_info.items()})
-        floats = {key: float(value.detach()) if isinstance(value, torch.Tensor) else float(value)
-                  for key, value in stats.items()}
-        floats["reg_weight"] = self.reg_weight
-        return loss, floats
+        stats = {key: value.detach() for key, value in stats.items()}
+        stats["reg_weight"] = loss.new_tensor(self.reg_weight)
+        return loss, stats
 
     def forward(self, obs, next_obs, flow: torch.Tensor | None = None):
         """Same as ``compute_loss``: lets DistributedDataParallel wrap the model and sync grads."""
@@ -92,8 +99,9 @@ class LatentActionModelModule(nn.Module):
         return z.cpu().numpy().astype("float32") if from_numpy else z
 
     def predict(self, obs, z):
+        predicting = [entry.name for entry in PARADIGMS if entry.target.can_predict]
         raise ValueError(f"paradigm {self.config.paradigm!r} has no forward dynamics model, so it cannot "
-                         "predict frames (can_predict is False); use lapo, laof or como")
+                         f"predict frames (can_predict is False); use one of {predicting}")
 
     @property
     def resolved_components(self) -> dict[str, str]:
@@ -105,6 +113,29 @@ class LatentActionModelModule(nn.Module):
     def device(self) -> torch.device:
         """Where the weights live."""
         return next(self.parameters()).device
+
+    # -- checkpoints --------------------------------------------------------------------------
+    @classmethod
+    def from_config(cls, config: LAMConfig) -> "LatentActionModelModule":
+        return build(config)
+
+    def checkpoint_state(self) -> dict[str, torch.Tensor]:
+        """All of the state except frozen DINOv2 weights (loaded again from their own file)."""
+        state = self.state_dict()
+        if self.config.effective_feature_encoder == "dinov2":
+            state = {key: value for key, value in state.items() if ".features.vit." not in key}
+        return state
+
+    def checkpoint_fields(self) -> dict[str, dict[str, str]]:
+        # What "auto" became (e.g. a random-conv stand-in for DINOv2), for readers.
+        return {"resolved_components": self.resolved_components}
+
+    @classmethod
+    def upgrade_document(cls, document, path):
+        # Version 1 named its version "format_version"; LAMConfig.from_dict reads its flat fields.
+        if document.get("format_version") == 1 and "version" not in document:
+            return {**document, "version": cls.checkpoint_version}
+        return super().upgrade_document(document, path)
 
 
 def _at_frame_size(delta: torch.Tensor, image_size: int) -> torch.Tensor:
@@ -138,7 +169,7 @@ class IDMFDMModel(LatentActionModelModule):
 
     def __init__(self, config: LAMConfig) -> None:
         super().__init__(config)
-        self.delta = DeltaExtractor(config.effective_delta, config) if config.paradigm == "como" else None
+        self.delta = build_delta(config.effective_delta, config) if config.effective_delta else None
         second_channels = self.delta.channels if self.delta is not None else 3
         self.encoder = _make_encoder(config, [3, second_channels], self.regularizer.input_dim)
         if config.backbone == "conv":
@@ -146,9 +177,10 @@ class IDMFDMModel(LatentActionModelModule):
         else:
             self.fdm = SpatioTemporalFDM(config.latent_dim, config.image_size, config.patch_size,
                                          config.effective_width, config.effective_depth, config.num_heads)
-        self.flow_decoder = _map_decoder(config, 2, config.image_size) if config.paradigm == "laof" else None
+        targets_flow = PARADIGMS[config.paradigm].targets_flow
+        self.flow_decoder = _map_decoder(config, 2, config.image_size) if targets_flow else None
         self.flow_estimator = (FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model)
-                               if config.paradigm == "laof" else None)
+                               if targets_flow else None)
 
     def encoder_input(self, obs, next_obs, flow=None):
         if self.delta is None:
@@ -181,6 +213,12 @@ class IDMFDMModel(LatentActionModelModule):
         return self.flow_decoder(z) * self.image_size
 
 
+PARADIGMS.register("lapo", deltas=())(IDMFDMModel)
+PARADIGMS.register("laof", deltas=(), targets_flow=True)(IDMFDMModel)
+PARADIGMS.register("como", deltas=("dino", "rgb"), default_delta="dino")(IDMFDMModel)
+
+
+@PARADIGMS.register("cfd_ae", deltas=None, default_delta="rgb")
 class CFDAEModel(LatentActionModelModule):
     """CFD-AE: z = Encoder(Delta_t), Delta_hat = Decoder(z), L_delta = ||Delta_t - Delta_hat||^2
     (mean over elements), Delta in {rgb, dino, flow}. It has no FDM: ``predict`` raises."""
@@ -189,7 +227,7 @@ class CFDAEModel(LatentActionModelModule):
 
     def __init__(self, config: LAMConfig) -> None:
         super().__init__(config)
-        self.delta = DeltaExtractor(config.effective_delta, config)
+        self.delta = build_delta(config.effective_delta, config)
         self.encoder = _make_encoder(config, [self.delta.channels], self.regularizer.input_dim)
         self.decoder = _map_decoder(config, self.delta.channels, self.delta.size)
 
@@ -208,7 +246,7 @@ def build(config: LAMConfig) -> LatentActionModelModule:
     if not isinstance(config, LAMConfig):
         raise TypeError(f"build() needs a LAMConfig, got {type(config).__name__}")
     config.validate()
-    model = CFDAEModel(config) if config.paradigm == "cfd_ae" else IDMFDMModel(config)
+    model = PARADIGMS[config.paradigm].target(config)
     if config.backbone == "conv":
         # oneDNN runs these small convolutions 1.2-1.5x faster on channels-last weights (CPU
         # inference and training), and uint8 HxWx3 frames are channels-last already.

@@ -11,7 +11,8 @@ import time
 
 import torch
 
-from latent_gym.lam.config import PARADIGMS, LAMConfig
+from latent_gym.lam.config import LAMConfig
+from latent_gym.lam.registries import PARADIGMS
 from latent_gym.lam.model import build
 
 
@@ -51,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     print(f"image {args.image_size}px, batch {args.batch_size}, {args.threads} threads, backbone {args.backbone}")
     print(f"{'paradigm':10s} {'params':>10s} {'train samples/s':>16s} {'encode pairs/s':>15s}")
-    for paradigm in PARADIGMS:
+    for paradigm in PARADIGMS.names():
         config = LAMConfig(paradigm=paradigm, image_size=args.image_size, backbone=args.backbone)
         figures = measure(config, args.batch_size, args.steps)
         print(f"{paradigm:10s} {figures['parameters']:>10,d} {figures['train_samples_per_s']:>16.1f} "

@@ -22,36 +22,20 @@ def default_compute_loss(model: nn.Module, batch: dict):
     return model.compute_loss(batch["obs"], batch["next_obs"], **extra)
 
 
-def split_loss_output(output) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """Normalize what a loss function returns to (scalar loss, {name: detached scalar}).
-
-    Accepted: a scalar tensor; (loss, stats); a dict holding "loss"; or an object with
-    ``.loss`` and optional ``.stats``/``.metrics`` attributes.
-    """
-    stats: dict = {}
-    if isinstance(output, torch.Tensor):
-        loss = output
-    elif isinstance(output, tuple) and len(output) == 2:
-        loss, stats = output
-    elif isinstance(output, dict):
-        if "loss" not in output:
-            raise ValueError(f"the loss dict has no 'loss' entry (keys: {sorted(output)})")
-        loss, stats = output["loss"], {k: v for k, v in output.items() if k != "loss"}
-    elif hasattr(output, "loss"):
-        loss = output.loss
-        stats = getattr(output, "stats", None) or getattr(output, "metrics", None) or {}
-    else:
-        raise TypeError(f"compute_loss returned {type(output).__name__}; expected a tensor, "
-                        "(loss, stats), a dict with 'loss', or an object with .loss")
+def check_loss_output(output) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """The one loss contract of models and custom loss functions: ``(loss, stats)``, a scalar
+    loss tensor and a dict of scalar tensors. Returns them as 0-d tensors, stats detached;
+    nothing is copied to the host (the trainer reduces the statistics once per log interval)."""
+    if not (isinstance(output, tuple) and len(output) == 2 and isinstance(output[1], dict)):
+        raise TypeError(f"compute_loss must return (loss, stats), a scalar tensor and a dict of scalar "
+                        f"tensors; got {type(output).__name__}")
+    loss, stats = output
     if not isinstance(loss, torch.Tensor) or loss.numel() != 1:
         raise ValueError(f"the loss must be a scalar tensor, got {loss!r}")
-    scalars = {}
-    for name, value in dict(stats).items():
-        if isinstance(value, torch.Tensor) and value.numel() == 1:
-            scalars[name] = value.detach().reshape(())
-        elif isinstance(value, (int, float)) and not isinstance(value, bool):
-            scalars[name] = torch.tensor(float(value), device=loss.device)
-    return loss.reshape(()), scalars
+    bad = sorted(name for name, value in stats.items() if not isinstance(value, torch.Tensor) or value.numel() != 1)
+    if bad:
+        raise TypeError(f"statistics {bad} are not scalar tensors: return every statistic as a 0-d tensor")
+    return loss.reshape(()), {name: value.detach().reshape(()) for name, value in stats.items()}
 
 
 class TrainingObjective(nn.Module):
@@ -63,4 +47,4 @@ class TrainingObjective(nn.Module):
         self._compute_loss = compute_loss or default_compute_loss
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        return split_loss_output(self._compute_loss(self.model, batch))
+        return check_loss_output(self._compute_loss(self.model, batch))

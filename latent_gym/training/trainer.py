@@ -58,7 +58,7 @@ class Components:
     load_model: Callable | None = None
     """folder -> nn.Module; default latent_gym.lam.load."""
     compute_loss: LossFunction | None = None
-    """(model, batch) -> loss output; default model.compute_loss or latent_gym.lam.compute_loss."""
+    """(model, batch) -> (loss, stats) with scalar-tensor stats; default model.compute_loss(obs, next_obs)."""
 
     def resolved(self) -> "Components":
         import latent_gym.lam as lam
@@ -156,6 +156,39 @@ def _seed_everything(seed: int) -> None:
     random.seed(seed)
 
 
+@dataclass
+class _Run:
+    """The state of one training run, shared by the Trainer's loop methods."""
+
+    context: DistContext
+    lam_config: object
+    model: nn.Module
+    optimizer: torch.optim.Optimizer
+    objective: TrainingObjective
+    """The module whose forward is the loss (validation calls it directly)."""
+    forward: nn.Module
+    """``objective``, or its DistributedDataParallel wrapper under torchrun."""
+    sampler: ResumableDistributedSampler
+    loader: object
+    epoch_batches: int
+    per_rank_batch: int
+    val_subset: object
+    step: int
+    history: list
+    seconds_before: float
+    """Training seconds of the run before it was resumed."""
+    progress: object
+    clip_params: list
+    started: float = 0.0
+    window: dict = field(default_factory=dict)
+    """Statistic name -> tensor sum over the steps since the last train record."""
+    window_steps: int = 0
+    window_start: float = 0.0
+
+    def elapsed_s(self) -> float:
+        return self.seconds_before + time.perf_counter() - self.started
+
+
 class Trainer:
     """Train one LAM; call :meth:`fit`. Works alone or under torchrun with no change."""
 
@@ -223,6 +256,20 @@ class Trainer:
             torch.set_num_threads(threads_before)
 
     def _fit(self, context: DistContext, stops: StopRequests) -> TrainResult:
+        run = self._start_run(context)
+        try:
+            stop_reason = self._train(run, stops)
+        finally:
+            if run.progress is not None:
+                run.progress.close()
+        final_validation = {} if stop_reason.startswith("signal") else self._validate(run)
+        self._save(run)
+        return TrainResult(step=run.step, stop_reason=stop_reason, out=self.config.out_path,
+                           final_validation=final_validation, history=run.history)
+
+    # -- setup of one run ---------------------------------------------------------------------
+    def _start_run(self, context: DistContext) -> "_Run":
+        """Check the output folder, load the data, build (or restore) model and optimizer."""
         cfg, parts = self.config, self.components
         out = cfg.out_path
         if cfg.batch_size % context.world_size:
@@ -248,7 +295,6 @@ class Trainer:
         if resume:
             step, history = self._restore(resume, model, optimizer, context)
             seconds_before = float(resume["state"].get("train_seconds", 0.0))
-        clip_params = optimizer_parameters(optimizer)  # load_state_dict keeps the same tensors
 
         objective = TrainingObjective(model, parts.compute_loss)
         forward = objective
@@ -278,105 +324,126 @@ class Trainer:
             from tqdm.auto import tqdm
 
             progress = tqdm(total=cfg.steps, initial=step, desc="train-lam", dynamic_ncols=True)
+        return _Run(context=context, lam_config=lam_config, model=model, optimizer=optimizer,
+                    objective=objective, forward=forward, sampler=sampler, loader=loader,
+                    epoch_batches=epoch_batches, per_rank_batch=per_rank_batch, val_subset=val_subset,
+                    step=step, history=history, seconds_before=seconds_before, progress=progress,
+                    clip_params=optimizer_parameters(optimizer))  # load_state_dict keeps the same tensors
 
-        def log(record: dict) -> None:
-            # NaN (an undefined metric) is not JSON: store it as null.
-            record = {k: None if isinstance(v, float) and not math.isfinite(v) else v
-                      for k, v in record.items()}
-            history.append(record)
-            if context.is_main:
-                with open(out / METRICS_FILE, "a") as handle:
-                    handle.write(json.dumps(record) + "\n")
-
-        def run_validation() -> dict:
-            rng = ckpt.capture_rng_state()  # validation must not shift the training RNG stream
-            results = validate(objective, val_subset, per_rank_batch, context, lam_config.image_size)
-            ckpt.restore_rng_state(*rng)
-            log({"split": "val", "step": step, **results})
-            return results
-
-        def save() -> None:
-            rng_states = gather_to_main(ckpt.capture_rng_state(), context)
-            if context.is_main:
-                state = {"step": step, "train_seconds": seconds_before + time.perf_counter() - started,
-                         "train_config": cfg.to_dict(),
-                         "lam_config": lam_config.to_dict(), "world_size": context.world_size,
-                         "history": history}
-                last_val = next((r for r in reversed(history) if r["split"] == "val"), None)
-                extra = {"training": {"step": step, "validation": last_val}}
-                ckpt.save_checkpoint(out, lambda folder: parts.save_model(model, folder, extra),
-                                     optimizer, rng_states, state)
-                plot_training_curve(history, out / CURVE_FILE, title=_title(lam_config))
-            barrier(context)
-
-        model.train()
-        window: dict[str, torch.Tensor] = {}
-        window_steps, window_start = 0, time.perf_counter()
-        started = time.perf_counter()
-        stop_reason, final_validation = "completed", {}
-        while step < cfg.steps and stop_reason == "completed":
-            epoch, position = divmod(step, epoch_batches)
-            sampler.set_epoch(epoch)
-            sampler.set_start_index(position * per_rank_batch)
-            loader.generator.manual_seed(loader_seed(cfg.seed, epoch, context.rank))
-            batches = iter(loader)
-            while step < cfg.steps:
-                try:
-                    batch = next(batches)
-                except StopIteration:
+    # -- the loop -----------------------------------------------------------------------------
+    def _train(self, run: "_Run", stops: StopRequests) -> str:
+        """Optimizer steps until cfg.steps, a stop signal or the time budget; the stop reason."""
+        cfg = self.config
+        run.model.train()
+        run.started = run.window_start = time.perf_counter()
+        while run.step < cfg.steps:
+            epoch = run.step // run.epoch_batches
+            for batch in self._epoch_batches(run, epoch, stops):
+                if batch is None:  # a Ctrl-C reached the DataLoader workers first
+                    return f"signal:{stops.signal_name}"
+                lr = learning_rate(cfg, run.step)
+                self._train_step(run, batch, lr)
+                if run.step % cfg.log_every == 0 or run.step == cfg.steps:
+                    self._log_train_window(run, epoch, lr)
+                if run.progress is not None:
+                    run.progress.update(1)
+                if cfg.val_every and run.step % cfg.val_every == 0 and run.step < cfg.steps:
+                    self._validate(run)
+                if cfg.save_every and run.step % cfg.save_every == 0 and run.step < cfg.steps:
+                    self._save(run)
+                stop_reason = self._stop_requested(run, stops)
+                if stop_reason:
+                    return stop_reason
+                if run.step >= cfg.steps:
                     break
-                except Exception:
-                    if stops.signal_name:  # a Ctrl-C reached the workers first
-                        stop_reason = f"signal:{stops.signal_name}"
-                        break
-                    raise
-                lr = learning_rate(cfg, step)
-                stats = optimizer_step(forward, optimizer, lr, cfg.grad_clip,
-                                       prepare_batch(batch, context.device, lam_config.image_size),
-                                       clip_params)
-                step += 1
-                window_steps += 1
-                for name, value in stats.items():
-                    window[name] = window.get(name, 0.0) + value.float()
+        return "completed"
 
-                if step % cfg.log_every == 0 or step == cfg.steps:
-                    seconds = time.perf_counter() - window_start
-                    means = {k: float(v) / window_steps for k, v in window.items()}
-                    # Alone, sum_across_ranks copies and v / 1 is exact: means are unchanged.
-                    means = {k: v / context.world_size
-                             for k, v in sum_across_ranks(means, context).items()}
-                    if not math.isfinite(means["loss"]):
-                        raise FloatingPointError(
-                            f"training loss became {means['loss']} by step {step} (lr={lr:g}); "
-                            f"window stats {means}; lower --lr or check the data")
-                    log({"split": "train", "step": step, "epoch": epoch, "lr": lr,
-                         "elapsed_s": seconds_before + time.perf_counter() - started,
-                         "samples_per_s": window_steps * cfg.batch_size / max(seconds, 1e-9),
-                         **means})
-                    if progress is not None:
-                        progress.set_postfix(loss=f"{means['loss']:.4g}")
-                    window, window_steps, window_start = {}, 0, time.perf_counter()
-                if progress is not None:
-                    progress.update(1)
-                if cfg.val_every and step % cfg.val_every == 0 and step < cfg.steps:
-                    run_validation()
-                if cfg.save_every and step % cfg.save_every == 0 and step < cfg.steps:
-                    save()
-                out_of_time = cfg.max_minutes > 0 and time.perf_counter() - started > cfg.max_minutes * 60
-                signalled, out_of_time = any_rank_true([bool(stops.signal_name), out_of_time], context)
-                if signalled:
-                    stop_reason = f"signal:{stops.signal_name or 'on another rank'}"
-                elif out_of_time:
-                    stop_reason = "time_budget"
-                if stop_reason != "completed":
-                    break
-        if progress is not None:
-            progress.close()
-        if not stop_reason.startswith("signal"):
-            final_validation = run_validation()
-        save()
-        return TrainResult(step=step, stop_reason=stop_reason, out=out,
-                           final_validation=final_validation, history=history)
+    def _epoch_batches(self, run: "_Run", epoch: int, stops: StopRequests):
+        """This rank's batches of ``epoch`` from the current step on (resumes mid-epoch exactly);
+        yields None when the loader fails because of a stop signal."""
+        cfg, context = self.config, run.context
+        run.sampler.set_epoch(epoch)
+        run.sampler.set_start_index(run.step % run.epoch_batches * run.per_rank_batch)
+        run.loader.generator.manual_seed(loader_seed(cfg.seed, epoch, context.rank))
+        batches = iter(run.loader)
+        while True:
+            try:
+                batch = next(batches)
+            except StopIteration:
+                return
+            except Exception:
+                if stops.signal_name:
+                    yield None
+                    return
+                raise
+            yield prepare_batch(batch, context.device, run.lam_config.image_size)
+
+    def _train_step(self, run: "_Run", batch: dict, lr: float) -> None:
+        """One optimizer step; its statistics are summed as tensors into the log window."""
+        stats = optimizer_step(run.forward, run.optimizer, lr, self.config.grad_clip, batch, run.clip_params)
+        run.step += 1
+        run.window_steps += 1
+        for name, value in stats.items():
+            run.window[name] = run.window.get(name, 0.0) + value.float()
+
+    def _log_train_window(self, run: "_Run", epoch: int, lr: float) -> None:
+        """Turn the window's summed statistics into means (once per log interval) and log them."""
+        cfg, context = self.config, run.context
+        seconds = time.perf_counter() - run.window_start
+        means = {k: float(v) / run.window_steps for k, v in run.window.items()}
+        # Alone, sum_across_ranks copies and v / 1 is exact: means are unchanged.
+        means = {k: v / context.world_size for k, v in sum_across_ranks(means, context).items()}
+        if not math.isfinite(means["loss"]):
+            raise FloatingPointError(
+                f"training loss became {means['loss']} by step {run.step} (lr={lr:g}); "
+                f"window stats {means}; lower --lr or check the data")
+        self._log(run, {"split": "train", "step": run.step, "epoch": epoch, "lr": lr,
+                        "elapsed_s": run.elapsed_s(),
+                        "samples_per_s": run.window_steps * cfg.batch_size / max(seconds, 1e-9),
+                        **means})
+        if run.progress is not None:
+            run.progress.set_postfix(loss=f"{means['loss']:.4g}")
+        run.window, run.window_steps, run.window_start = {}, 0, time.perf_counter()
+
+    def _stop_requested(self, run: "_Run", stops: StopRequests) -> str | None:
+        """'signal:<NAME>' or 'time_budget' once any rank must stop, else None."""
+        cfg = self.config
+        out_of_time = cfg.max_minutes > 0 and time.perf_counter() - run.started > cfg.max_minutes * 60
+        signalled, out_of_time = any_rank_true([bool(stops.signal_name), out_of_time], run.context)
+        if signalled:
+            return f"signal:{stops.signal_name or 'on another rank'}"
+        return "time_budget" if out_of_time else None
+
+    # -- validation, logging, checkpoints -----------------------------------------------------
+    def _validate(self, run: "_Run") -> dict:
+        rng = ckpt.capture_rng_state()  # validation must not shift the training RNG stream
+        results = validate(run.objective, run.val_subset, run.per_rank_batch, run.context,
+                           run.lam_config.image_size)
+        ckpt.restore_rng_state(*rng)
+        self._log(run, {"split": "val", "step": run.step, **results})
+        return results
+
+    def _log(self, run: "_Run", record: dict) -> None:
+        # NaN (an undefined metric) is not JSON: store it as null.
+        record = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in record.items()}
+        run.history.append(record)
+        if run.context.is_main:
+            with open(self.config.out_path / METRICS_FILE, "a") as handle:
+                handle.write(json.dumps(record) + "\n")
+
+    def _save(self, run: "_Run") -> None:
+        cfg, context, out = self.config, run.context, self.config.out_path
+        rng_states = gather_to_main(ckpt.capture_rng_state(), context)
+        if context.is_main:
+            state = {"step": run.step, "train_seconds": run.elapsed_s(), "train_config": cfg.to_dict(),
+                     "lam_config": run.lam_config.to_dict(), "world_size": context.world_size,
+                     "history": run.history}
+            last_val = next((r for r in reversed(run.history) if r["split"] == "val"), None)
+            extra = {"training": {"step": run.step, "validation": last_val}}
+            ckpt.save_checkpoint(out, lambda folder: self.components.save_model(run.model, folder, extra),
+                                 run.optimizer, rng_states, state)
+            plot_training_curve(run.history, out / CURVE_FILE, title=_title(run.lam_config))
+        barrier(context)
 
     def _restore(self, resume: dict, model: nn.Module, optimizer, context: DistContext):
         state, tensors = resume["state"], resume["tensors"]

@@ -20,16 +20,20 @@ from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
 from latent_gym.decoders.checkpoint import load_decoder
-from latent_gym.decoders.modeling import LatentActionDecoder, check_latent_batch
+from latent_gym.decoders.modeling import check_latent_batch
+from latent_gym.decoders.protocol import Decoder
 from latent_gym.wrappers._batching import FrameSource
 
 
-def _as_decoder(decoder: LatentActionDecoder | str | Path) -> LatentActionDecoder:
+def _as_decoder(decoder: Decoder | str | Path) -> Decoder:
     if isinstance(decoder, (str, Path)):
         return load_decoder(decoder)
-    if not isinstance(decoder, LatentActionDecoder):
-        raise TypeError(f"decoder must be a LatentActionDecoder or a checkpoint path, got {type(decoder).__name__}")
-    return decoder.eval()
+    if not isinstance(decoder, Decoder):
+        raise TypeError(f"decoder must be a checkpoint directory or implement latent_gym.decoders.Decoder "
+                        f"(latent_dim, action_dim, condition_on_obs, decode), got {type(decoder).__name__}")
+    if callable(getattr(decoder, "eval", None)):
+        decoder.eval()  # torch heads: inference mode
+    return decoder
 
 
 class _Decoding:
@@ -47,6 +51,7 @@ class _Decoding:
         self.physical_space = physical_space
         # Only o_t-conditioned decoders need frames; resolving the source now fails early.
         self.frame_source = FrameSource(env, pixels_key, camera, vector=vector) if self.decoder.condition_on_obs else None
+        self.vector = vector
         self.last_obs: Any = None
 
     def physical(self, latent_batch: np.ndarray) -> np.ndarray:
@@ -56,6 +61,8 @@ class _Decoding:
             if self.last_obs is None:
                 raise gym.error.ResetNeeded("call reset() before step(): the decoder reads o_t")
             frames = self.frame_source.frames(self.last_obs)
+            if not self.vector:
+                frames = frames[None]  # the Decoder protocol decodes batches: one frame per latent
         actions = self.decoder.decode(latent_batch, frames)
         space = self.physical_space
         return np.clip(actions, space.low, space.high).astype(space.dtype)
@@ -66,7 +73,9 @@ class LatentActionSpace(gym.Wrapper):
 
     Args:
         env: an env with a 1-D ``Box`` action space of the decoder's ``action_dim``.
-        decoder: a :class:`~latent_gym.decoders.LatentActionDecoder` or the path of its checkpoint.
+        decoder: any :class:`~latent_gym.decoders.Decoder` (a fitted
+            :class:`~latent_gym.decoders.LatentActionDecoder`, a policy's action head) or the
+            directory of a saved decoder.
         pixels_key: observation key of the frames an o_t-conditioned decoder reads; an
             observation that is itself an image, or ``render_mode="rgb_array"``, also work
             (the same frame sources as :class:`~latent_gym.wrappers.AnnotateLatentActions`).
@@ -82,7 +91,7 @@ class LatentActionSpace(gym.Wrapper):
             return VectorLatentActionSpace(env, *args, **kwargs)
         return super().__new__(cls)
 
-    def __init__(self, env: gym.Env, decoder: LatentActionDecoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+    def __init__(self, env: gym.Env, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
         super().__init__(env)
         self._decoding = _Decoding(env, decoder, env.action_space, pixels_key, camera, vector=False)
         self.decoder = self._decoding.decoder
@@ -117,7 +126,7 @@ class VectorLatentActionSpace(VectorWrapper):
     and ignored by the vector env, as any physical action would be.
     """
 
-    def __init__(self, env: gym.vector.VectorEnv, decoder: LatentActionDecoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+    def __init__(self, env: gym.vector.VectorEnv, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
         super().__init__(env)
         self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True)
         self.decoder = self._decoding.decoder

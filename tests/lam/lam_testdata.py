@@ -30,7 +30,8 @@ def to_tensor(frames: np.ndarray) -> torch.Tensor:
 
 def tiny_config(**overrides) -> LAMConfig:
     """A model small enough to train a few steps in well under a second."""
-    settings = dict(image_size=IMAGE_SIZE, latent_dim=4, width=8, depth=2, vq_codebook_size=8,
-                    sigreg_num_projections=16, feature_dim=8)
+    settings = dict(image_size=IMAGE_SIZE, latent_dim=4, width=8, depth=2, feature_dim=8)
     settings.update(overrides)
+    small = {"vq": {"codebook_size": 8}, "sigreg": {"num_projections": 16}}.get(settings.get("regularizer"), {})
+    settings["regularizer_options"] = {**small, **settings.get("regularizer_options", {})}
     return LAMConfig(**settings)

@@ -24,7 +24,7 @@ def _trained(config, square_pairs, steps=3):
 
 @pytest.mark.parametrize("settings", [
     dict(paradigm="lapo", regularizer="vae"),
-    dict(paradigm="laof", regularizer="vq", vq_ema_decay=0.9),
+    dict(paradigm="laof", regularizer="vq", regularizer_options={"ema_decay": 0.9}),
     dict(paradigm="como", regularizer="sigreg"),
     dict(paradigm="cfd_ae", regularizer="sparsity", delta="dino"),
     dict(paradigm="lapo", regularizer="ae", backbone="st_transformer", width=16, depth=1, num_heads=2, patch_size=4),

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from latent_gym.lam import FlowEstimator
-from latent_gym.lam.deltas import DeltaExtractor, RandomConvFeatures
+from latent_gym.lam.deltas import RandomConvFeatures, build_delta
 from latent_gym.lam.deltas.dinov2 import DinoV2Features, DinoV2ViT, load_dinov2_state_dict_file
 
 from lam_testdata import tiny_config, to_tensor
@@ -61,7 +61,7 @@ def test_random_conv_features_are_seeded_and_frozen():
 
 @pytest.mark.parametrize("kind, channels, size", [("rgb", 3, 16), ("dino", 8, 4), ("flow", 2, 16)])
 def test_delta_extractor_shapes(kind, channels, size):
-    extractor = DeltaExtractor(kind, tiny_config(paradigm="cfd_ae", delta=kind))
+    extractor = build_delta(kind, tiny_config(paradigm="cfd_ae", delta=kind))
     obs = torch.rand(3, 3, 16, 16)
     delta = extractor(obs, obs.flip(-1))
     assert delta.shape == (3, channels, size, size) and (extractor.channels, extractor.size) == (channels, size)
@@ -102,7 +102,7 @@ def test_dinov2_loads_official_layout_state_dicts(tmp_path, suffix, chunked):
     assert out.shape == (2, 16, 4, 4) and torch.isfinite(out).all()
     assert not torch.allclose(out[0], out[1])
     config = tiny_config(paradigm="como", dinov2_weights=str(path), dinov2_input_size=28)
-    assert DeltaExtractor("dino", config)(images, images.flip(-1)).shape == (2, 16, 2, 2)
+    assert build_delta("dino", config)(images, images.flip(-1)).shape == (2, 16, 2, 2)
 
 
 def test_dinov2_errors(tmp_path):

@@ -25,7 +25,7 @@ def _worker(rank: int, port: int, queue) -> None:
     dist.init_process_group("gloo", rank=rank, world_size=2)
     try:
         torch.manual_seed(0)  # same initial weights on both ranks
-        model = build(tiny_config(regularizer="vq", vq_dead_code_threshold=0.995))
+        model = build(tiny_config(regularizer="vq", regularizer_options={"dead_code_threshold": 0.995}))
         wrapped = torch.nn.parallel.DistributedDataParallel(model)
         optimizer = torch.optim.AdamW(wrapped.parameters(), lr=1e-2)
         obs, next_obs, _ = moving_square_pairs(8, seed=rank)  # different data per rank

@@ -9,7 +9,7 @@ from latent_gym.lam import LatentActionModel, build
 from lam_testdata import IMAGE_SIZE, moving_square_pairs, tiny_config, to_tensor
 
 PARADIGMS = ["lapo", "laof", "como", "cfd_ae"]
-REGULARIZERS = ["ae", "vae", "vq", "sparsity", "sigreg"]
+REGULARIZERS = ["ae", "vae", "vq", "sparsity", "sigreg"]  # spelled out: the registry must hold them all
 
 
 def _train(model, obs, next_obs, steps=30, lr=3e-3):
@@ -20,7 +20,8 @@ def _train(model, obs, next_obs, steps=30, lr=3e-3):
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
-        history.append(stats)
+        assert all(isinstance(v, torch.Tensor) and v.ndim == 0 and not v.requires_grad for v in stats.values())
+        history.append({name: float(value) for name, value in stats.items()})
     return history
 
 
@@ -43,8 +44,9 @@ def test_loss_is_method_plus_weighted_regularizer(square_pairs):
     obs, next_obs = to_tensor(square_pairs[0]), to_tensor(square_pairs[1])
     model = build(tiny_config(regularizer="sparsity", reg_weight=0.5)).eval()
     loss, stats = model.compute_loss(obs, next_obs)
+    stats = {name: float(value) for name, value in stats.items()}
     assert float(loss.detach()) == pytest.approx(stats["method_loss"] + 0.5 * stats["reg_loss"], rel=1e-6)
-    assert stats["method_loss"] == pytest.approx(stats["recon_loss"])
+    assert stats["method_loss"] == pytest.approx(stats["recon_loss"]) and stats["reg_weight"] == 0.5
 
 
 def test_vq_statistics_are_reported(square_pairs):
@@ -120,7 +122,7 @@ def test_cfd_ae_cannot_predict(square_pairs):
 def test_cfd_ae_deltas(delta, square_pairs):
     model = build(tiny_config(paradigm="cfd_ae", delta=delta))
     _, stats = model.compute_loss(to_tensor(square_pairs[0]), to_tensor(square_pairs[1]))
-    assert np.isfinite(stats["delta_loss"]) and stats["delta_loss"] > 0
+    assert torch.isfinite(stats["delta_loss"]) and stats["delta_loss"] > 0
 
 
 def test_precomputed_flow_is_used(square_pairs):

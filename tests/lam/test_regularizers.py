@@ -15,8 +15,10 @@ def test_registry_builds_every_name_and_rejects_unknown():
         module = regularizers.build(name, latent_dim=4)
         z, info = module(torch.randn(16, module.input_dim))
         assert z.shape == (16, 4) and info["loss"].ndim == 0
-    with pytest.raises(ValueError, match="unknown regularizer 'l0'"):
+    with pytest.raises(ValueError, match=r"regularizer must be one of \['ae', 'vae', .*got 'l0'"):
         regularizers.build("l0", latent_dim=4)
+    with pytest.raises(ValueError, match=r"unknown 'vq' regularizer option field\(s\) \['size'\]; known fields: \['codebook_size'"):
+        regularizers.build("vq", latent_dim=4, size=3)
 
 
 def test_raw_latents_of_wrong_width_are_rejected():
@@ -200,7 +202,7 @@ def test_vq_ema_moves_codes_toward_assigned_means():
     assert 0.0 < float(moved[1]) < 0.3 and float(moved[0]) == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("name", sorted(regularizers.REGISTRY))
+@pytest.mark.parametrize("name", regularizers.REGULARIZERS.names())
 def test_inference_latent_equals_the_eval_forward(name):
     module = regularizers.build(name, latent_dim=4)
     module(torch.randn(32, module.input_dim))  # a training step (VQ: codebook starts at these latents)

@@ -134,6 +134,48 @@ def test_frames_are_resized_to_the_model_image_size(square_data, tmp_path):
     assert result.final_validation["samples"] > 0
 
 
+@pytest.mark.parametrize("regularizer, final_train_loss, final_val_loss", [
+    # Recorded with the trainer and LAM before issue 10 (float statistics, the closure-built loop).
+    ("vae", 0.03862442076206207, 0.03046410083770752),
+    ("vq", 0.18730969727039337, 0.33796372413635256),
+])
+def test_a_fixed_seed_run_reproduces_the_recorded_losses(square_data, tmp_path, regularizer, final_train_loss,
+                                                         final_val_loss):
+    result = train(config(square_data, tmp_path, steps=12, val_every=0, save_every=0),
+                   dict(TINY_LAM, regularizer=regularizer))
+    train_records = [r for r in result.history if r["split"] == "train"]
+    assert [r["step"] for r in train_records] == [4, 8, 12]
+    assert train_records[-1]["loss"] == pytest.approx(final_train_loss, rel=1e-6)
+    assert result.final_validation["loss"] == pytest.approx(final_val_loss, rel=1e-6)
+
+
+def test_a_regularizer_registered_here_trains_by_name(square_data, tmp_path):
+    from latent_gym.lam import REGULARIZERS
+    from latent_gym.lam.regularizers import AERegularizer, NoOptions
+
+    class L1Regularizer(AERegularizer):
+        def forward(self, h):
+            z, info = super().forward(h)
+            return z, {"loss": h.abs().mean(), "magnitude": h.abs().mean().detach()}
+
+    REGULARIZERS.register("l1_toy", config=NoOptions, recommended_weight=0.5)(L1Regularizer)
+    try:
+        result = train(config(square_data, tmp_path, steps=4, val_every=0), dict(TINY_LAM, regularizer="l1_toy"))
+        assert result.history[0]["l1_toy/magnitude"] > 0 and result.history[0]["reg_weight"] == 0.5
+        assert isinstance(lam.load(result.out).regularizer, L1Regularizer)
+    finally:
+        REGULARIZERS.unregister("l1_toy")
+
+
+def test_statistics_must_be_scalar_tensors(square_data, tmp_path):
+    def float_statistics(model, batch):
+        loss, stats = model.compute_loss(batch["obs"], batch["next_obs"])
+        return loss, {name: float(value) for name, value in stats.items()}
+
+    with pytest.raises(TypeError, match=r"statistics \[.*'loss'.*\] are not scalar tensors"):
+        train(config(square_data, tmp_path, steps=2), TINY_LAM, Components(compute_loss=float_statistics))
+
+
 def test_learning_rate_warmup_and_cosine():
     cfg = TrainConfig(out="x", steps=110, lr=1.0, warmup_steps=10, lr_schedule="cosine", min_lr_ratio=0.0)
     assert learning_rate(cfg, 0) == pytest.approx(0.1)

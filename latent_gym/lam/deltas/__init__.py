@@ -8,40 +8,57 @@ from torch import nn
 from latent_gym.lam.deltas.features import RandomConvFeatures, build_feature_encoder
 from latent_gym.lam.deltas.flow import FlowEstimator
 from latent_gym.lam.deltas.stand_ins import StandInWarning
+from latent_gym.lam.registries import DELTAS
 
-__all__ = ["DeltaExtractor", "FlowEstimator", "RandomConvFeatures", "StandInWarning", "build_feature_encoder"]
+__all__ = ["FeatureDelta", "FlowDelta", "FlowEstimator", "RGBDelta", "RandomConvFeatures", "StandInWarning",
+           "build_delta", "build_feature_encoder"]
 
 
-class DeltaExtractor(nn.Module):
-    """Computes Delta_t (B, channels, size, size) from float frames (B, 3, H, W) in [0, 1].
+@DELTAS.register("rgb")
+class RGBDelta(nn.Module):
+    """o_t+1 - o_t (3 channels, in [-1, 1])."""
 
-    - "rgb": o_t+1 - o_t (3 channels, in [-1, 1]);
-    - "dino": F(o_t+1) - F(o_t) for the frozen feature encoder F (its channels and grid);
-    - "flow": optical flow o_t -> o_t+1 in units of the image side (pixels / image_size).
-    """
-
-    def __init__(self, kind: str, config) -> None:
+    def __init__(self, config) -> None:
         super().__init__()
-        self.kind, self.image_size = kind, config.image_size
-        self.flow_estimator = None
-        if kind == "rgb":
-            self.channels, self.size = 3, config.image_size
-        elif kind == "dino":
-            self.features = build_feature_encoder(config)
-            self.channels, self.size = self.features.channels, self.features.output_size
-        elif kind == "flow":
-            self.flow_estimator = FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model)
-            self.channels, self.size = 2, config.image_size
-        else:
-            raise ValueError(f"delta must be 'rgb', 'dino' or 'flow', got {kind!r}")
+        self.channels, self.size = 3, config.image_size
 
     @torch.no_grad()
     def forward(self, obs: torch.Tensor, next_obs: torch.Tensor, flow: torch.Tensor | None = None) -> torch.Tensor:
-        if self.kind == "rgb":
-            return next_obs - obs
-        if self.kind == "dino":
-            return self.features(next_obs) - self.features(obs)
+        return next_obs - obs
+
+
+@DELTAS.register("dino", uses_feature_encoder=True)
+class FeatureDelta(nn.Module):
+    """F(o_t+1) - F(o_t) for the frozen feature encoder F (its channels and grid)."""
+
+    def __init__(self, config) -> None:
+        super().__init__()
+        self.features = build_feature_encoder(config)
+        self.channels, self.size = self.features.channels, self.features.output_size
+
+    @torch.no_grad()
+    def forward(self, obs: torch.Tensor, next_obs: torch.Tensor, flow: torch.Tensor | None = None) -> torch.Tensor:
+        return self.features(next_obs) - self.features(obs)
+
+
+@DELTAS.register("flow", needs_flow=True)
+class FlowDelta(nn.Module):
+    """Optical flow o_t -> o_t+1 in units of the image side (pixels / image_size)."""
+
+    def __init__(self, config) -> None:
+        super().__init__()
+        self.flow_estimator = FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model)
+        self.channels, self.size = 2, config.image_size
+
+    @torch.no_grad()
+    def forward(self, obs: torch.Tensor, next_obs: torch.Tensor, flow: torch.Tensor | None = None) -> torch.Tensor:
         return flow_target(self.flow_estimator, obs, next_obs, flow)
+
+
+def build_delta(name: str, config) -> nn.Module:
+    """The Delta_t module registered as ``name`` for a LAMConfig: ``delta(obs, next_obs[, flow])``
+    maps float frames (B, 3, H, W) in [0, 1] to (B, delta.channels, delta.size, delta.size)."""
+    return DELTAS[name].target(config)
 
 
 def flow_target(estimator: FlowEstimator, obs: torch.Tensor, next_obs: torch.Tensor,

@@ -1,8 +1,10 @@
-"""Shared base of the latent regularizers."""
+"""Shared base of the latent regularizers and their registry."""
 
 from __future__ import annotations
 
 import contextlib
+from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import nn
@@ -22,10 +24,18 @@ def evaluating(module: nn.Module):
         module.train(was_training)
 
 
-class Regularizer(nn.Module):
-    """Maps the raw IDM output (B, input_dim) to latent actions (B, latent_dim) plus L_reg."""
+@dataclass(frozen=True)
+class NoOptions:
+    """Options of a regularizer that has none."""
 
-    def __init__(self, latent_dim: int) -> None:
+
+class Regularizer(nn.Module):
+    """Maps the raw IDM output (B, input_dim) to latent actions (B, latent_dim) plus L_reg.
+
+    Subclasses take ``(latent_dim, options, seed)``: ``options`` an instance of the config class
+    they were registered with, ``seed`` the LAM's seed (for regularizers that draw randomness)."""
+
+    def __init__(self, latent_dim: int, options: Any = None, seed: int = 0) -> None:
         super().__init__()
         if not isinstance(latent_dim, int) or latent_dim < 1:
             raise ValueError(f"latent_dim must be a positive int, got {latent_dim!r}")

@@ -7,15 +7,19 @@ latent dimensions and every per-sample term is averaged over the batch.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 
-from latent_gym.lam.regularizers.base import PassThroughLatent, Regularizer
+from latent_gym.config_checks import check_int, check_number
+from latent_gym.lam.registries import REGULARIZERS
+from latent_gym.lam.regularizers.base import NoOptions, PassThroughLatent, Regularizer
 
 # Log-variance range of the VAE head: keeps exp() finite early in training.
 _LOGVAR_RANGE = (-30.0, 20.0)
 
 
+@REGULARIZERS.register("ae", config=NoOptions, recommended_weight=0.0)
 class AERegularizer(PassThroughLatent, Regularizer):
     """AE: the deterministic IDM output is the latent action; L_reg = 0."""
 
@@ -24,6 +28,7 @@ class AERegularizer(PassThroughLatent, Regularizer):
         return h, {"loss": h.new_zeros(())}
 
 
+@REGULARIZERS.register("vae", config=NoOptions, recommended_weight=1e-7)
 class VAERegularizer(Regularizer):
     """VAE: the IDM outputs [mean, log-variance]; z is a reparameterized sample in training and
     the mean in eval; L_reg = KL(N(mu, diag sigma^2) || N(0, I)) summed over d_z."""
@@ -46,6 +51,29 @@ class VAERegularizer(Regularizer):
         return h[:, : self.latent_dim]
 
 
+@dataclass(frozen=True)
+class SparsityConfig:
+    """Coefficients of the Sparsity regularizer (the paper's values by default)."""
+
+    lambda_l1: float = 0.01
+    """lambda_l1 of the energy E(z)."""
+    lambda_l2: float = 1.0
+    """lambda_l2 of the energy E(z)."""
+    lambda_v: float = 0.1
+    """lambda_V of the VCM variance hinge."""
+    lambda_c: float = 0.001
+    """lambda_C of the VCM off-diagonal covariance term."""
+    lambda_m: float = 0.1
+    """lambda_M of the VCM mean term."""
+    variance_eps: float = 1e-4
+    """Added to the variance inside the square root (keeps its gradient finite; VICReg's 1e-4)."""
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            check_number(name, value, minimum=0.0)
+
+
+@REGULARIZERS.register("sparsity", config=SparsityConfig, recommended_weight=1e-5)
 class SparsityRegularizer(PassThroughLatent, Regularizer):
     """Sparsity: L_reg = L_VCM + mean_i E(Z_i), with
     E(z) = l2 * max(sqrt(d_z) - ||z||_2^2, 0) + l1 * ||z||_1 and
@@ -56,12 +84,11 @@ class SparsityRegularizer(PassThroughLatent, Regularizer):
     root keeps its gradient finite for collapsed dimensions (VICReg's 1e-4).
     """
 
-    def __init__(self, latent_dim: int, lambda_l1: float = 0.01, lambda_l2: float = 1.0, lambda_v: float = 0.1,
-                 lambda_c: float = 0.001, lambda_m: float = 0.1, variance_eps: float = 1e-4) -> None:
+    def __init__(self, latent_dim: int, options: SparsityConfig = SparsityConfig(), seed: int = 0) -> None:
         super().__init__(latent_dim)
-        self.lambda_l1, self.lambda_l2 = float(lambda_l1), float(lambda_l2)
-        self.lambda_v, self.lambda_c, self.lambda_m = float(lambda_v), float(lambda_c), float(lambda_m)
-        self.variance_eps = float(variance_eps)
+        self.lambda_l1, self.lambda_l2 = float(options.lambda_l1), float(options.lambda_l2)
+        self.lambda_v, self.lambda_c, self.lambda_m = float(options.lambda_v), float(options.lambda_c), float(options.lambda_m)
+        self.variance_eps = float(options.variance_eps)
 
     def forward(self, h):
         self._check(h)
@@ -118,17 +145,35 @@ def epps_pulley(h: torch.Tensor, t_max: float = 3.0, num_points: int = 17) -> to
     return n * 2.0 * (squared_error * gaussian_cf) @ trapezoid
 
 
+@dataclass(frozen=True)
+class SIGRegConfig:
+    """Options of SIGReg."""
+
+    num_projections: int = 256
+    """M, random unit directions drawn fresh every training step."""
+    t_max: float = 3.0
+    """Upper end of the Epps-Pulley integration grid [0, t_max]."""
+    num_points: int = 17
+    """Trapezoid nodes of the Epps-Pulley integral, odd."""
+
+    def __post_init__(self) -> None:
+        check_int("num_projections", self.num_projections)
+        check_number("t_max", self.t_max, minimum=1e-6)
+        check_int("num_points", self.num_points, minimum=3)
+        if self.num_points % 2 == 0:
+            raise ValueError(f"num_points must be odd, got {self.num_points!r}")
+
+
+@REGULARIZERS.register("sigreg", config=SIGRegConfig, recommended_weight=1e-3)
 class SIGRegRegularizer(PassThroughLatent, Regularizer):
     """SIGReg: L_reg = mean over M random unit directions u of T(Z u), T the Epps-Pulley
     statistic. Directions are drawn fresh every training step from a generator seeded by
     (seed, step), so runs are reproducible and data-parallel ranks agree."""
 
-    def __init__(self, latent_dim: int, num_projections: int = 256, t_max: float = 3.0, num_points: int = 17,
-                 seed: int = 0) -> None:
+    def __init__(self, latent_dim: int, options: SIGRegConfig = SIGRegConfig(), seed: int = 0) -> None:
         super().__init__(latent_dim)
-        if num_points < 3 or num_points % 2 == 0:
-            raise ValueError(f"num_points must be an odd int >= 3, got {num_points!r}")
-        self.num_projections, self.t_max, self.num_points, self.seed = num_projections, t_max, num_points, seed
+        self.num_projections, self.t_max, self.num_points = options.num_projections, options.t_max, options.num_points
+        self.seed = seed
         self.register_buffer("step", torch.zeros((), dtype=torch.long))
 
     def directions(self) -> torch.Tensor:

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 import torch.distributed as dist
 
+from latent_gym.config_checks import check_int, check_number
+from latent_gym.lam.registries import REGULARIZERS
 from latent_gym.lam.regularizers.base import Regularizer
 
 # Running assignment counts decay at this rate per training step (for dead-code detection).
@@ -13,6 +17,31 @@ _USAGE_DECAY = 0.99
 _EMA_EPS = 1e-5
 
 
+@dataclass(frozen=True)
+class VQConfig:
+    """Options of the VQ-VAE codebook."""
+
+    codebook_size: int = 64
+    """Number of codebook entries e_k."""
+    beta: float = 0.25
+    """Commitment weight beta_vq in ||sg[z]-e_k||^2 + beta ||z-sg[e_k]||^2."""
+    ema_decay: float | None = None
+    """None: the codebook learns from the codebook loss term; a decay in (0, 1) (e.g. 0.99):
+    the codebook follows exponential moving averages of its assigned latents instead."""
+    dead_code_threshold: float = 0.01
+    """A code whose running assignments per batch fall below this is restarted from a batch
+    latent; 0 disables restarts."""
+
+    def __post_init__(self) -> None:
+        check_int("codebook_size", self.codebook_size, minimum=2)
+        check_number("beta", self.beta, minimum=0.0)
+        if self.ema_decay is not None and (isinstance(self.ema_decay, bool) or not isinstance(self.ema_decay, (int, float))
+                                           or not 0.0 < self.ema_decay < 1.0):
+            raise ValueError(f"ema_decay must be None or in (0, 1), got {self.ema_decay!r}")
+        check_number("dead_code_threshold", self.dead_code_threshold, minimum=0.0)
+
+
+@REGULARIZERS.register("vq", config=VQConfig, recommended_weight=1.0)
 class VQRegularizer(Regularizer):
     """z_q = e_k with k = argmin_k ||z - e_k||; L_reg = ||sg[z] - e_k||^2 + beta ||z - sg[e_k]||^2.
 
@@ -24,14 +53,11 @@ class VQRegularizer(Regularizer):
     entropy of the batch's code histogram) and ``restarts`` (codes restarted this step).
     """
 
-    def __init__(self, latent_dim: int, codebook_size: int = 64, beta: float = 0.25, ema_decay: float | None = None,
-                 dead_code_threshold: float = 0.01) -> None:
+    def __init__(self, latent_dim: int, options: VQConfig = VQConfig(), seed: int = 0) -> None:
         super().__init__(latent_dim)
-        if not isinstance(codebook_size, int) or codebook_size < 2:
-            raise ValueError(f"codebook_size must be an int >= 2, got {codebook_size!r}")
-        if ema_decay is not None and not 0.0 < ema_decay < 1.0:
-            raise ValueError(f"ema_decay must be None or in (0, 1), got {ema_decay!r}")
-        self.codebook_size, self.beta = codebook_size, float(beta)
+        codebook_size, ema_decay = options.codebook_size, options.ema_decay
+        dead_code_threshold = options.dead_code_threshold
+        self.codebook_size, self.beta = codebook_size, float(options.beta)
         self.ema_decay, self.dead_code_threshold = ema_decay, float(dead_code_threshold)
         initial = torch.randn(codebook_size, latent_dim)
         if ema_decay is None:

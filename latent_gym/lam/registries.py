@@ -1,0 +1,56 @@
+"""The LAM's choosable components, each registered by the module that defines it:
+
+- :data:`PARADIGMS`: model classes (``@PARADIGMS.register("lapo", deltas=(), ...)``);
+- :data:`REGULARIZERS`: latent regularizers with their options class and recommended lambda_reg;
+- :data:`DELTAS`: frame-difference modules Delta_t.
+
+:class:`~latent_gym.lam.LAMConfig` validates its names against these and derives defaults from
+them, so adding a component touches no config, model or CLI code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from latent_gym.registry import Registry
+
+
+@dataclass(frozen=True)
+class RegisteredParadigm:
+    name: str
+    target: type
+    """The model class, built as ``target(config)``."""
+    deltas: tuple[str, ...] | None
+    """The deltas ``LAMConfig.delta`` may name: () for none (the IDM reads both frames), None
+    for every registered delta."""
+    default_delta: str | None = None
+    """The delta used when ``LAMConfig.delta`` is unset."""
+    targets_flow: bool = False
+    """True when the training targets include optical flow (LAOF's flow decoder)."""
+
+
+@dataclass(frozen=True)
+class RegisteredRegularizer:
+    name: str
+    target: type
+    """The module class, built as ``target(latent_dim, options, seed)``."""
+    config: type
+    """Frozen dataclass of its options (``LAMConfig.regularizer_options`` holds its fields)."""
+    recommended_weight: float
+    """lambda_reg used when ``LAMConfig.reg_weight`` is None (the paper's guideline value)."""
+
+
+@dataclass(frozen=True)
+class RegisteredDelta:
+    name: str
+    target: type
+    """The module class, built as ``target(config)``, with ``channels`` and ``size`` attributes."""
+    uses_feature_encoder: bool = False
+    """True when it runs the frozen feature encoder (recorded in ``resolved_components``)."""
+    needs_flow: bool = False
+    """True when it is optical flow (a precomputed flow batch entry is passed to it)."""
+
+
+PARADIGMS: Registry[RegisteredParadigm] = Registry("paradigm", RegisteredParadigm)
+REGULARIZERS: Registry[RegisteredRegularizer] = Registry("regularizer", RegisteredRegularizer)
+DELTAS: Registry[RegisteredDelta] = Registry("delta", RegisteredDelta)

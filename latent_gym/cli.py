@@ -101,8 +101,7 @@ def parse(config_type: type[ConfigT], argv: Sequence[str], prog: str, default: C
     """
     token = _flags.set(flags or {})
     try:
-        return tyro.cli(config_type, args=list(argv), prog=prog, default=default, registry=_registry,
-                        description=(config_type.__doc__ or "").strip())
+        return tyro.cli(config_type, args=list(argv), prog=prog, default=default, registry=_registry)
     finally:
         _flags.reset(token)
 
@@ -135,7 +134,7 @@ def usage() -> str:
     width = max(map(len, SUBCOMMANDS))
     lines = [f"  {name:<{width}}  {help_text}" for name, (_, help_text) in SUBCOMMANDS.items()]
     return "\n".join(["usage: latent-gym COMMAND [OPTIONS]   (latent-gym COMMAND --help for its flags)", "",
-                      (__doc__ or "").splitlines()[0], "", "commands:", *lines])
+                      "Latent action models in Gymnasium loops: record, train, fit, score.", "", "commands:", *lines])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
+from latent_gym.config_checks import check_int, config_from_dict
 from latent_gym.decoders.heads import HEADS
-
-
-def _check_positive_int(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -35,19 +31,18 @@ class DecoderConfig:
     """Size of the conv encoder's feature vector (only with ``condition_on_obs``)."""
 
     def __post_init__(self) -> None:
-        _check_positive_int("latent_dim", self.latent_dim)
-        _check_positive_int("action_dim", self.action_dim)
+        check_int("latent_dim", self.latent_dim)
+        check_int("action_dim", self.action_dim)
         HEADS.check(self.kind)
         object.__setattr__(self, "hidden_sizes", tuple(self.hidden_sizes))
         for width in self.hidden_sizes:
-            _check_positive_int("every hidden size", width)
+            check_int("every hidden size", width)
         if self.kind == "mlp" and not self.hidden_sizes:
             raise ValueError("an mlp decoder needs at least one hidden size, got hidden_sizes=()")
         if not isinstance(self.condition_on_obs, bool):
             raise ValueError(f"condition_on_obs must be a bool, got {self.condition_on_obs!r}")
-        if isinstance(self.obs_image_size, bool) or not isinstance(self.obs_image_size, int) or self.obs_image_size < 16:
-            raise ValueError(f"obs_image_size must be an integer >= 16, got {self.obs_image_size!r}")
-        _check_positive_int("obs_feature_dim", self.obs_feature_dim)
+        check_int("obs_image_size", self.obs_image_size, minimum=16)
+        check_int("obs_feature_dim", self.obs_feature_dim)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -56,11 +51,7 @@ class DecoderConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DecoderConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown decoder config field(s) {unknown}; known: {sorted(known)}")
-        return cls(**data)
+        return config_from_dict(cls, data, "decoder config")
 
 
 @dataclass(frozen=True)
@@ -89,8 +80,8 @@ class FitConfig:
     dim (0 = min/max; a small q such as 0.01 ignores outliers)."""
 
     def __post_init__(self) -> None:
-        _check_positive_int("steps", self.steps)
-        _check_positive_int("batch_size", self.batch_size)
+        check_int("steps", self.steps)
+        check_int("batch_size", self.batch_size)
         if not (isinstance(self.lr, (int, float)) and math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"lr must be a positive finite number, got {self.lr!r}")
         if not (isinstance(self.weight_decay, (int, float)) and self.weight_decay >= 0):
@@ -99,6 +90,6 @@ class FitConfig:
             raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction!r}")
         if not (isinstance(self.early_stopping_fraction, (int, float)) and 0 <= self.early_stopping_fraction < 1):
             raise ValueError(f"early_stopping_fraction must be in [0, 1), got {self.early_stopping_fraction!r}")
-        _check_positive_int("eval_every", self.eval_every)
+        check_int("eval_every", self.eval_every)
         if not (isinstance(self.range_quantile, (int, float)) and 0 <= self.range_quantile < 0.5):
             raise ValueError(f"range_quantile must be in [0, 0.5), got {self.range_quantile!r}")

@@ -9,11 +9,10 @@ from typing import Any
 
 from latent_gym.config_checks import check_int, check_number, config_from_dict
 from latent_gym.lam import regularizers
-from latent_gym.lam.registries import DELTAS, PARADIGMS, REGULARIZERS
+from latent_gym.lam.registries import DELTAS, FEATURE_ENCODERS, PARADIGMS, REGULARIZERS
 
 BACKBONES = ("conv", "st_transformer")
 FLOW_BACKENDS = ("dis", "farneback", "raft")
-FEATURE_ENCODERS = ("auto", "dinov2", "random_conv")
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
@@ -150,7 +149,7 @@ class LAMConfig:
             raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
         _choice("backbone", self.backbone, BACKBONES)
         _choice("flow_backend", self.flow_backend, FLOW_BACKENDS)
-        _choice("feature_encoder", self.feature_encoder, FEATURE_ENCODERS)
+        _choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
         _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
         if self.reg_weight is not None:
             check_number("reg_weight", self.reg_weight, minimum=0.0)
@@ -197,10 +196,11 @@ class LAMConfig:
         if isinstance(data, dict) and _VERSION_1_OPTIONS.keys() & data.keys():
             data = dict(data)
             chosen = data.get("regularizer", "vae")
-            options = {option: data.pop(key) for key, (regularizer, option) in _VERSION_1_OPTIONS.items()
-                       if key in data and regularizer == chosen}
+            defaults = dataclasses.asdict(REGULARIZERS[chosen].config()) if chosen in REGULARIZERS else {}
+            options = {option: data[key] for key, (regularizer, option) in _VERSION_1_OPTIONS.items()
+                       if key in data and regularizer == chosen and data[key] != defaults.get(option)}
             for key in _VERSION_1_OPTIONS.keys() & data.keys():
-                del data[key]  # options of regularizers the model does not use
+                del data[key]  # version 1 held every regularizer's options, used or not
             data.setdefault("regularizer_options", options)
         return config_from_dict(cls, data, "LAMConfig")
 

@@ -24,7 +24,7 @@ from latent_gym.lam.backbones import (
 from latent_gym.lam.config import BACKBONE_DEFAULTS, LAMConfig
 from latent_gym.lam.deltas import FlowEstimator, build_delta
 from latent_gym.lam.deltas import flow_target as _flow_target
-from latent_gym.lam.registries import PARADIGMS
+from latent_gym.lam.registries import FEATURE_ENCODERS, PARADIGMS
 from latent_gym.lam.inputs import check_pair, to_model_images, to_model_latents
 
 
@@ -120,10 +120,11 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
         return build(config)
 
     def checkpoint_state(self) -> dict[str, torch.Tensor]:
-        """All of the state except frozen DINOv2 weights (loaded again from their own file)."""
+        """All of the state except pretrained frozen feature weights (DINOv2: loaded again from
+        their own file)."""
         state = self.state_dict()
-        if self.config.effective_feature_encoder == "dinov2":
-            state = {key: value for key, value in state.items() if ".features.vit." not in key}
+        if not FEATURE_ENCODERS[self.config.effective_feature_encoder].weights_in_checkpoint:
+            state = {key: value for key, value in state.items() if not key.startswith("delta.features.")}
         return state
 
     def checkpoint_fields(self) -> dict[str, dict[str, str]]:

@@ -2,7 +2,8 @@
 
 - :data:`PARADIGMS`: model classes (``@PARADIGMS.register("lapo", deltas=(), ...)``);
 - :data:`REGULARIZERS`: latent regularizers with their options class and recommended lambda_reg;
-- :data:`DELTAS`: frame-difference modules Delta_t.
+- :data:`DELTAS`: frame-difference modules Delta_t;
+- :data:`FEATURE_ENCODERS`: frozen encoders behind the "dino" feature delta.
 
 :class:`~latent_gym.lam.LAMConfig` validates its names against these and derives defaults from
 them, so adding a component touches no config, model or CLI code.
@@ -51,6 +52,16 @@ class RegisteredDelta:
     """True when it is optical flow (a precomputed flow batch entry is passed to it)."""
 
 
+@dataclass(frozen=True)
+class RegisteredFeatureEncoder:
+    name: str
+    target: object
+    """``target(config)`` -> a frozen module (B, 3, H, W) -> (B, channels, output_size, output_size)."""
+    weights_in_checkpoint: bool = True
+    """False for pretrained weights read from their own file (not copied into LAM checkpoints)."""
+
+
 PARADIGMS: Registry[RegisteredParadigm] = Registry("paradigm", RegisteredParadigm)
 REGULARIZERS: Registry[RegisteredRegularizer] = Registry("regularizer", RegisteredRegularizer)
 DELTAS: Registry[RegisteredDelta] = Registry("delta", RegisteredDelta)
+FEATURE_ENCODERS: Registry[RegisteredFeatureEncoder] = Registry("feature_encoder", RegisteredFeatureEncoder)

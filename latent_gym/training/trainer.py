@@ -168,17 +168,17 @@ class _Run:
     """The module whose forward is the loss (validation calls it directly)."""
     forward: nn.Module
     """``objective``, or its DistributedDataParallel wrapper under torchrun."""
-    sampler: ResumableDistributedSampler
-    loader: object
-    epoch_batches: int
     per_rank_batch: int
-    val_subset: object
     step: int
     history: list
     seconds_before: float
     """Training seconds of the run before it was resumed."""
-    progress: object
     clip_params: list
+    sampler: ResumableDistributedSampler | None = None
+    loader: object = None
+    epoch_batches: int = 0
+    val_subset: object = None
+    progress: object = None
     started: float = 0.0
     window: dict = field(default_factory=dict)
     """Statistic name -> tensor sum over the steps since the last train record."""
@@ -241,7 +241,7 @@ class Trainer:
                              f"{cfg.val_fraction!r}; record more episodes or raise val_fraction")
         return train, val
 
-    # -- the loop ---------------------------------------------------------------------------
+    # -- running ----------------------------------------------------------------------------
     def fit(self) -> TrainResult:
         cfg = self.config
         threads_before = torch.get_num_threads()
@@ -270,8 +270,7 @@ class Trainer:
     # -- setup of one run ---------------------------------------------------------------------
     def _start_run(self, context: DistContext) -> "_Run":
         """Check the output folder, load the data, build (or restore) model and optimizer."""
-        cfg, parts = self.config, self.components
-        out = cfg.out_path
+        cfg = self.config
         if cfg.batch_size % context.world_size:
             raise ValueError(f"batch_size={cfg.batch_size!r} is not divisible by the "
                              f"{context.world_size} training processes")
@@ -279,23 +278,38 @@ class Trainer:
         resume = self._check_output_folder()
         train_set, val_set = self._load_datasets()
         lam_config = self._resolve_lam_config(train_set)
-        if resume and resume["state"].get("lam_config") not in (None, lam_config.to_dict()):
-            saved = resume["state"]["lam_config"]
-            diff = {k: (saved.get(k), v) for k, v in lam_config.to_dict().items() if saved.get(k) != v}
-            raise ValueError(f"cannot resume {out}: the model config changed {diff} (saved, now)")
+        if resume:
+            self._check_resumed_model_config(resume["state"], lam_config)
+        run = self._build_model(context, lam_config, resume, per_rank_batch)
+        self._attach_data(run, train_set, val_set)
+        if context.is_main:
+            cfg.out_path.mkdir(parents=True, exist_ok=True)
+            self._rewrite_metrics(cfg.out_path, run.history)
+            if cfg.progress:
+                from tqdm.auto import tqdm
 
+                run.progress = tqdm(total=cfg.steps, initial=run.step, desc="train-lam", dynamic_ncols=True)
+        return run
+
+    def _check_resumed_model_config(self, state: dict, lam_config) -> None:
+        saved = state.get("lam_config")
+        if saved not in (None, lam_config.to_dict()):
+            diff = {k: (saved.get(k), v) for k, v in lam_config.to_dict().items() if saved.get(k) != v}
+            raise ValueError(f"cannot resume {self.config.out_path}: the model config changed {diff} (saved, now)")
+
+    def _build_model(self, context: DistContext, lam_config, resume: dict | None, per_rank_batch: int) -> "_Run":
+        """Model, optimizer and loss module, seeded, or restored from ``resume``."""
+        cfg, parts = self.config, self.components
         _seed_everything(cfg.seed)
         model = parts.build_model(lam_config).to(context.device)
         optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
                                       lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
         if context.is_distributed:
             _seed_everything(cfg.seed + 1_000 * context.rank)  # own noise per rank
-        history: list[dict] = []
-        step, seconds_before = 0, 0.0
+        step, history, seconds_before = 0, [], 0.0
         if resume:
             step, history = self._restore(resume, model, optimizer, context)
             seconds_before = float(resume["state"].get("train_seconds", 0.0))
-
         objective = TrainingObjective(model, parts.compute_loss)
         forward = objective
         if context.is_distributed:
@@ -304,31 +318,24 @@ class Trainer:
             forward = DistributedDataParallel(
                 objective, device_ids=[context.device.index] if context.device.type == "cuda" else None,
                 find_unused_parameters=cfg.find_unused_parameters)
+        return _Run(context=context, lam_config=lam_config, model=model, optimizer=optimizer,
+                    objective=objective, forward=forward, per_rank_batch=per_rank_batch, step=step,
+                    history=history, seconds_before=seconds_before,
+                    clip_params=optimizer_parameters(optimizer))  # load_state_dict keeps the same tensors
 
-        sampler = ResumableDistributedSampler(train_set, context, seed=cfg.seed)
-        loader = make_train_loader(train_set, sampler, per_rank_batch, cfg.num_workers, context.device)
-        epoch_batches = batches_per_epoch(sampler, per_rank_batch)
-        if epoch_batches == 0:
+    def _attach_data(self, run: "_Run", train_set, val_set) -> None:
+        """This rank's resumable training loader and validation subset."""
+        cfg, context, per_rank_batch = self.config, run.context, run.per_rank_batch
+        run.sampler = ResumableDistributedSampler(train_set, context, seed=cfg.seed)
+        run.loader = make_train_loader(train_set, run.sampler, per_rank_batch, cfg.num_workers, context.device)
+        run.epoch_batches = batches_per_epoch(run.sampler, per_rank_batch)
+        if run.epoch_batches == 0:
             raise ValueError(f"the training split has {len(train_set)} frame pairs, fewer than one "
                              f"batch of {per_rank_batch} per process; lower batch_size or record more")
         if min(cfg.val_samples, len(val_set)) < context.world_size:
             raise ValueError(f"{min(cfg.val_samples, len(val_set))} validation pairs cannot be shared "
                              f"by {context.world_size} processes; raise val_samples or val_fraction")
-        val_subset = validation_subset(val_set, cfg.val_samples, cfg.seed, context)
-
-        if context.is_main:
-            out.mkdir(parents=True, exist_ok=True)
-            self._rewrite_metrics(out, history)
-        progress = None
-        if context.is_main and cfg.progress:
-            from tqdm.auto import tqdm
-
-            progress = tqdm(total=cfg.steps, initial=step, desc="train-lam", dynamic_ncols=True)
-        return _Run(context=context, lam_config=lam_config, model=model, optimizer=optimizer,
-                    objective=objective, forward=forward, sampler=sampler, loader=loader,
-                    epoch_batches=epoch_batches, per_rank_batch=per_rank_batch, val_subset=val_subset,
-                    step=step, history=history, seconds_before=seconds_before, progress=progress,
-                    clip_params=optimizer_parameters(optimizer))  # load_state_dict keeps the same tensors
+        run.val_subset = validation_subset(val_set, cfg.val_samples, cfg.seed, context)
 
     # -- the loop -----------------------------------------------------------------------------
     def _train(self, run: "_Run", stops: StopRequests) -> str:

@@ -8,12 +8,12 @@ from latent_gym.decoders import DecoderConfig, FitConfig
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"latent_dim": 0}, "latent_dim must be a positive integer, got 0"),
-        ({"action_dim": 2.5}, "action_dim must be a positive integer, got 2.5"),
+        ({"latent_dim": 0}, "latent_dim must be an int >= 1, got 0"),
+        ({"action_dim": 2.5}, "action_dim must be an int >= 1, got 2.5"),
         ({"kind": "transformer"}, "kind must be one of .* got 'transformer'"),
-        ({"hidden_sizes": (64, -1)}, "every hidden size must be a positive integer, got -1"),
+        ({"hidden_sizes": (64, -1)}, "every hidden size must be an int >= 1, got -1"),
         ({"hidden_sizes": ()}, r"at least one hidden size, got hidden_sizes=\(\)"),
-        ({"obs_image_size": 8}, "obs_image_size must be an integer >= 16, got 8"),
+        ({"obs_image_size": 8}, "obs_image_size must be an int >= 16, got 8"),
     ],
 )
 def test_bad_decoder_config_values_are_quoted(kwargs, message):

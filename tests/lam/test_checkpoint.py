@@ -109,3 +109,23 @@ def test_dinov2_weights_stay_out_of_the_checkpoint(tmp_path, square_pairs):
     restored = load(tmp_path / "ckpt")  # the frozen ViT comes back from dinov2_weights
     obs, next_obs, _ = square_pairs
     np.testing.assert_array_equal(restored.encode(obs, next_obs), model.encode(obs, next_obs))
+
+
+def test_a_version_1_checkpoint_with_flat_regularizer_fields_still_loads(tmp_path, square_pairs):
+    model = build(tiny_config(regularizer="vq", regularizer_options={"codebook_size": 8})).eval()
+    save(model, tmp_path / "ckpt")
+    config_path = tmp_path / "ckpt" / "config.json"
+    document = json.loads(config_path.read_text())
+    # How version 1 wrote it: "format_version", and every regularizer's options as flat fields.
+    del document["version"], document["config"]["regularizer_options"]
+    document.update(format_version=1)
+    document["config"].update(vq_codebook_size=8, vq_beta=0.25, vq_ema_decay=None, vq_dead_code_threshold=0.01,
+                              sigreg_num_projections=256, sparsity_l1=0.01, vcm_mean=0.1)
+    config_path.write_text(json.dumps(document))
+    restored = load(tmp_path / "ckpt")
+    assert restored.config == model.config
+    np.testing.assert_array_equal(restored.encode(*square_pairs[:2]), model.encode(*square_pairs[:2]))
+    document["format_version"] = 7
+    config_path.write_text(json.dumps(document))
+    with pytest.raises(ValueError, match="version None; this latent_gym reads version 2"):
+        load(tmp_path / "ckpt")

@@ -15,7 +15,7 @@ from latent_gym.training import TrainConfig, train
 # AE is deterministic, so a 2-process run with global batch 8 must follow the 1-process run
 # with batch 8: same samples per step (the ranks split each batch), averaged gradients.
 TINY_AE = ["--paradigm", "lapo", "--regularizer", "ae", "--latent-dim", "4",
-           "--lam-set", "width=8", "--lam-set", "depth=2"]
+           "--lam.width", "8", "--lam.depth", "2"]
 COMMON = ["--steps", "12", "--batch-size", "8", "--lr", "2e-3", "--val-every", "6",
           "--save-every", "6", "--log-every", "3", "--val-fraction", "0.2", "--val-samples", "10",
           "--no-progress"]

@@ -9,6 +9,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from latent_gym.lam.deltas.stand_ins import announce_stand_in
+from latent_gym.lam.registries import FEATURE_ENCODERS
 
 
 class RandomConvFeatures(nn.Module):
@@ -36,12 +37,21 @@ class RandomConvFeatures(nn.Module):
         return F.conv2d(x, self.weight2, padding=1)
 
 
-def build_feature_encoder(config) -> nn.Module:
-    """The frozen encoder a LAMConfig selects (``effective_feature_encoder``); the random-conv
-    stand-in is announced once per process (:func:`announce_stand_in`)."""
-    if config.effective_feature_encoder == "dinov2":
-        from latent_gym.lam.deltas.dinov2 import DinoV2Features
+@FEATURE_ENCODERS.register("dinov2", weights_in_checkpoint=False)
+def dinov2_features(config) -> nn.Module:
+    """Frozen DINOv2 from the local ``dinov2_weights`` (imported only when chosen)."""
+    from latent_gym.lam.deltas.dinov2 import DinoV2Features
 
-        return DinoV2Features(config.dinov2_weights, config.dinov2_model, config.dinov2_input_size)
+    return DinoV2Features(config.dinov2_weights, config.dinov2_model, config.dinov2_input_size)
+
+
+@FEATURE_ENCODERS.register("random_conv")
+def random_conv_features(config) -> nn.Module:
+    """The random-conv stand-in, announced once per process (:func:`announce_stand_in`)."""
     announce_stand_in("random_conv")
     return RandomConvFeatures(config.image_size, config.feature_dim, config.seed)
+
+
+def build_feature_encoder(config) -> nn.Module:
+    """The frozen encoder a LAMConfig selects (``effective_feature_encoder``)."""
+    return FEATURE_ENCODERS[config.effective_feature_encoder].target(config)

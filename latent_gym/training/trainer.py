@@ -397,7 +397,9 @@ class Trainer:
         """Turn the window's summed statistics into means (once per log interval) and log them."""
         cfg, context = self.config, run.context
         seconds = time.perf_counter() - run.window_start
-        means = {k: float(v) / run.window_steps for k, v in run.window.items()}
+        # One device-to-host copy for the whole window, not one per statistic.
+        sums = torch.stack([value.to(context.device) for value in run.window.values()]).tolist()
+        means = {name: total / run.window_steps for name, total in zip(run.window, sums)}
         # Alone, sum_across_ranks copies and v / 1 is exact: means are unchanged.
         means = {k: v / context.world_size for k, v in sum_across_ranks(means, context).items()}
         if not math.isfinite(means["loss"]):

@@ -111,7 +111,7 @@ class VQRegularizer(Regularizer):
             "commitment_loss": commitment_loss.detach(),
             "usage": (counts > 0).float().mean(),
             "perplexity": perplexity.detach(),
-            "restarts": torch.tensor(float(restarts)),
+            "restarts": h.new_tensor(float(restarts)),
         }
 
     @torch.no_grad()

@@ -1,6 +1,7 @@
 """Annotate / Score / LatentActionSpace on Meta-World MT1, FrankaKitchen-v1 and gym-aloha."""
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ def load_example():
     path = Path(__file__).parents[2] / "examples" / "third_party_envs.py"
     spec = importlib.util.spec_from_file_location("third_party_envs_example", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclass resolves annotations through sys.modules
     spec.loader.exec_module(module)
     return module
 
@@ -57,3 +59,14 @@ def test_example_runs_all_three_wrappers(suite):
     env.close()
     assert result["latent_action_shape"] == [8] and result["physical_action_shape"] == [action_dim]
     assert result["lam_metrics"]["steps"] == 4 and np.isfinite(result["decoder_val_mse"])
+
+
+def test_example_flags_come_from_its_dataclass(capsys):
+    from latent_gym.cli import parse_script_args
+
+    args_type = load_example().Args
+    args = parse_script_args(args_type, ["--suites", "gym_aloha", "metaworld", "--steps", "3"])
+    assert args.suites == ("gym_aloha", "metaworld") and args.steps == 3 and args.image_size == 32 and args.lam is None
+    with pytest.raises(SystemExit) as exit_info:
+        parse_script_args(args_type, ["--suites", "no_such_suite"])
+    assert exit_info.value.code == 2 and "no_such_suite" in capsys.readouterr().err

@@ -84,7 +84,7 @@ class PipelineResult:
     decoder: Path
     """The decoder checkpoint directory."""
     proxy_metrics: dict | None
-    """``latent-gym score``'s metrics of the LAM on the held-out episodes (None without scoring)."""
+    """``proxy_metrics.json``: the score settings and, by checkpoint, the LAM's metrics on the held-out episodes (None unscored)."""
     env_loop: list[dict] | None
     """One ``info["lam_metrics"]`` per scored env-loop episode, then ``{"probes": ...}``."""
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import tyro
 
@@ -13,7 +14,7 @@ from latent_gym.data.sharding import merge_recordings
 class Config:
     """Join the recordings of ``latent-gym collect --shard I/N`` runs into one dataset."""
 
-    shards: tyro.conf.Positional[tuple[str, ...]]
+    shards: Annotated[tuple[str, ...], tyro.conf.Positional, tyro.conf.arg(metavar="SHARD...")]
     """Recording folders to join."""
     out: str
     """New recording folder."""

@@ -1,8 +1,9 @@
 """``latent-gym demo``: the whole pipeline on an embedded default, in a few minutes on a CPU.
 
 collect expert episodes -> train a small LAPO -> fit a latent-to-action decoder -> score the LAM
-inside an env loop -> proxy-metric table, predicted-vs-real frames PNG and a Markdown summary.
-Every stage resumes: rerunning the same command skips finished work.
+inside an env loop (:func:`latent_gym.pipeline.run_pipeline`) -> proxy-metric table,
+predicted-vs-real frames PNG and a Markdown summary. Every stage resumes: rerunning the same
+command keeps the recorded episodes and the training steps already done.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ class Config:
 
 
 FLAGS = {PipelineConfig: {"score": tyro.conf.Suppress}}  # the summary needs the scores
+
+
 def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) -> Path:
     """PNG grid of held-out o_t, real o_t+1, the FDM's prediction and the error."""
     import matplotlib

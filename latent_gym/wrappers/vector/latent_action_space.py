@@ -9,7 +9,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
-from latent_gym.decoders.modeling import LatentActionDecoder, check_latent_batch
+from latent_gym.decoders.modeling import check_latent_batch
+from latent_gym.decoders.protocol import Decoder
 from latent_gym.wrappers.latent_action_space import _Decoding
 
 
@@ -22,7 +23,7 @@ class LatentActionSpace(VectorWrapper):
     and ignored by the vector env, as any physical action would be.
     """
 
-    def __init__(self, env: gym.vector.VectorEnv, decoder: LatentActionDecoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+    def __init__(self, env: gym.vector.VectorEnv, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
         super().__init__(env)
         self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True)
         self.decoder = self._decoding.decoder

@@ -21,10 +21,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
+from env_throughput import _row, _table  # noqa: E402  (same folder; this runs as a script)
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
-from env_throughput import _row, _table  # noqa: E402  (same folder; this runs as a script)
 from latent_gym.data.policies import seed_expert  # noqa: E402
 from latent_gym.envs import make_expert  # noqa: E402
 from latent_gym.latent_envs import task_ids  # noqa: E402

@@ -21,10 +21,10 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
+from env_throughput import _table  # noqa: E402  (same folder; this runs as a script)
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
-from env_throughput import _table  # noqa: E402  (same folder; this runs as a script)
 from latent_gym.envs import make_expert  # noqa: E402
 from latent_gym.suites import SuiteEntry, get_suite, list_suites  # noqa: E402
 

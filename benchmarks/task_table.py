@@ -21,9 +21,9 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym  # noqa: E402
+from env_throughput import _table  # noqa: E402  (same folder; this runs as a script)
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
-from env_throughput import _table  # noqa: E402  (same folder; this runs as a script)
 from latent_gym.envs.perturbations import AXES, MAX_LEVEL, describe_level  # noqa: E402
 from latent_gym.latent_envs import task_ids  # noqa: E402
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 Writer = Callable[[Path], None]
 """Writes one file's content to the path it is given."""

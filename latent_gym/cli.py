@@ -20,8 +20,9 @@ import dataclasses
 import functools
 import importlib
 import sys
+from collections.abc import Sequence
 from contextvars import ContextVar
-from typing import Annotated, Any, Sequence, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import tyro
 from tyro.constructors import ConstructorRegistry, StructConstructorSpec
@@ -50,7 +51,7 @@ class ConfigError(Exception):
     """
 
 
-_flags: ContextVar[Flags] = ContextVar("latent_gym_flags", default={})
+_flags: ContextVar[Flags] = ContextVar("latent_gym_flags")  # no default: a mutable one would be shared; read with get({})
 _delegating: ContextVar[bool] = ContextVar("latent_gym_delegating", default=False)
 _registry = ConstructorRegistry()
 _MISSING = (tyro.constructors.MISSING, tyro.constructors.MISSING_NONPROP)
@@ -68,7 +69,7 @@ def _dataclass_flags(info) -> StructConstructorSpec | None:
         _delegating.reset(token)
     if not isinstance(spec, StructConstructorSpec):
         return spec
-    markers = _flags.get().get(info.type, {})
+    markers = _flags.get({}).get(info.type, {})
     factories = {field.name: field.default_factory for field in dataclasses.fields(info.type)
                  if field.default_factory is not dataclasses.MISSING}
     fields = tuple(_marked(field, markers[field.name], factories.get(field.name)) if field.name in markers else field

@@ -11,7 +11,8 @@ the CLI's choices all read the registry, so adding a component is one module and
 
 from __future__ import annotations
 
-from typing import Any, Callable, Generic, TypeVar
+from collections.abc import Callable
+from typing import Any, Generic, TypeVar
 
 Entry = TypeVar("Entry")
 

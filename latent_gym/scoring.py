@@ -11,8 +11,8 @@ on a GPU scores on the GPU. Any other LAM gets the protocol's numpy uint8 frames
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import torch

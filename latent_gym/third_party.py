@@ -16,7 +16,8 @@ and ``RecordFramePairs`` treat it like a latent_gym task:
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np

@@ -180,7 +180,7 @@ class WaypointExpert:
 
     def __init__(
         self,
-        env: "AlohaTaskEnv",
+        env: AlohaTaskEnv,
         noise: float = 0.0,
         seed: int | None = None,
         style: str = "human",

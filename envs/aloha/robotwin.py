@@ -208,7 +208,6 @@ class AlohaAdjustBottleEnv(_OneArmTask):
         return float(0.25 * held + 0.25 * lifted * held + 0.4 * max(upright, 0.0) * held)
 
     def expert_plan(self, step: float, commanded: dict[str, np.ndarray] | None = None) -> ExpertPlan:
-        side = self.acting_arm
         bottle = self.body_position("bottle")
         cap = self._up_axis("bottle")
         cap_direction = np.array([cap[0], cap[1], 0.0]) / np.linalg.norm(cap[:2])

@@ -130,7 +130,7 @@ class ArmIndex:
     """Geom ids of the two finger pads."""
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel, side: str) -> "ArmIndex":
+    def from_model(cls, model: mujoco.MjModel, side: str) -> ArmIndex:
         joints = [model.joint(f"{side}_{name}") for name in ARM_JOINTS]
         fingers = [model.joint(f"{side}_{name}_finger") for name in ("left", "right")]
         return cls(

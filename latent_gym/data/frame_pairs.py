@@ -9,8 +9,8 @@ their episode; pairs whose t+k would leave the episode do not exist.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import torch

@@ -29,9 +29,10 @@ import os
 import re
 import shutil
 import uuid
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -125,9 +126,9 @@ def write_episode(
     ``pixels`` is (T+1, H, W, 3) uint8, ``actions`` (T, d_a), the per-step arrays (T,) except
     ``is_success`` (T+1,: the reset info first). Returns the episode directory.
     """
+    from minari import __version__ as minari_version
     from minari.data_collector.episode_buffer import EpisodeBuffer
     from minari.dataset.minari_storage import MinariStorage
-    from minari import __version__ as minari_version
     from minari.serialization import serialize_space
 
     # Absolute: Minari's size bookkeeping breaks on relative paths.

@@ -31,7 +31,7 @@ class Shard:
             raise ValueError(f"shard must be I/N with 0 <= I < N, got {self.index}/{self.count}")
 
     @classmethod
-    def parse(cls, text: str) -> "Shard":
+    def parse(cls, text: str) -> Shard:
         try:
             index, count = (int(part) for part in text.split("/"))
         except ValueError:

@@ -3,8 +3,8 @@ features (standardized z, plus o_t features when conditioned) to standardized ac
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from torch import nn
 

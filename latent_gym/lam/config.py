@@ -190,7 +190,7 @@ class LAMConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "LAMConfig":
+    def from_dict(cls, data: dict[str, Any]) -> LAMConfig:
         """The config of a dict of its fields; also reads version-1 checkpoints' flat
         regularizer fields (``vq_codebook_size``, ...) into ``regularizer_options``."""
         if isinstance(data, dict) and _VERSION_1_OPTIONS.keys() & data.keys():
@@ -208,7 +208,7 @@ class LAMConfig:
         return json.dumps(self.to_dict(), indent=2, sort_keys=True)
 
     @classmethod
-    def from_json(cls, text: str) -> "LAMConfig":
+    def from_json(cls, text: str) -> LAMConfig:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as error:

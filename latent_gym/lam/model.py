@@ -13,7 +13,6 @@ from torch import nn
 
 from latent_gym.checkpoints import CheckpointMixin
 from latent_gym.lam import regularizers
-from latent_gym.lam.regularizers.base import evaluating
 from latent_gym.lam.backbones import (
     ConvEncoder,
     ConvFDM,
@@ -24,8 +23,9 @@ from latent_gym.lam.backbones import (
 from latent_gym.lam.config import BACKBONE_DEFAULTS, LAMConfig
 from latent_gym.lam.deltas import FlowEstimator, build_delta
 from latent_gym.lam.deltas import flow_target as _flow_target
-from latent_gym.lam.registries import FEATURE_ENCODERS, PARADIGMS
 from latent_gym.lam.inputs import check_pair, to_model_images, to_model_latents
+from latent_gym.lam.registries import FEATURE_ENCODERS, PARADIGMS
+from latent_gym.lam.regularizers.base import evaluating
 
 
 class LatentActionModelModule(CheckpointMixin, nn.Module):
@@ -116,7 +116,7 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
 
     # -- checkpoints --------------------------------------------------------------------------
     @classmethod
-    def from_config(cls, config: LAMConfig) -> "LatentActionModelModule":
+    def from_config(cls, config: LAMConfig) -> LatentActionModelModule:
         return build(config)
 
     def checkpoint_state(self) -> dict[str, torch.Tensor]:

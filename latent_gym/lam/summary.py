@@ -12,8 +12,8 @@ import time
 import torch
 
 from latent_gym.lam.config import LAMConfig
-from latent_gym.lam.registries import PARADIGMS
 from latent_gym.lam.model import build
+from latent_gym.lam.registries import PARADIGMS
 
 
 def trainable_parameters(model: torch.nn.Module) -> int:

@@ -10,10 +10,7 @@ near-static pair cannot wreck) and give the per-pair mean and median beside it (
 from __future__ import annotations
 
 import math
-from typing import Callable
-
-import numpy as np
-import torch
+from collections.abc import Callable
 
 from latent_gym.metrics.composite import composite_score
 from latent_gym.metrics.gains import GAIN_KEYS, gain_aggregates

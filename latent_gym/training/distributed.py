@@ -51,7 +51,6 @@ def setup_distributed(device_name: str) -> DistContext:
     LOCAL_RANK, MASTER_ADDR/PORT) are all that is needed.
     """
     world_size = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
     device = resolve_device(device_name, local_rank)
     if world_size <= 1:

@@ -7,7 +7,7 @@ every paradigm, whichever sub-modules (IDM, FDM, flow decoder, codebook) its los
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import torch
 from torch import nn

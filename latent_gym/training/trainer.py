@@ -8,9 +8,9 @@ import random
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -18,11 +18,22 @@ from torch import nn
 
 from latent_gym.training import checkpointing as ckpt
 from latent_gym.training.config import TrainConfig, changed_fields
-from latent_gym.training.data_loading import (ResumableDistributedSampler, batches_per_epoch,
-                                              loader_seed, make_train_loader, prepare_batch)
-from latent_gym.training.distributed import (DistContext, any_rank_true, barrier, gather_to_main,
-                                             setup_distributed, sum_across_ranks,
-                                             teardown_distributed)
+from latent_gym.training.data_loading import (
+    ResumableDistributedSampler,
+    batches_per_epoch,
+    loader_seed,
+    make_train_loader,
+    prepare_batch,
+)
+from latent_gym.training.distributed import (
+    DistContext,
+    any_rank_true,
+    barrier,
+    gather_to_main,
+    setup_distributed,
+    sum_across_ranks,
+    teardown_distributed,
+)
 from latent_gym.training.objective import LossFunction, TrainingObjective
 from latent_gym.training.plots import plot_training_curve
 from latent_gym.training.validation import validate, validation_subset
@@ -60,7 +71,7 @@ class Components:
     compute_loss: LossFunction | None = None
     """(model, batch) -> (loss, stats) with scalar-tensor stats; default model.compute_loss(obs, next_obs)."""
 
-    def resolved(self) -> "Components":
+    def resolved(self) -> Components:
         import latent_gym.lam as lam
 
         def make_dataset(path, offsets, split, val_fraction, seed):
@@ -139,7 +150,7 @@ class StopRequests:
         self.signal_name = signal.Signals(signum).name
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    def __enter__(self) -> "StopRequests":
+    def __enter__(self) -> StopRequests:
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):
                 self._previous[signum] = signal.signal(signum, self._handle)
@@ -268,7 +279,7 @@ class Trainer:
                            final_validation=final_validation, history=run.history)
 
     # -- setup of one run ---------------------------------------------------------------------
-    def _start_run(self, context: DistContext) -> "_Run":
+    def _start_run(self, context: DistContext) -> _Run:
         """Check the output folder, load the data, build (or restore) model and optimizer."""
         cfg = self.config
         if cfg.batch_size % context.world_size:
@@ -297,7 +308,7 @@ class Trainer:
             diff = {k: (saved.get(k), v) for k, v in lam_config.to_dict().items() if saved.get(k) != v}
             raise ValueError(f"cannot resume {self.config.out_path}: the model config changed {diff} (saved, now)")
 
-    def _build_model(self, context: DistContext, lam_config, resume: dict | None, per_rank_batch: int) -> "_Run":
+    def _build_model(self, context: DistContext, lam_config, resume: dict | None, per_rank_batch: int) -> _Run:
         """Model, optimizer and loss module, seeded, or restored from ``resume``."""
         cfg, parts = self.config, self.components
         _seed_everything(cfg.seed)
@@ -323,7 +334,7 @@ class Trainer:
                     history=history, seconds_before=seconds_before,
                     clip_params=optimizer_parameters(optimizer))  # load_state_dict keeps the same tensors
 
-    def _attach_data(self, run: "_Run", train_set, val_set) -> None:
+    def _attach_data(self, run: _Run, train_set, val_set) -> None:
         """This rank's resumable training loader and validation subset."""
         cfg, context, per_rank_batch = self.config, run.context, run.per_rank_batch
         run.sampler = ResumableDistributedSampler(train_set, context, seed=cfg.seed)
@@ -338,7 +349,7 @@ class Trainer:
         run.val_subset = validation_subset(val_set, cfg.val_samples, cfg.seed, context)
 
     # -- the loop -----------------------------------------------------------------------------
-    def _train(self, run: "_Run", stops: StopRequests) -> str:
+    def _train(self, run: _Run, stops: StopRequests) -> str:
         """Optimizer steps until cfg.steps, a stop signal or the time budget; the stop reason."""
         cfg = self.config
         run.model.train()
@@ -365,7 +376,7 @@ class Trainer:
                     break
         return "completed"
 
-    def _epoch_batches(self, run: "_Run", epoch: int, stops: StopRequests):
+    def _epoch_batches(self, run: _Run, epoch: int, stops: StopRequests):
         """This rank's batches of ``epoch`` from the current step on (resumes mid-epoch exactly);
         yields None when the loader fails because of a stop signal."""
         cfg, context = self.config, run.context
@@ -385,7 +396,7 @@ class Trainer:
                 raise
             yield prepare_batch(batch, context.device, run.lam_config.image_size)
 
-    def _train_step(self, run: "_Run", batch: dict, lr: float) -> None:
+    def _train_step(self, run: _Run, batch: dict, lr: float) -> None:
         """One optimizer step; its statistics are summed as tensors into the log window."""
         stats = optimizer_step(run.forward, run.optimizer, lr, self.config.grad_clip, batch, run.clip_params)
         run.step += 1
@@ -393,7 +404,7 @@ class Trainer:
         for name, value in stats.items():
             run.window[name] = run.window.get(name, 0.0) + value.float()
 
-    def _log_train_window(self, run: "_Run", epoch: int, lr: float) -> None:
+    def _log_train_window(self, run: _Run, epoch: int, lr: float) -> None:
         """Turn the window's summed statistics into means (once per log interval) and log them."""
         cfg, context = self.config, run.context
         seconds = time.perf_counter() - run.window_start
@@ -414,7 +425,7 @@ class Trainer:
             run.progress.set_postfix(loss=f"{means['loss']:.4g}")
         run.window, run.window_steps, run.window_start = {}, 0, time.perf_counter()
 
-    def _stop_requested(self, run: "_Run", stops: StopRequests) -> str | None:
+    def _stop_requested(self, run: _Run, stops: StopRequests) -> str | None:
         """'signal:<NAME>' or 'time_budget' once any rank must stop, else None."""
         cfg = self.config
         out_of_time = cfg.max_minutes > 0 and time.perf_counter() - run.started > cfg.max_minutes * 60
@@ -424,7 +435,7 @@ class Trainer:
         return "time_budget" if out_of_time else None
 
     # -- validation, logging, checkpoints -----------------------------------------------------
-    def _validate(self, run: "_Run") -> dict:
+    def _validate(self, run: _Run) -> dict:
         rng = ckpt.capture_rng_state()  # validation must not shift the training RNG stream
         results = validate(run.objective, run.val_subset, run.per_rank_batch, run.context,
                            run.lam_config.image_size)
@@ -432,7 +443,7 @@ class Trainer:
         self._log(run, {"split": "val", "step": run.step, **results})
         return results
 
-    def _log(self, run: "_Run", record: dict) -> None:
+    def _log(self, run: _Run, record: dict) -> None:
         # NaN (an undefined metric) is not JSON: store it as null.
         record = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in record.items()}
         run.history.append(record)
@@ -440,7 +451,7 @@ class Trainer:
             with open(self.config.out_path / METRICS_FILE, "a") as handle:
                 handle.write(json.dumps(record) + "\n")
 
-    def _save(self, run: "_Run") -> None:
+    def _save(self, run: _Run) -> None:
         cfg, context, out = self.config, run.context, self.config.out_path
         rng_states = gather_to_main(ckpt.capture_rng_state(), context)
         if context.is_main:

@@ -265,7 +265,7 @@ class DeferredTransitions:
             result = self._executor.submit(score_transitions, self.lam, obs, following, latents=latents)
         self._running.append((result, env_indices, episode_ids, actions))
 
-    def collect(self, book: "ScoreBook", wait: bool = False) -> None:
+    def collect(self, book: ScoreBook, wait: bool = False) -> None:
         """Record the finished batches into ``book`` (all of them, waiting, with ``wait``)."""
         while self._running:
             result, env_indices, episode_ids, actions = self._running[0]
@@ -276,7 +276,7 @@ class DeferredTransitions:
             self._running.popleft()
             book.record(env_indices, episode_ids, result.gains, result.latents, actions)
 
-    def flush(self, book: "ScoreBook") -> None:
+    def flush(self, book: ScoreBook) -> None:
         """Score everything waiting and record it (call before an episode's summary or a reset)."""
         self._submit()
         self.collect(book, wait=True)

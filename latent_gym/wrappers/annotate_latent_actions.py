@@ -8,7 +8,6 @@ loop. :class:`AnnotateLatentActions` wraps a single env; its vector counterpart
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 
 from latent_gym.scoring import score_transitions
 from latent_gym.wrappers.transitions import (

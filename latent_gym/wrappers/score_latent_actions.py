@@ -23,6 +23,8 @@ from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
 from latent_gym.scoring import score_transitions
+from latent_gym.wrappers._scoring import DeferredTransitions, ScoreBook, ScoreOptions
+from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 from latent_gym.wrappers.transitions import (
     FrameSource,
     TransitionTracker,
@@ -30,9 +32,6 @@ from latent_gym.wrappers.transitions import (
     check_lam,
     reject_vector_env,
 )
-from latent_gym.wrappers._scoring import DeferredTransitions, ScoreBook, ScoreOptions
-from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
-
 
 
 def _inner_annotator_latents(env, lam, source: FrameSource, annotator_type) -> bool:

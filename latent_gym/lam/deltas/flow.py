@@ -9,10 +9,9 @@ import cv2
 import numpy as np
 import torch
 
+from latent_gym.frames import tensor_to_frames
 from latent_gym.lam.config import FLOW_BACKENDS
 from latent_gym.lam.deltas.stand_ins import announce_stand_in
-from latent_gym.frames import tensor_to_frames
-
 
 
 class FlowEstimator:
@@ -51,7 +50,10 @@ class FlowEstimator:
         side = first.shape[-1]
         # RAFT needs sides divisible by 8 and works best above ~128 px; resize and rescale back.
         work = max(128, (side + 7) // 8 * 8)
-        resize = lambda x: torch.nn.functional.interpolate(x, size=(work, work), mode="bilinear", align_corners=False)
+
+        def resize(x):
+            return torch.nn.functional.interpolate(x, size=(work, work), mode="bilinear", align_corners=False)
+
         flow = model(resize(first) * 2 - 1, resize(second) * 2 - 1)[-1]
         flow = torch.nn.functional.interpolate(flow, size=(side, side), mode="bilinear", align_corners=False)
         return flow * (side / work)

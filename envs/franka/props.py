@@ -26,6 +26,23 @@ def cube(name: str, half_size: float, color, mass: float = 0.05) -> Props:
     )
 
 
+def _wall_ring(name: str | None, inner_radius: float, thickness: float, half_width: float, bottom: float, height: float,
+               walls: int, color, mass: float, extra: str = "") -> list[str]:
+    """``walls`` thin wall boxes in a ring around the z axis from ``bottom`` up by ``height`` (a
+    bowl's side), sharing ``mass``; named ``{name}_wall<i>`` when ``name`` is given."""
+    radius = inner_radius + thickness / 2
+    geoms = []
+    for index in range(walls):
+        angle = 2 * np.pi * index / walls
+        label = f'name="{name}_wall{index}" ' if name else ""
+        geoms.append(
+            f'<geom {label}type="box" size="{thickness / 2} {half_width:.4f} {height / 2:.4f}" '
+            f'pos="{radius * np.cos(angle):.4f} {radius * np.sin(angle):.4f} {bottom + height / 2:.4f}" '
+            f'euler="0 0 {angle:.4f}" rgba="{_rgba(color)}" mass="{mass / walls:.4f}"{extra}/>'
+        )
+    return geoms
+
+
 def bowl(name: str, inner_radius: float, height: float, color, walls: int = 14, mass: float = 0.4) -> Props:
     """A flat-bottomed bowl built from a disc and a ring of thin wall boxes.
 
@@ -38,14 +55,7 @@ def bowl(name: str, inner_radius: float, height: float, color, walls: int = 14, 
         f'<geom name="{name}_base" type="cylinder" size="{inner_radius + thickness} 0.004" pos="0 0 0.004" '
         f'rgba="{_rgba(color)}" mass="{mass / 2}"/>'
     ]
-    for index in range(walls):
-        angle = 2 * np.pi * index / walls
-        radius = inner_radius + thickness / 2
-        geoms.append(
-            f'<geom type="box" size="{thickness / 2} {half_width:.4f} {height / 2}" '
-            f'pos="{radius * np.cos(angle):.4f} {radius * np.sin(angle):.4f} {height / 2}" '
-            f'euler="0 0 {angle:.4f}" rgba="{_rgba(color)}" mass="{mass / (2 * walls):.4f}"/>'
-        )
+    geoms += _wall_ring(None, inner_radius, thickness, half_width, 0.0, height, walls, color, mass / 2)
     body = "\n      ".join(geoms)
     return Props(
         worldbody=f"""
@@ -76,14 +86,8 @@ def free_bowl(name: str, inner_radius: float, height: float, color, walls: int =
             'contype="0" conaffinity="0" mass="0"/>'
         ),
     ]
-    for index in range(walls):
-        angle = 2 * np.pi * index / walls
-        radius = inner_radius + thickness / 2
-        geoms.append(
-            f'<geom name="{name}_wall{index}" type="box" size="{thickness / 2} {half_width:.4f} {(height - base) / 2:.4f}" '
-            f'pos="{radius * np.cos(angle):.4f} {radius * np.sin(angle):.4f} {base + (height - base) / 2:.4f}" '
-            f'euler="0 0 {angle:.4f}" rgba="{_rgba(color)}" mass="{mass / (2 * walls):.4f}" friction="1.2 0.02 0.001" condim="4"/>'
-        )
+    geoms += _wall_ring(name, inner_radius, thickness, half_width, base, height - base, walls, color, mass / 2,
+                        extra=' friction="1.2 0.02 0.001" condim="4"')
     body = "\n      ".join(geoms)
     return Props(
         worldbody=f"""

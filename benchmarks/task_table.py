@@ -1,7 +1,7 @@
-"""The README's task and perturbation tables, written from the code and the expert-success results.
+"""The docs' task and perturbation tables (docs/tasks.md), written from the code and the expert-success results.
 
     python benchmarks/task_table.py                  # prints both Markdown tables
-    python benchmarks/task_table.py --write-readme   # also puts the task table into README.md
+    python benchmarks/task_table.py --write-readme   # also puts the task table into docs/tasks.md
 
 Task table: every registered latent_gym task id with its canonical instruction
 (``instructions[0]``), the number of paraphrases, its horizon (``max_episode_steps``) and the mean
@@ -85,18 +85,18 @@ def perturbation_table() -> str:
     return _table(["axis"] + [f"level {level}" for level in range(1, MAX_LEVEL + 1)], rows)
 
 
-README = Path(__file__).parent.parent / "README.md"
-README_SECTION = "### Task table"
+README = Path(__file__).parent.parent / "docs" / "tasks.md"
+README_SECTION = "## Task table"
 README_TABLE_START = "`benchmarks/results/expert_success*.md`):\n\n"
 README_NEXT = "\n## "
 
 
 def write_readme(table: str, readme: Path = README) -> None:
-    """Replace the task table under README's "### Task table" (up to the next ``## `` heading)."""
+    """Replace the task table under docs/tasks.md's "## Task table" (up to the next ``## `` heading or the end)."""
     text = readme.read_text()
     section = text.index(README_SECTION)
     start = text.index(README_TABLE_START, section) + len(README_TABLE_START)
-    end = text.index(README_NEXT, start) + 1
+    end = text.find(README_NEXT, start) + 1 or len(text)
     readme.write_text(text[:start] + table + "\n\n" + text[end:])
 
 
@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--write-readme", action="store_true", help="replace the task table in README.md")
+    parser.add_argument("--write-readme", action="store_true", help="replace the task table in docs/tasks.md")
     args = parser.parse_args(argv)
     table = task_table()
     print(table)

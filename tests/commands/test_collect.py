@@ -1,22 +1,19 @@
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data"))
-from latent_gym.data import load_episodes  # noqa: E402
+from fakes import child_env
+from latent_gym.data import load_episodes
 
-FAKE_ENV = "fake_pixel_env:FakePixels-v0"  # gym.make imports the module, which registers the id
+FAKE_ENV = "fakes.envs:FakePixels-v0"  # gym.make imports the module, which registers the id
 
 
 def command(*args):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).resolve().parents[1] / "data"), os.environ.get("PYTHONPATH", "")]))
-    return [sys.executable, "-m", "latent_gym.cli", *map(str, args)], env
+    return [sys.executable, "-m", "latent_gym.cli", *map(str, args)], child_env()
 
 
 def latent_gym(*args):
@@ -25,7 +22,7 @@ def latent_gym(*args):
 
 
 def test_killed_run_resumes_to_the_same_dataset(tmp_path):
-    args = ["collect", "--env", "fake_pixel_env:FakePixelsSlow-v0", "--policy", "random", "--episodes", 6,
+    args = ["collect", "--env", "fakes.envs:FakePixelsSlow-v0", "--policy", "random", "--episodes", 6,
             "--image-size", 32, "--no-progress"]
     argv, env = command(*args, "--out", tmp_path / "cut")
     process = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -2,17 +2,13 @@
 
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "wrappers"))
-from fake_lam import PatchEnv  # noqa: E402
-
-from latent_gym.cli import main  # noqa: E402
-from latent_gym.wrappers import RecordFramePairs  # noqa: E402
+from fakes import PatchEnv
+from latent_gym.cli import main
+from latent_gym.wrappers import RecordFramePairs
 
 
 @pytest.fixture(scope="module")

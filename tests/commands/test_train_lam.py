@@ -4,14 +4,11 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
-from square_recording import write_square_recording  # noqa: E402
-
-from latent_gym.cli import main  # noqa: E402
+from fakes import write_square_recording
+from latent_gym.cli import main
 
 TINY = ["--paradigm", "lapo", "--regularizer", "vae", "--reg-weight", "1e-7", "--latent-dim", "4",
         "--lam.width", "8", "--lam.depth", "2", "--batch-size", "8", "--val-fraction", "0.2",

@@ -1,5 +1,6 @@
 import pytest
-from fake_pixel_env import record_fake_episodes
+
+from fakes import record_fake_episodes
 
 
 @pytest.fixture

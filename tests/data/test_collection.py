@@ -2,10 +2,9 @@ import json
 
 import numpy as np
 import pytest
-from fake_pixel_env import ENV_ID, record_fake_episodes
 
-from latent_gym.data import CollectConfig, Shard, collect, load_episodes, merge_recordings
-from latent_gym.data import policies
+from fakes import ENV_ID, record_fake_episodes
+from latent_gym.data import CollectConfig, Shard, collect, load_episodes, merge_recordings, policies
 
 
 def config(out, **overrides):

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 import torch
-from fake_pixel_env import record_fake_episodes
 from torch.utils.data import DataLoader, DistributedSampler, default_collate
 
+from fakes import record_fake_episodes
 from latent_gym.data import FramePairDataset, collate_frame_pairs, load_episodes, load_transitions, split_episodes
 
 

@@ -1,10 +1,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from fake_pixel_env import record_fake_episodes
 from minari.data_collector.episode_buffer import EpisodeBuffer
 from minari.dataset.minari_storage import MinariStorage
 
+from fakes import record_fake_episodes
 from latent_gym.data import FramePairDataset, load_episodes
 from latent_gym.data.minari_io import recorded_seeds
 

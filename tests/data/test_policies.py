@@ -1,8 +1,8 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from fake_pixel_env import ENV_ID, FakePixelEnv
 
+from fakes import ENV_ID, FakePixelEnv
 from latent_gym.data import CollectConfig, collect, load_episodes
 from latent_gym.data.policies import RandomPolicy
 

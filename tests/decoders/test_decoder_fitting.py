@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from conftest import patch_episodes
 
+from fakes import patch_episodes
 from latent_gym.decoders import (
     DecoderConfig,
     FitConfig,

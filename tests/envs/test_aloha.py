@@ -188,7 +188,7 @@ def test_top_camera_is_upright():
 def test_time_limit_truncates():
     env = make("latent_gym/AlohaLiftPot-v0")
     env.reset(seed=0)
-    for step in range(400):
+    for step in range(400):  # noqa: B007 - step is read after the loop
         _, _, terminated, truncated, info = env.step(home_action())
         assert not terminated and not info["is_success"]
         if truncated:

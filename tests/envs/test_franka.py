@@ -220,7 +220,7 @@ def test_success_can_be_configured_not_to_terminate(make):
 def test_time_limit_truncates(make):
     env = make("latent_gym/FrankaOpenDrawer-v0", obs_type="state", max_episode_steps=3)
     env.reset(seed=0)
-    for step in range(3):
+    for _ in range(3):
         _, _, terminated, truncated, info = env.step(np.zeros(7, np.float32))
     assert truncated and not terminated and not info["is_success"]
 

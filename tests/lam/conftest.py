@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from lam_testdata import moving_square_pairs
+from fakes import moving_square_pairs
 
 
 @pytest.fixture

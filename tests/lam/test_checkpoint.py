@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from fakes import tiny_config, to_tensor
 from latent_gym.lam import build, load, read_checkpoint_info, save
-
-from lam_testdata import tiny_config, to_tensor
 
 
 def _trained(config, square_pairs, steps=3):
@@ -97,7 +96,6 @@ def test_extra_must_be_json(tmp_path):
 
 def test_dinov2_weights_stay_out_of_the_checkpoint(tmp_path, square_pairs):
     from safetensors import safe_open
-
     from test_deltas import _tiny_dinov2_state
 
     weights = tmp_path / "dinov2.pth"

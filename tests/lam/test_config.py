@@ -1,6 +1,6 @@
 import pytest
 
-from latent_gym.lam import LAMConfig, REGULARIZERS
+from latent_gym.lam import REGULARIZERS, LAMConfig
 from latent_gym.lam.regularizers import SparsityConfig
 
 

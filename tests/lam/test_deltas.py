@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 import torch
 
+from fakes import tiny_config, to_tensor
 from latent_gym.lam import FlowEstimator
 from latent_gym.lam.deltas import RandomConvFeatures, build_delta
 from latent_gym.lam.deltas.dinov2 import DinoV2Features, DinoV2ViT, load_dinov2_state_dict_file
-
-from lam_testdata import tiny_config, to_tensor
 
 
 def _textured_shift(dx, dy, size=48):

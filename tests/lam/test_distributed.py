@@ -8,9 +8,8 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
+from fakes import moving_square_pairs, tiny_config, to_tensor
 from latent_gym.lam import build
-
-from lam_testdata import moving_square_pairs, tiny_config, to_tensor
 
 
 def _free_port() -> int:
@@ -35,7 +34,7 @@ def _worker(rank: int, port: int, queue) -> None:
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            restarts += stats["vq/restarts"]
+            restarts += float(stats["vq/restarts"])  # stats are tensors; a float travels by value
         # numpy copies travel by value (shared tensor storage dies with the worker)
         queue.put((rank, {k: v.numpy().copy() for k, v in model.state_dict().items()}, restarts))
     finally:

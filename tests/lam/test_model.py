@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
+from fakes import SQUARE_IMAGE_SIZE as IMAGE_SIZE
+from fakes import moving_square_pairs, tiny_config, to_tensor
 from latent_gym.lam import LatentActionModel, build
-
-from lam_testdata import IMAGE_SIZE, moving_square_pairs, tiny_config, to_tensor
 
 PARADIGMS = ["lapo", "laof", "como", "cfd_ae"]
 REGULARIZERS = ["ae", "vae", "vq", "sparsity", "sigreg"]  # spelled out: the registry must hold them all

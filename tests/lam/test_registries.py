@@ -5,11 +5,10 @@ from dataclasses import dataclass
 import pytest
 import torch
 
+from fakes import tiny_config, to_tensor
 from latent_gym.lam import REGULARIZERS, LAMConfig, build, load, save
 from latent_gym.lam.regularizers import Regularizer
 from latent_gym.registry import Registry
-
-from lam_testdata import tiny_config, to_tensor
 
 
 @dataclass(frozen=True)

@@ -4,14 +4,11 @@ import json
 import warnings
 
 import pytest
-import torch
 
+from fakes import tiny_config
 from latent_gym.lam import FlowEstimator, LAMConfig, build, read_checkpoint_info, save
 from latent_gym.lam.config import describe_components
-from latent_gym.lam.deltas import StandInWarning
-from latent_gym.lam.deltas import stand_ins
-
-from lam_testdata import tiny_config
+from latent_gym.lam.deltas import StandInWarning, stand_ins
 
 
 @pytest.fixture(autouse=True)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from square_recording import write_square_recording
+
+from fakes import write_square_recording
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,5 @@
-import torch
-
 import numpy as np
+import torch
 
 from latent_gym.training.data_loading import ResumableDistributedSampler, prepare_batch
 from latent_gym.training.distributed import DistContext

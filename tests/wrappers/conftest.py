@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from fake_lam import FakeLAM, PatchEnv
+
+from fakes import FakeLAM, PatchEnv
 
 
 @pytest.fixture

@@ -2,8 +2,8 @@ import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
-from fake_lam import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_vector
 
+from fakes import FakeLAM, PatchEnv, replay_as_sub_env, run_vector
 from latent_gym.wrappers import vector
 from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 
@@ -133,8 +133,7 @@ def test_vector_env_frames_can_come_from_render():
 
 
 def test_a_frame_gone_black_is_warned_about_once_naming_the_env(fake_lam):
-    from fake_lam import BLACKOUT_ENV_ID
-
+    from fakes import BLACKOUT_ENV_ID
     from latent_gym.wrappers._constant_frames import ConstantFrameWarning
 
     env = AnnotateLatentActions(gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6), fake_lam)
@@ -146,8 +145,7 @@ def test_a_frame_gone_black_is_warned_about_once_naming_the_env(fake_lam):
 
 
 def test_a_sub_env_gone_black_is_warned_about_naming_it(fake_lam):
-    from fake_lam import BlackoutPatchEnv
-
+    from fakes import BlackoutPatchEnv
     from latent_gym.wrappers._constant_frames import ConstantFrameWarning
 
     envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length=6), lambda: BlackoutPatchEnv(black_after=3, episode_length=6)])

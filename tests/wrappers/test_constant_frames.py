@@ -5,8 +5,8 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from fake_lam import BLACKOUT_ENV_ID, BlackoutPatchEnv, PatchEnv
 
+from fakes import BLACKOUT_ENV_ID, BlackoutPatchEnv, PatchEnv
 from latent_gym.wrappers._constant_frames import ConstantFrameWarning, ConstantFrameWatch, constant_frames, env_name
 
 

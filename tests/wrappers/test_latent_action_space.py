@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from fake_lam import PatchEnv
-
+from fakes import PatchEnv
 from latent_gym.decoders import DecoderConfig, LatentActionDecoder
 from latent_gym.wrappers import vector
 from latent_gym.wrappers.latent_action_space import LatentActionSpace
@@ -176,8 +175,7 @@ def test_per_sub_env_wrappers_work_in_an_async_vector_env():
 
 @pytest.mark.parametrize("name", ["AnnotateLatentActions", "ScoreLatentActions", "LatentActionSpace"])
 def test_single_env_wrappers_name_their_vector_versions(name):
-    from fake_lam import FakeLAM
-
+    from fakes import FakeLAM
     from latent_gym import wrappers
 
     envs = gym.vector.SyncVectorEnv([spied_patch_env for _ in range(2)])

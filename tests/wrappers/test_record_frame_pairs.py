@@ -1,16 +1,11 @@
-import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-# The fake pixel env lives with the data tests; subprocess tests import it by module name too.
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data"))
-from fake_pixel_env import ENV_ID, FakePixelEnv  # noqa: E402
-
-from latent_gym.data import load_episodes  # noqa: E402
-from latent_gym.wrappers import RecordFramePairs  # noqa: E402
+from fakes import ENV_ID, FakePixelEnv
+from latent_gym.data import load_episodes
+from latent_gym.wrappers import RecordFramePairs
 
 
 def plain_rollout(env, seed, actions_for):
@@ -173,9 +168,7 @@ def test_sub_envs_may_share_one_folder(tmp_path):
 
 
 def test_a_frame_gone_black_is_warned_about_once_naming_the_env(tmp_path):
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from fake_lam import BLACKOUT_ENV_ID
-
+    from fakes import BLACKOUT_ENV_ID
     from latent_gym.wrappers._constant_frames import ConstantFrameWarning
 
     env = RecordFramePairs(gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6), tmp_path / "rec")

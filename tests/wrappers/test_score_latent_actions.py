@@ -5,11 +5,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from fake_lam import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_vector
 
+from fakes import FakeLAM, PatchEnv, action_sequence, replay_as_sub_env, run_vector
 from latent_gym.metrics import mse_gain, ssim_gain
-from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 from latent_gym.wrappers import vector
+from latent_gym.wrappers.annotate_latent_actions import AnnotateLatentActions
 from latent_gym.wrappers.score_latent_actions import ScoreLatentActions
 
 
@@ -333,8 +333,7 @@ def test_real_lam_on_metaworld_frames_from_render(tiny_lam):
 
 
 def test_a_rendered_frame_gone_black_is_warned_about_once_naming_the_env():
-    from fake_lam import BLACKOUT_ENV_ID
-
+    from fakes import BLACKOUT_ENV_ID
     from latent_gym.wrappers._constant_frames import ConstantFrameWarning
 
     env = gym.make(BLACKOUT_ENV_ID, black_after=2, episode_length=6, obs_mode="state", render_mode="rgb_array")
@@ -460,7 +459,9 @@ def test_deferred_step_infos_are_the_envs_own():
 
 
 def test_deferred_scoring_with_a_real_lam_and_an_annotator_matches_per_step(tiny_lam):
-    make = lambda **options: ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam, **options)
+    def make(**options):
+        return ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam, **options)
+
     expected = episode_summaries(make(per_step=True), 2, 5)
     deferred = make(batch_steps=3, background=True)
     got = episode_summaries(deferred, 2, 5)

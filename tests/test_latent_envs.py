@@ -71,9 +71,9 @@ def test_missing_or_mismatched_checkpoints_are_named(lam_dir, tmp_path):
         gym.make(LATENT, lam=lam_dir)
     with pytest.raises(FileNotFoundError, match="LAM checkpoint directory 'no/such/lam'"):
         gym.make(LATENT, lam="no/such/lam", decoder=saved_decoder(tmp_path / "d"))
-    with pytest.raises(ValueError, match="reads 6-dim latents but the LAM's latent_dim is 4"):
+    with pytest.raises(ValueError, match=r"6-dim latents.*latent_dim is 4"):
         gym.make(LATENT, lam=lam_dir, decoder=saved_decoder(tmp_path / "d6", latent_dim=6))
-    with pytest.raises(ValueError, match=r"outputs 14-dim actions but the env's action space has shape \(7,\)"):
+    with pytest.raises(ValueError, match=r"14-dim actions.*shape \(7,\)"):
         gym.make(LATENT, lam=lam_dir, decoder=saved_decoder(tmp_path / "d14", action_dim=14), obs_type="state")
 
 

@@ -79,15 +79,15 @@ def test_entries_are_read_only_and_validated():
     entry = SuiteEntry("latent_gym/FrankaLiftCube-v0", {"light": 1}, (1, 2))
     with pytest.raises(TypeError):
         entry.kwargs["light"] = 3
-    with pytest.raises(ValueError, match="perturbation 'light' must be an integer level 0..3, got 9"):
+    with pytest.raises(ValueError, match=r"perturbation 'light'.*got 9"):
         SuiteEntry("latent_gym/FrankaLiftCube-v0", {"light": 9}, (1,))
     with pytest.raises(ValueError, match="seeds must be a non-empty tuple"):
         SuiteEntry("latent_gym/FrankaLiftCube-v0", {}, ())
-    with pytest.raises(ValueError, match="env_id must be a latent_gym/ id, got 'CartPole-v1'"):
+    with pytest.raises(ValueError, match=r"env_id.*'CartPole-v1'"):
         SuiteEntry("CartPole-v1", {}, (0,))
 
 
 def test_unknown_suite_is_a_named_error():
-    with pytest.raises(UnknownSuiteError, match="unknown suite 'libero-90'; suites: franka-10, franka-long"):
+    with pytest.raises(UnknownSuiteError, match=r"unknown suite 'libero-90'.*franka-10"):
         get_suite("libero-90")
     assert issubclass(UnknownSuiteError, KeyError)

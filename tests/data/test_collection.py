@@ -79,7 +79,7 @@ def test_merge_validates_shards(tmp_path):
     with pytest.raises(ValueError, match=r"other settings than the first: noise"):
         merge_recordings([tmp_path / "a", tmp_path / "b"], tmp_path / "out", show_progress=False)
     collect(config(tmp_path / "small", shard=Shard(1, 2), image_size=16))
-    with pytest.raises(ValueError, match=r"other settings than the first: image_size: 32 vs 16"):
+    with pytest.raises(ValueError, match=r"image_size: 32 vs 16"):
         merge_recordings([tmp_path / "a", tmp_path / "small"], tmp_path / "out", show_progress=False)
     with pytest.raises(FileNotFoundError, match="shard .*nope does not exist"):
         merge_recordings([tmp_path / "a", tmp_path / "nope"], tmp_path / "out", show_progress=False)

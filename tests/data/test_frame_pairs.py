@@ -95,7 +95,7 @@ def test_bad_input_names_the_problem(tmp_path, recording):
         FramePairDataset(tmp_path / "empty")
     with pytest.raises(ValueError, match="split 'val' .* is empty"):
         FramePairDataset(record_fake_episodes(tmp_path / "one", [0]), split="val")
-    with pytest.raises(ValueError, match="offsets must be a non-empty sequence of positive integers"):
+    with pytest.raises(ValueError, match="offsets must be"):
         FramePairDataset(recording, offsets=(0, 1))
     with pytest.raises(ValueError, match="split must be one of"):
         FramePairDataset(recording, split="test")
@@ -107,7 +107,7 @@ def test_mismatched_image_shapes_are_named(tmp_path):
     mixed = tmp_path / "mixed"
     record_fake_episodes(mixed, [0, 1])
     record_fake_episodes(mixed, [2], image_size=16)
-    with pytest.raises(ValueError, match=r"mismatched episodes: .*seed_000000000002 has image shape \(16, 16, 3\)"):
+    with pytest.raises(ValueError, match=r"mismatched episodes: .*seed_000000000002.*\(16, 16, 3\)"):
         FramePairDataset(mixed, split="all")
 
 

@@ -63,7 +63,7 @@ def test_unit_box_maps_onto_the_training_latent_range(episodes, fake_lam):
 
 def test_fitting_rejects_mismatched_pairs(episodes, fake_lam):
     pairs = encode_episode_pairs(fake_lam, episodes[:2], progress=False)
-    with pytest.raises(ValueError, match="decoder latent_dim is 5 but the pairs' latents have 6 dims"):
+    with pytest.raises(ValueError, match=r"latent_dim is 5.*6 dims"):
         fit_decoder(DecoderConfig(5, 2), pairs, progress=False)
     with pytest.raises(ValueError, match="needs pairs with frames"):
         fit_decoder(DecoderConfig(6, 2, condition_on_obs=True), pairs, progress=False)

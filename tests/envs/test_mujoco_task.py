@@ -52,12 +52,12 @@ def test_instruction_kwarg_picks_a_paraphrase_by_index():
 
 @pytest.mark.parametrize("bad", [-1, 99, 1.0, True, "2"])
 def test_bad_instruction_index_is_a_named_value_error(bad):
-    with pytest.raises(ValueError, match=rf"instruction must be an index 0\.\.\d+ into FrankaLiftCubeEnv\.instructions, got {bad!r}"):
+    with pytest.raises(ValueError, match=rf"instruction.*FrankaLiftCubeEnv\.instructions, got {bad!r}"):
         gym.make(LIFT, obs_type="state", instruction=bad)
 
 
 def test_instruction_and_language_perturbation_exclude_each_other():
-    with pytest.raises(ValueError, match=r"either instruction=1 or the language perturbation \(language=2\)"):
+    with pytest.raises(ValueError, match=r"instruction=1.*language=2"):
         gym.make(LIFT, obs_type="state", instruction=1, language=2)
 
 

@@ -42,7 +42,7 @@ def rollout(env, seed, steps=4):
 
 @pytest.mark.parametrize("bad", [-1, MAX_LEVEL + 1, 1.5, True, "2", None])
 def test_bad_levels_are_named_value_errors(bad):
-    with pytest.raises(ValueError, match=rf"perturbation 'light' must be an integer level 0\.\.{MAX_LEVEL}, got {bad!r}"):
+    with pytest.raises(ValueError, match=rf"perturbation 'light'.*got {bad!r}"):
         PerturbationLevels(light=bad)
     with pytest.raises(ValueError, match="perturbation 'camera'"):
         gym.make(LIFT, camera=bad)

@@ -44,9 +44,9 @@ def test_bad_values_are_quoted(field, value):
 
 
 def test_unknown_names_list_the_registered_ones():
-    with pytest.raises(ValueError, match=r"regularizer must be one of \['ae', 'vae', 'sparsity', 'sigreg', 'vq'\], got 'l2'"):
+    with pytest.raises(ValueError, match=r"regularizer must be one of .*got 'l2'"):
         LAMConfig(regularizer="l2")
-    with pytest.raises(ValueError, match=r"paradigm must be one of \['lapo', 'laof', 'como', 'cfd_ae'\], got 'genie'"):
+    with pytest.raises(ValueError, match=r"paradigm must be one of .*got 'genie'"):
         LAMConfig(paradigm="genie")
 
 

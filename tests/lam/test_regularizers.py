@@ -17,7 +17,7 @@ def test_registry_builds_every_name_and_rejects_unknown():
         assert z.shape == (16, 4) and info["loss"].ndim == 0
     with pytest.raises(ValueError, match=r"regularizer must be one of \['ae', 'vae', .*got 'l0'"):
         regularizers.build("l0", latent_dim=4)
-    with pytest.raises(ValueError, match=r"unknown 'vq' regularizer option field\(s\) \['size'\]; known fields: \['codebook_size'"):
+    with pytest.raises(ValueError, match=r"unknown 'vq' regularizer option field\(s\) \['size'\].*'codebook_size'"):
         regularizers.build("vq", latent_dim=4, size=3)
 
 

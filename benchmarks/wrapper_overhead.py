@@ -97,8 +97,9 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
     import statistics
 
     from latent_gym import wrappers
+    from latent_gym.wrappers import vector as vector_wrappers
 
-    kind = wrappers.vector if vector else wrappers
+    kind = vector_wrappers if vector else wrappers
     AnnotateLatentActions, ScoreLatentActions = kind.AnnotateLatentActions, kind.ScoreLatentActions
 
     stacks = {

@@ -9,16 +9,12 @@ from typing import Any
 
 from latent_gym.config_checks import check_int, check_number, config_from_dict
 from latent_gym.lam import regularizers
-from latent_gym.lam.registries import DELTAS, FEATURE_ENCODERS, PARADIGMS, REGULARIZERS
+from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, PARADIGMS, REGULARIZERS
 
-BACKBONES = ("conv", "st_transformer")
 FLOW_BACKENDS = ("dis", "farneback", "raft")
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
-
-# backbone -> (width, depth) used when the config leaves them unset.
-BACKBONE_DEFAULTS = {"conv": (32, 4), "st_transformer": (256, 8)}
 
 
 @dataclass
@@ -89,18 +85,18 @@ class LAMConfig:
     # -- derived values -------------------------------------------------------------------
     @property
     def effective_reg_weight(self) -> float:
-        """lambda_reg actually used: reg_weight, or the paper's recommended value."""
+        """lambda_reg actually used: reg_weight, or the regularizer's registered recommended value."""
         if self.reg_weight is None:
             return REGULARIZERS[self.regularizer].recommended_weight
         return float(self.reg_weight)
 
     @property
     def effective_width(self) -> int:
-        return BACKBONE_DEFAULTS[self.backbone][0] if self.width is None else self.width
+        return BACKBONES[self.backbone].default_width if self.width is None else self.width
 
     @property
     def effective_depth(self) -> int:
-        return BACKBONE_DEFAULTS[self.backbone][1] if self.depth is None else self.depth
+        return BACKBONES[self.backbone].default_depth if self.depth is None else self.depth
 
     @property
     def effective_delta(self) -> str | None:
@@ -147,7 +143,7 @@ class LAMConfig:
             regularizers.options_of(self.regularizer, self.regularizer_options)
         except (TypeError, ValueError) as error:
             raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
-        _choice("backbone", self.backbone, BACKBONES)
+        BACKBONES.check(self.backbone)
         _choice("flow_backend", self.flow_backend, FLOW_BACKENDS)
         _choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
         _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
@@ -165,13 +161,7 @@ class LAMConfig:
             check_int("width", self.width)
         if self.depth is not None:
             check_int("depth", self.depth)
-        if self.backbone == "conv" and 2 ** self.effective_depth > self.image_size:
-            raise ValueError(f"depth={self.effective_depth!r} halves image_size={self.image_size!r} below one pixel")
-        if self.backbone == "st_transformer":
-            if self.image_size % self.patch_size:
-                raise ValueError(f"image_size={self.image_size!r} is not a multiple of patch_size={self.patch_size!r}")
-            if self.effective_width % self.num_heads:
-                raise ValueError(f"width={self.effective_width!r} is not divisible by num_heads={self.num_heads!r}")
+        BACKBONES[self.backbone].target.check(self)
         if self.delta is not None:
             DELTAS.check(self.delta)
             allowed = PARADIGMS[self.paradigm].deltas

@@ -14,17 +14,11 @@ from torch import nn
 from latent_gym.checkpoints import CheckpointMixin
 from latent_gym.lam import regularizers
 from latent_gym.lam.regularizers.base import evaluating
-from latent_gym.lam.backbones import (
-    ConvEncoder,
-    ConvFDM,
-    LatentToMapDecoder,
-    SpatioTemporalEncoder,
-    SpatioTemporalFDM,
-)
-from latent_gym.lam.config import BACKBONE_DEFAULTS, LAMConfig
+from latent_gym.lam.backbones import LatentToMapDecoder
+from latent_gym.lam.config import LAMConfig
 from latent_gym.lam.deltas import FlowEstimator, build_delta
 from latent_gym.lam.deltas import flow_target as _flow_target
-from latent_gym.lam.registries import FEATURE_ENCODERS, PARADIGMS
+from latent_gym.lam.registries import BACKBONES, FEATURE_ENCODERS, PARADIGMS
 from latent_gym.lam.inputs import check_pair, to_model_images, to_model_latents
 
 
@@ -147,17 +141,15 @@ def _at_frame_size(delta: torch.Tensor, image_size: int) -> torch.Tensor:
 
 
 def _make_encoder(config: LAMConfig, frame_channels: list[int], out_dim: int) -> nn.Module:
-    if config.backbone == "conv":
-        return ConvEncoder(sum(frame_channels), out_dim, config.image_size, config.effective_width,
-                           config.effective_depth)
-    return SpatioTemporalEncoder(frame_channels, out_dim, config.image_size, config.patch_size,
-                                 config.effective_width, config.effective_depth, config.num_heads)
+    return BACKBONES[config.backbone].target.encoder(config, frame_channels, out_dim)
 
 
 def _map_decoder(config: LAMConfig, channels: int, size: int) -> LatentToMapDecoder:
-    # z-only decoders stay convolutional for both backbones; their width follows the conv default.
-    width, depth = ((config.effective_width, config.effective_depth) if config.backbone == "conv"
-                    else BACKBONE_DEFAULTS["conv"])
+    # z-only decoders are convolutional whatever the backbone; with another backbone they take
+    # the conv backbone's default width and depth.
+    conv = BACKBONES["conv"]
+    width, depth = ((config.effective_width, config.effective_depth) if config.backbone == conv.name
+                    else (conv.default_width, conv.default_depth))
     return LatentToMapDecoder(config.latent_dim, channels, size, width, depth)
 
 
@@ -173,11 +165,7 @@ class IDMFDMModel(LatentActionModelModule):
         self.delta = build_delta(config.effective_delta, config) if config.effective_delta else None
         second_channels = self.delta.channels if self.delta is not None else 3
         self.encoder = _make_encoder(config, [3, second_channels], self.regularizer.input_dim)
-        if config.backbone == "conv":
-            self.fdm = ConvFDM(config.latent_dim, config.image_size, config.effective_width, config.effective_depth)
-        else:
-            self.fdm = SpatioTemporalFDM(config.latent_dim, config.image_size, config.patch_size,
-                                         config.effective_width, config.effective_depth, config.num_heads)
+        self.fdm = BACKBONES[config.backbone].target.fdm(config)
         targets_flow = PARADIGMS[config.paradigm].targets_flow
         self.flow_decoder = _map_decoder(config, 2, config.image_size) if targets_flow else None
         self.flow_estimator = (FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model)
@@ -248,8 +236,6 @@ def build(config: LAMConfig) -> LatentActionModelModule:
         raise TypeError(f"build() needs a LAMConfig, got {type(config).__name__}")
     config.validate()
     model = PARADIGMS[config.paradigm].target(config)
-    if config.backbone == "conv":
-        # oneDNN runs these small convolutions 1.2-1.5x faster on channels-last weights (CPU
-        # inference and training), and uint8 HxWx3 frames are channels-last already.
+    if BACKBONES[config.backbone].channels_last:
         model = model.to(memory_format=torch.channels_last)
     return model

@@ -3,7 +3,8 @@
 - :data:`PARADIGMS`: model classes (``@PARADIGMS.register("lapo", deltas=(), ...)``);
 - :data:`REGULARIZERS`: latent regularizers with their options class and recommended lambda_reg;
 - :data:`DELTAS`: frame-difference modules Delta_t;
-- :data:`FEATURE_ENCODERS`: frozen encoders behind the "dino" feature delta.
+- :data:`FEATURE_ENCODERS`: frozen encoders behind the "dino" feature delta;
+- :data:`BACKBONES`: network bodies (IDM encoder and FDM).
 
 :class:`~latent_gym.lam.LAMConfig` validates its names against these and derives defaults from
 them, so adding a component touches no config, model or CLI code.
@@ -61,7 +62,23 @@ class RegisteredFeatureEncoder:
     """False for pretrained weights read from their own file (not copied into LAM checkpoints)."""
 
 
+@dataclass(frozen=True)
+class RegisteredBackbone:
+    name: str
+    target: type
+    """A class with static ``encoder(config, frame_channels, out_dim)`` (stacked inputs -> a
+    flat vector), ``fdm(config)`` (FDM(o_t, z) -> o_t+1) and ``check(config)`` (ValueError for
+    settings it cannot build)."""
+    default_width: int
+    """Width used when ``LAMConfig.width`` is None."""
+    default_depth: int
+    """Depth used when ``LAMConfig.depth`` is None."""
+    channels_last: bool = False
+    """Store conv weights channels-last (oneDNN runs small convolutions faster that way)."""
+
+
 PARADIGMS: Registry[RegisteredParadigm] = Registry("paradigm", RegisteredParadigm)
 REGULARIZERS: Registry[RegisteredRegularizer] = Registry("regularizer", RegisteredRegularizer)
 DELTAS: Registry[RegisteredDelta] = Registry("delta", RegisteredDelta)
 FEATURE_ENCODERS: Registry[RegisteredFeatureEncoder] = Registry("feature_encoder", RegisteredFeatureEncoder)
+BACKBONES: Registry[RegisteredBackbone] = Registry("backbone", RegisteredBackbone)

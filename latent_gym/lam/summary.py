@@ -12,7 +12,7 @@ import time
 import torch
 
 from latent_gym.lam.config import LAMConfig
-from latent_gym.lam.registries import PARADIGMS
+from latent_gym.lam.registries import BACKBONES, PARADIGMS
 from latent_gym.lam.model import build
 
 
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--steps", type=int, default=3)
-    parser.add_argument("--backbone", default="conv", choices=["conv", "st_transformer"])
+    parser.add_argument("--backbone", default="conv", choices=BACKBONES.names())
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)

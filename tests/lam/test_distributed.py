@@ -35,7 +35,7 @@ def _worker(rank: int, port: int, queue) -> None:
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            restarts += stats["vq/restarts"]
+            restarts += float(stats["vq/restarts"])  # statistics are tensors
         # numpy copies travel by value (shared tensor storage dies with the worker)
         queue.put((rank, {k: v.numpy().copy() for k, v in model.state_dict().items()}, restarts))
     finally:

@@ -5,9 +5,12 @@ Both provide the same three roles, so paradigms are written once:
   that returns a flat vector,
 - a forward dynamics model FDM(o_t, z) -> predicted o_t+1,
 - a decoder from z alone to a map (LAOF's flow decoder, CFD-AE's Delta decoder; CNN in both).
+
+Each registers itself in :data:`latent_gym.lam.registries.BACKBONES`.
 """
 
-from latent_gym.lam.backbones.conv import ConvEncoder, ConvFDM, LatentToMapDecoder
-from latent_gym.lam.backbones.st_transformer import SpatioTemporalEncoder, SpatioTemporalFDM
+from latent_gym.lam.backbones.conv import ConvBackbone, ConvEncoder, ConvFDM, LatentToMapDecoder
+from latent_gym.lam.backbones.st_transformer import SpatioTemporalBackbone, SpatioTemporalEncoder, SpatioTemporalFDM
 
-__all__ = ["ConvEncoder", "ConvFDM", "LatentToMapDecoder", "SpatioTemporalEncoder", "SpatioTemporalFDM"]
+__all__ = ["ConvBackbone", "ConvEncoder", "ConvFDM", "LatentToMapDecoder", "SpatioTemporalBackbone",
+           "SpatioTemporalEncoder", "SpatioTemporalFDM"]

@@ -6,6 +6,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from latent_gym.lam.registries import BACKBONES
+
 
 def _channels(width: int, stage: int) -> int:
     # Channels double per stage up to 4x the base width (keeps the model near 1 M parameters).
@@ -142,3 +144,24 @@ class LatentToMapDecoder(nn.Module):
         if x.shape[-1] != self.out_size:
             x = F.interpolate(x, size=(self.out_size, self.out_size), mode="bilinear", align_corners=False)
         return x
+
+
+# oneDNN runs these small convolutions 1.2-1.5x faster on channels-last weights (CPU inference
+# and training), and uint8 HxWx3 frames are channels-last already.
+@BACKBONES.register("conv", default_width=32, default_depth=4, channels_last=True)
+class ConvBackbone:
+    """Small CNN IDM + FiLM-conditioned U-Net FDM; ``width`` channels, ``depth`` stride-2 stages."""
+
+    @staticmethod
+    def encoder(config, frame_channels: list[int], out_dim: int) -> nn.Module:
+        return ConvEncoder(sum(frame_channels), out_dim, config.image_size, config.effective_width,
+                           config.effective_depth)
+
+    @staticmethod
+    def fdm(config) -> nn.Module:
+        return ConvFDM(config.latent_dim, config.image_size, config.effective_width, config.effective_depth)
+
+    @staticmethod
+    def check(config) -> None:
+        if 2 ** config.effective_depth > config.image_size:
+            raise ValueError(f"depth={config.effective_depth!r} halves image_size={config.image_size!r} below one pixel")

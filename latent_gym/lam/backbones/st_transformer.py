@@ -8,6 +8,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from latent_gym.lam.backbones.conv import PREDICTION_CHANNELS, blend_prediction, init_prediction_head
+from latent_gym.lam.registries import BACKBONES
 
 
 class _Attention(nn.Module):
@@ -103,3 +104,25 @@ class SpatioTemporalFDM(nn.Module):
         batch, p, g, c = obs.shape[0], self.patch_size, self.grid, PREDICTION_CHANNELS
         logits = patches.view(batch, g, g, p, p, c).permute(0, 5, 1, 3, 2, 4).reshape(batch, c, g * p, g * p)
         return blend_prediction(obs, logits)
+
+
+@BACKBONES.register("st_transformer", default_width=256, default_depth=8)
+class SpatioTemporalBackbone:
+    """Genie-style spatiotemporal transformer: ``width``-dim tokens, ``depth`` blocks."""
+
+    @staticmethod
+    def encoder(config, frame_channels: list[int], out_dim: int) -> nn.Module:
+        return SpatioTemporalEncoder(frame_channels, out_dim, config.image_size, config.patch_size,
+                                     config.effective_width, config.effective_depth, config.num_heads)
+
+    @staticmethod
+    def fdm(config) -> nn.Module:
+        return SpatioTemporalFDM(config.latent_dim, config.image_size, config.patch_size, config.effective_width,
+                                 config.effective_depth, config.num_heads)
+
+    @staticmethod
+    def check(config) -> None:
+        if config.image_size % config.patch_size:
+            raise ValueError(f"image_size={config.image_size!r} is not a multiple of patch_size={config.patch_size!r}")
+        if config.effective_width % config.num_heads:
+            raise ValueError(f"width={config.effective_width!r} is not divisible by num_heads={config.num_heads!r}")

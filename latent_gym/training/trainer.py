@@ -293,6 +293,8 @@ class Trainer:
 
     def _check_resumed_model_config(self, state: dict, lam_config) -> None:
         saved = state.get("lam_config")
+        if saved is not None:
+            saved = type(lam_config).from_dict(saved).to_dict()  # a run saved by an older version reads as now
         if saved not in (None, lam_config.to_dict()):
             diff = {k: (saved.get(k), v) for k, v in lam_config.to_dict().items() if saved.get(k) != v}
             raise ValueError(f"cannot resume {self.config.out_path}: the model config changed {diff} (saved, now)")

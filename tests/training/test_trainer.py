@@ -77,6 +77,17 @@ def test_output_folder_with_a_checkpoint_needs_resume(square_data, tmp_path):
         train(config(square_data, tmp_path, steps=8, resume=True), dict(TINY_LAM, latent_dim=6))
 
 
+def test_a_run_saved_with_flat_regularizer_fields_resumes(square_data, tmp_path):
+    vq = dict(TINY_LAM, regularizer="vq", regularizer_options={"codebook_size": 8})
+    train(config(square_data, tmp_path, steps=4, val_every=0), vq)
+    state_path = tmp_path / "trainer_state.json"
+    state = json.loads(state_path.read_text())
+    del state["lam_config"]["regularizer_options"]  # how version 1 of LAMConfig was saved
+    state["lam_config"].update(vq_codebook_size=8, vq_beta=0.25, sigreg_t_max=3.0)
+    state_path.write_text(json.dumps(state, indent=1))
+    assert train(config(square_data, tmp_path, steps=6, val_every=0, resume=True), vq).step == 6
+
+
 def test_corrupt_checkpoint_on_resume_is_a_clear_error(square_data, tmp_path):
     train(config(square_data, tmp_path, steps=4, val_every=0), TINY_LAM)
     weights_file = tmp_path / "model.safetensors"

@@ -9,9 +9,7 @@ from typing import Any
 
 from latent_gym.config_checks import check_int, check_number, config_from_dict
 from latent_gym.lam import regularizers
-from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, PARADIGMS, REGULARIZERS
-
-FLOW_BACKENDS = ("dis", "farneback", "raft")
+from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, FLOW_BACKENDS, PARADIGMS, REGULARIZERS
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
@@ -144,7 +142,7 @@ class LAMConfig:
         except (TypeError, ValueError) as error:
             raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
         BACKBONES.check(self.backbone)
-        _choice("flow_backend", self.flow_backend, FLOW_BACKENDS)
+        FLOW_BACKENDS.check(self.flow_backend)
         _choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
         _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
         if self.reg_weight is not None:

@@ -4,6 +4,7 @@
 - :data:`REGULARIZERS`: latent regularizers with their options class and recommended lambda_reg;
 - :data:`DELTAS`: frame-difference modules Delta_t;
 - :data:`FEATURE_ENCODERS`: frozen encoders behind the "dino" feature delta;
+- :data:`FLOW_BACKENDS`: optical flow estimators (LAOF targets, the "flow" delta);
 - :data:`BACKBONES`: network bodies (IDM encoder and FDM).
 
 :class:`~latent_gym.lam.LAMConfig` validates its names against these and derives defaults from
@@ -63,6 +64,14 @@ class RegisteredFeatureEncoder:
 
 
 @dataclass(frozen=True)
+class RegisteredFlowBackend:
+    name: str
+    target: type
+    """``target(raft_weights, raft_model)`` -> a callable (obs, next_obs) -> flow (B, 2, H, W) in
+    pixels, from float (B, 3, H, W) tensors in [0, 1] or uint8 (B, H, W, 3) arrays."""
+
+
+@dataclass(frozen=True)
 class RegisteredBackbone:
     name: str
     target: type
@@ -81,4 +90,5 @@ PARADIGMS: Registry[RegisteredParadigm] = Registry("paradigm", RegisteredParadig
 REGULARIZERS: Registry[RegisteredRegularizer] = Registry("regularizer", RegisteredRegularizer)
 DELTAS: Registry[RegisteredDelta] = Registry("delta", RegisteredDelta)
 FEATURE_ENCODERS: Registry[RegisteredFeatureEncoder] = Registry("feature_encoder", RegisteredFeatureEncoder)
+FLOW_BACKENDS: Registry[RegisteredFlowBackend] = Registry("flow_backend", RegisteredFlowBackend)
 BACKBONES: Registry[RegisteredBackbone] = Registry("backbone", RegisteredBackbone)

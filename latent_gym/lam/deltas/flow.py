@@ -9,44 +9,81 @@ import cv2
 import numpy as np
 import torch
 
-from latent_gym.lam.config import FLOW_BACKENDS
 from latent_gym.lam.deltas.stand_ins import announce_stand_in
 from latent_gym.lam.inputs import to_uint8_frames
-
+from latent_gym.lam.registries import FLOW_BACKENDS
 
 
 class FlowEstimator:
-    """Callable (obs, next_obs) -> flow. Inputs: float torch (B, 3, H, W) in [0, 1] or numpy
-    uint8 (B, H, W, 3); output: torch float32 (B, 2, H, W) in pixels on the input's device.
-    The OpenCV backends stand in for RAFT and are announced once per process."""
+    """Callable (obs, next_obs) -> flow with the backend registered as ``backend`` in
+    :data:`~latent_gym.lam.registries.FLOW_BACKENDS`. Inputs: float torch (B, 3, H, W) in [0, 1]
+    or numpy uint8 (B, H, W, 3); output: torch float32 (B, 2, H, W) in pixels on the input's
+    device. The OpenCV backends stand in for RAFT and are announced once per process."""
 
     def __init__(self, backend: str = "dis", raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
         if backend not in FLOW_BACKENDS:
-            raise ValueError(f"flow backend must be one of {list(FLOW_BACKENDS)}, got {backend!r}")
+            raise ValueError(f"flow backend must be one of {list(FLOW_BACKENDS.names())}, got {backend!r}")
         self.backend = backend
-        if backend != "raft":
-            announce_stand_in(backend)
-        self._raft = _load_raft(raft_weights, raft_model) if backend == "raft" else None
-        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if backend == "dis" else None
+        self._estimate = FLOW_BACKENDS[backend].target(raft_weights, raft_model)
+
+    def __call__(self, obs, next_obs) -> torch.Tensor:
+        return self._estimate(obs, next_obs)
+
+
+class _OpenCVFlow:
+    """Per-pair OpenCV flow on grayscale uint8 frames; subclasses give ``pair_flow``."""
+
+    name: str
+
+    def __init__(self, raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
+        announce_stand_in(self.name)
 
     def __call__(self, obs, next_obs) -> torch.Tensor:
         device = obs.device if isinstance(obs, torch.Tensor) else torch.device("cpu")
-        if self._raft is not None:
-            first, second = (_as_float_tensor(x, device) for x in (obs, next_obs))
-            return self._raft_flow(first, second)
         first, second = (_as_uint8(x) for x in (obs, next_obs))
-        flows = [self._opencv_flow(a, b) for a, b in zip(first, second)]
+        flows = [self.pair_flow(cv2.cvtColor(a, cv2.COLOR_RGB2GRAY), cv2.cvtColor(b, cv2.COLOR_RGB2GRAY))
+                 for a, b in zip(first, second)]
         return torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).contiguous().to(device)
 
-    def _opencv_flow(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
-        gray_first = cv2.cvtColor(first, cv2.COLOR_RGB2GRAY)
-        gray_second = cv2.cvtColor(second, cv2.COLOR_RGB2GRAY)
-        if self._dis is not None:
-            return self._dis.calc(gray_first, gray_second, None).astype(np.float32)
+    def pair_flow(self, gray_first: np.ndarray, gray_second: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+@FLOW_BACKENDS.register("dis")
+class DISFlow(_OpenCVFlow):
+    """OpenCV DIS, medium preset (the default; needs no weights)."""
+
+    name = "dis"
+
+    def __init__(self, raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
+        super().__init__(raft_weights, raft_model)
+        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+
+    def pair_flow(self, gray_first, gray_second):
+        return self._dis.calc(gray_first, gray_second, None).astype(np.float32)
+
+
+@FLOW_BACKENDS.register("farneback")
+class FarnebackFlow(_OpenCVFlow):
+    """OpenCV Farneback."""
+
+    name = "farneback"
+
+    def pair_flow(self, gray_first, gray_second):
         return cv2.calcOpticalFlowFarneback(gray_first, gray_second, None, 0.5, 3, 15, 3, 5, 1.2, 0).astype(np.float32)
 
+
+@FLOW_BACKENDS.register("raft")
+class RAFTFlow:
+    """torchvision RAFT from a local state-dict file (nothing is downloaded)."""
+
+    def __init__(self, raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
+        self._raft = _load_raft(raft_weights, raft_model)
+
     @torch.no_grad()
-    def _raft_flow(self, first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+    def __call__(self, obs, next_obs) -> torch.Tensor:
+        device = obs.device if isinstance(obs, torch.Tensor) else torch.device("cpu")
+        first, second = (_as_float_tensor(x, device) for x in (obs, next_obs))
         model = self._raft.to(first.device)
         side = first.shape[-1]
         # RAFT needs sides divisible by 8 and works best above ~128 px; resize and rescale back.

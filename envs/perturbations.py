@@ -16,7 +16,7 @@ the same seed, and an axis changes what it names and nothing else.
 | ``light`` | direction, intensity and colour of the lights | no |
 | ``background`` | colours of table and floor; from level 2 a backdrop wall, from 3 a floor texture | no |
 
-The magnitudes per level live in :data:`MAGNITUDES` (one frozen dataclass per axis); the README's
+The magnitudes per level live in :data:`MAGNITUDES` (one frozen dataclass per axis); the docs'
 perturbation table is written from them.
 """
 
@@ -200,7 +200,7 @@ MAGNITUDES = AxisMagnitudes(
 
 
 def describe_level(axis: str, level: int) -> str:
-    """One README-table sentence for ``axis`` at ``level``."""
+    """One perturbation-table sentence (docs/tasks.md) for ``axis`` at ``level``."""
     if level == 0:
         return "none"
     m = MAGNITUDES.of(axis, level)

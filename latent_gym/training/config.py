@@ -23,7 +23,7 @@ class TrainConfig:
 
     The paper's Stage I uses AdamW, a constant learning rate of 2.5e-5, weight decay 1e-2 and a
     global batch of 256 for 150k steps on a 700M transformer; the defaults here suit the small
-    convolutional backbone on a CPU (see the README, "Training a latent action model").
+    convolutional backbone on a CPU (see docs/training.md, "Training a latent action model").
     """
 
     data: str = ""

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from fakes.envs import SQUARE_SIDE, FakePixelEnv, PatchEnv, paint_square
 
@@ -92,6 +91,8 @@ def moving_square_pairs(count: int, image_size: int = SQUARE_IMAGE_SIZE, seed: i
     return obs, next_obs, shifts.astype(np.float32)
 
 
-def to_tensor(frames: np.ndarray) -> torch.Tensor:
-    """uint8 (N, H, W, 3) frames -> float (N, 3, H, W) in [0, 1]."""
+def to_tensor(frames: np.ndarray):
+    """uint8 (N, H, W, 3) frames -> float torch tensor (N, 3, H, W) in [0, 1]."""
+    import torch  # here, so that importing the fakes (a subprocess's env module) stays light
+
     return torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255.0

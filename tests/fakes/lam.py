@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from fakes.data import SQUARE_IMAGE_SIZE
-from latent_gym.lam import LAMConfig
 
 
 class FakeLAM:
@@ -47,8 +46,10 @@ class FakeLAM:
         return np.clip(obs.astype(np.float32) / 255.0 + 0.8 * 3 * implied, 0.0, 1.0).astype(np.float32)
 
 
-def tiny_config(**overrides) -> LAMConfig:
-    """A model small enough to train a few steps in well under a second."""
+def tiny_config(**overrides):
+    """A LAMConfig small enough to train a few steps in well under a second."""
+    from latent_gym.lam import LAMConfig
+
     settings = dict(image_size=SQUARE_IMAGE_SIZE, latent_dim=4, width=8, depth=2, feature_dim=8)
     settings.update(overrides)
     small = {"vq": {"codebook_size": 8}, "sigreg": {"num_projections": 16}}.get(settings.get("regularizer"), {})

@@ -84,7 +84,7 @@ def lam_seconds_per_pair(lam, rounds: int, batch: int = LAM_BATCH) -> float:
     obs, following = (rng.integers(0, 256, (batch, size, size, 3), dtype=np.uint8) for _ in range(2))
     score_transitions(lam, obs, following)  # warm-up
     times = []
-    for _ in range(max(rounds, 3)):
+    for _ in range(rounds):
         start = time.perf_counter()
         score_transitions(lam, obs, following)
         times.append((time.perf_counter() - start) / batch)
@@ -109,7 +109,7 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
         "annotate+score deferred": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
         "annotate+score deferred, thread": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, background=True),
     }
-    samples: dict[str, list[float]] = {name: [] for name in stacks}
+    samples: dict[str, list[float]] = {name: [] for name in (*stacks, "lam per pair")}
     for round_index in range(rounds):
         for name, wrap in stacks.items():
             env = wrap(make_env())
@@ -117,6 +117,8 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
                 samples[name].append(timed_steps(env, steps, vector, seed=round_index))
             finally:
                 env.close()
+        # The LAM alone takes its turn too, so the budget sees the same load as the stacks.
+        samples["lam per pair"].append(lam_seconds_per_pair(lam, rounds=3))
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
@@ -153,30 +155,29 @@ def main() -> None:
 
         rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True, rounds=args.rounds)
 
-    per_pair = lam_seconds_per_pair(lam, args.rounds)
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
     lines = [f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
              f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
              f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds", "",
-             f"LAM alone, batched IDM + FDM + gains at batch {LAM_BATCH}: {per_pair * 1e3:.2f} ms per pair. "
-             f"Budget = {TARGET_RATIO} x (env step + that per scored pair).", "",
-             "| Setting | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | budget | deferred within budget |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"LAM alone: batched IDM + FDM + gains at batch {LAM_BATCH}, timed in each round beside the stacks. "
+             f"Budget = {TARGET_RATIO} x (env step + LAM per pair x pairs per step).", "",
+             "| Setting (ms per step) | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | LAM alone per pair | budget | best deferred within budget |",
+             "|---|---|---|---|---|---|---|---|---|"]
     figures = {}
     for name, times in rows.items():
         pairs = args.num_envs if name != "single env" else 1
+        per_pair = times["lam per pair"]
         budget = TARGET_RATIO * (times["env"] + pairs * per_pair)
         best = min(times["annotate+score deferred"], times["annotate+score deferred, thread"])
         figures[name] = {**{key: value * 1e3 for key, value in times.items()}, "budget": budget * 1e3, "within_budget": best <= budget}
         cells = " | ".join(f"{times[key] * 1e3:.2f}" for key in ("env", "annotate", "annotate+score per step",
                                                                    "annotate+score deferred", "annotate+score deferred, thread"))
-        lines.append(f"| {name} (ms/step) | {cells} | {budget * 1e3:.2f} | {'yes' if best <= budget else 'no'} |")
+        lines.append(f"| {name} | {cells} | {per_pair * 1e3:.2f} | {budget * 1e3:.2f} | {'yes' if best <= budget else 'no'} |")
     print("\n".join(lines))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device, "rounds": args.rounds,
-                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "lam_ms_per_pair": per_pair * 1e3,
-                       "rows_ms": figures}, handle, indent=2)
+                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "rows_ms": figures}, handle, indent=2)
         markdown = os.path.splitext(args.json)[0] + ".md"
         with open(markdown, "w") as handle:
             handle.write("\n".join(lines) + "\n")

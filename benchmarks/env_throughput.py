@@ -168,8 +168,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=200, help="timed env steps per measurement")
     parser.add_argument("--peer-steps", type=int, default=None, help="timed steps for the peers (default: --steps)")
     parser.add_argument("--no-peers", action="store_true", help="skip metaworld and gym-aloha")
-    parser.add_argument("--suites", nargs="*", default=["aloha-8-hard"], help=f"perturbed suites to time, one env per entry (of {list_suites()})")
-    parser.add_argument("--axes-env", default="latent_gym/FrankaLiftCube-v0", help="task timed under every axis at level 3 ('' to skip)")
+    parser.add_argument(
+        "--suites", nargs="*", default=["aloha-8-hard"], help=f"perturbed suites to time, one env per entry (of {list_suites()})"
+    )
+    parser.add_argument(
+        "--axes-env", default="latent_gym/FrankaLiftCube-v0", help="task timed under every axis at level 3 ('' to skip)"
+    )
     parser.add_argument("--perturbed-size", type=int, default=128, help="image size of the perturbed timings")
     parser.add_argument("--output", type=Path, default=RESULTS, help="Markdown file for the tables")
     parser.add_argument("--peer-worker", nargs=3, metavar=("NAME", "SIZE", "STEPS"), help=argparse.SUPPRESS)

@@ -28,9 +28,15 @@ def synthetic_recording(path: str, episodes: int, steps: int, image_size: int) -
     for seed in range(episodes):
         pixels = rng.integers(0, 256, (steps + 1, image_size, image_size, 3), dtype=np.uint8)
         write_episode(
-            path, pixels=pixels, actions=rng.uniform(-1, 1, (steps, 7)).astype(np.float32),
-            rewards=np.zeros(steps), terminations=np.eye(steps, dtype=bool)[-1], truncations=np.zeros(steps, bool),
-            is_success=np.zeros(steps + 1, bool), seed=seed, action_space=gym.spaces.Box(-1, 1, (7,), np.float32),
+            path,
+            pixels=pixels,
+            actions=rng.uniform(-1, 1, (steps, 7)).astype(np.float32),
+            rewards=np.zeros(steps),
+            terminations=np.eye(steps, dtype=bool)[-1],
+            truncations=np.zeros(steps, bool),
+            is_success=np.zeros(steps + 1, bool),
+            seed=seed,
+            action_space=gym.spaces.Box(-1, 1, (7,), np.float32),
             info=EpisodeInfo("synthetic", "synthetic", "pixels", (image_size, image_size, 3), 7),
         )
 
@@ -38,9 +44,15 @@ def synthetic_recording(path: str, episodes: int, steps: int, image_size: int) -
 def small_model() -> nn.Module:
     """About the size of the CPU LAMs: conv encoder of the pair, conv decoder of the next frame."""
     return nn.Sequential(
-        nn.Conv2d(6, 32, 4, 2, 1), nn.ReLU(), nn.Conv2d(32, 64, 4, 2, 1), nn.ReLU(),
-        nn.Conv2d(64, 64, 3, 1, 1), nn.ReLU(),
-        nn.ConvTranspose2d(64, 32, 4, 2, 1), nn.ReLU(), nn.ConvTranspose2d(32, 3, 4, 2, 1),
+        nn.Conv2d(6, 32, 4, 2, 1),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 4, 2, 1),
+        nn.ReLU(),
+        nn.Conv2d(64, 64, 3, 1, 1),
+        nn.ReLU(),
+        nn.ConvTranspose2d(64, 32, 4, 2, 1),
+        nn.ReLU(),
+        nn.ConvTranspose2d(32, 3, 4, 2, 1),
     )
 
 
@@ -76,8 +88,10 @@ def main() -> None:
         start = time.perf_counter()
         dataset = FramePairDataset(path, split="all")
         load_s = time.perf_counter() - start
-    print(f"loaded {dataset.num_episodes} episodes, {len(dataset.frames)} frames {dataset.image_shape} in {load_s:.2f} s; "
-          f"{len(dataset)} pairs; torch threads {torch.get_num_threads()}")
+    print(
+        f"loaded {dataset.num_episodes} episodes, {len(dataset.frames)} frames {dataset.image_shape} in {load_s:.2f} s; "
+        f"{len(dataset)} pairs; torch threads {torch.get_num_threads()}"
+    )
 
     model = small_model()
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
@@ -91,8 +105,15 @@ def main() -> None:
             pick = torch.randint(len(starts), (args.batch_size,), generator=generator)
             train_step(model, optimizer, frames[starts[pick]], frames[starts[pick] + offsets[pick]])
 
-    loader = DataLoader(dataset, batch_size=args.batch_size, shuffle=True, num_workers=args.workers,
-                        drop_last=True, persistent_workers=args.workers > 0, collate_fn=collate_frame_pairs)
+    loader = DataLoader(
+        dataset,
+        batch_size=args.batch_size,
+        shuffle=True,
+        num_workers=args.workers,
+        drop_last=True,
+        persistent_workers=args.workers > 0,
+        collate_fn=collate_frame_pairs,
+    )
     default_loader = DataLoader(dataset, batch_size=args.batch_size, shuffle=True, drop_last=True)
 
     def pipeline(steps: int) -> None:

@@ -42,8 +42,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--latent-dim", type=int, default=32)
     parser.add_argument("--threads", type=int, default=0, help="torch threads, 0 torch's default")
-    parser.add_argument("--work-dir", default=os.path.join(os.environ.get("TMPDIR", "/tmp"), "latent_gym_lam_quality"),
-                        help="where the recording and checkpoint go (reused by later runs)")
+    parser.add_argument(
+        "--work-dir",
+        default=os.path.join(os.environ.get("TMPDIR", "/tmp"), "latent_gym_lam_quality"),
+        help="where the recording and checkpoint go (reused by later runs)",
+    )
     parser.add_argument("--fresh", action="store_true", help="retrain from scratch instead of resuming")
     parser.add_argument("--name", default="lam_quality", help="result file stem under benchmarks/results/")
     parser.add_argument("--seed", type=int, default=0)
@@ -53,13 +56,19 @@ def parse_args(argv=None) -> argparse.Namespace:
 def collect_episodes(args, data_dir: Path) -> None:
     from latent_gym.data import CollectConfig, collect
 
-    config = CollectConfig(env_id=ENV_ID, out=str(data_dir), episodes=args.episodes, policy="expert",
-                           noise=args.noise, seed=args.seed, image_size=args.image_size,
-                           resume=True)
+    config = CollectConfig(
+        env_id=ENV_ID,
+        out=str(data_dir),
+        episodes=args.episodes,
+        policy="expert",
+        noise=args.noise,
+        seed=args.seed,
+        image_size=args.image_size,
+        resume=True,
+    )
     started = time.perf_counter()
     result = collect(config)
-    print(f"collect: {result.total} episodes in {data_dir} ({result.recorded} new, "
-          f"{time.perf_counter() - started:.0f} s)")
+    print(f"collect: {result.total} episodes in {data_dir} ({result.recorded} new, {time.perf_counter() - started:.0f} s)")
 
 
 def train_model(args, data_dir: Path, run_dir: Path):
@@ -71,14 +80,30 @@ def train_model(args, data_dir: Path, run_dir: Path):
 
     if args.fresh:
         shutil.rmtree(run_dir, ignore_errors=True)
-    lam_config = LAMConfig(paradigm="lapo", regularizer="vae", reg_weight=1e-7,
-                           latent_dim=args.latent_dim, image_size=args.image_size, seed=args.seed)
+    lam_config = LAMConfig(
+        paradigm="lapo",
+        regularizer="vae",
+        reg_weight=1e-7,
+        latent_dim=args.latent_dim,
+        image_size=args.image_size,
+        seed=args.seed,
+    )
     resume = has_checkpoint(run_dir)
     # steps is a ceiling: the time budget ends the run. A resumed run gets a fresh budget.
-    config = TrainConfig(data=str(data_dir), out=str(run_dir), steps=1_000_000,
-                         batch_size=args.batch_size, lr=args.lr, val_every=250, save_every=250,
-                         log_every=25, seed=args.seed, max_minutes=args.minutes,
-                         num_threads=args.threads, resume=resume)
+    config = TrainConfig(
+        data=str(data_dir),
+        out=str(run_dir),
+        steps=1_000_000,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        val_every=250,
+        save_every=250,
+        log_every=25,
+        seed=args.seed,
+        max_minutes=args.minutes,
+        num_threads=args.threads,
+        resume=resume,
+    )
     started = time.perf_counter()
     result = train(config, lam_config)
     print(f"train: step {result.step} ({result.stop_reason}) in {(time.perf_counter() - started) / 60:.1f} min")
@@ -100,8 +125,9 @@ def proxy_metrics(model, train_pairs, val_pairs, seed: int) -> dict:
         # The paper's 50-step protocol, plus a long fit: 50 steps at lr 1e-3 leave a linear
         # probe near its random init, so the long fit shows how much action the latents keep.
         for suffix, steps in (("", 50), ("_long", LONG_PROBE_STEPS)):
-            probes[f"{kind}_probe{suffix}"] = fit_probe(z_train, train_pairs.actions, z_val, val_pairs.actions,
-                                                        kind=kind, seed=seed, steps=steps)
+            probes[f"{kind}_probe{suffix}"] = fit_probe(
+                z_train, train_pairs.actions, z_val, val_pairs.actions, kind=kind, seed=seed, steps=steps
+            )
     return {**gains, **probes, "scored_pairs": scored, "excluded_pairs": excluded, "components": lam_components(model)}
 
 
@@ -109,24 +135,30 @@ def markdown(report: dict) -> str:
     trained, untrained = report["trained"], report["untrained"]
     from latent_gym.lam.config import describe_components
 
-    rows = [("SSIM gain, pooled (higher is better, target >= 0.3)", "ssim_gain"),
-            ("SSIM gain, per-pair mean", "ssim_gain_mean"),
-            ("SSIM gain, per-pair median", "ssim_gain_median"),
-            ("MSE gain, pooled (higher is better, target >= 0.5)", "mse_gain"),
-            ("MSE gain, per-pair mean", "mse_gain_mean"),
-            ("MSE gain, per-pair median", "mse_gain_median"),
-            ("Linear probe MSE (lower is better)", "linear_probe"),
-            ("MLP probe MSE (lower is better)", "mlp_probe"),
-            (f"Linear probe MSE, {LONG_PROBE_STEPS} steps (supplementary)", "linear_probe_long"),
-            (f"MLP probe MSE, {LONG_PROBE_STEPS} steps (supplementary)", "mlp_probe_long")]
-    lines = [f"LAPO + VAE(1e-7), d_z={report['latent_dim']}, {report['image_size']}x{report['image_size']}, "
-             f"{report['episodes']} noisy-expert episodes of {ENV_ID} (noise {report['noise']}); "
-             f"{report['train_steps']} steps in {report['train_minutes']:.1f} min on {report['device']}; "
-             f"held-out: {trained['scored_pairs']} pairs of {report['val_episodes']} episodes "
-             f"({trained['excluded_pairs']} with o_t == o_t+1 excluded). Pooled gain: summed numerators over summed "
-             f"denominators of the paper's formula (robust to near-static pairs). Frozen components: "
-             f"{describe_components(trained['components'])}.", "",
-             "| metric | trained | untrained |", "|---|---|---|"]
+    rows = [
+        ("SSIM gain, pooled (higher is better, target >= 0.3)", "ssim_gain"),
+        ("SSIM gain, per-pair mean", "ssim_gain_mean"),
+        ("SSIM gain, per-pair median", "ssim_gain_median"),
+        ("MSE gain, pooled (higher is better, target >= 0.5)", "mse_gain"),
+        ("MSE gain, per-pair mean", "mse_gain_mean"),
+        ("MSE gain, per-pair median", "mse_gain_median"),
+        ("Linear probe MSE (lower is better)", "linear_probe"),
+        ("MLP probe MSE (lower is better)", "mlp_probe"),
+        (f"Linear probe MSE, {LONG_PROBE_STEPS} steps (supplementary)", "linear_probe_long"),
+        (f"MLP probe MSE, {LONG_PROBE_STEPS} steps (supplementary)", "mlp_probe_long"),
+    ]
+    lines = [
+        f"LAPO + VAE(1e-7), d_z={report['latent_dim']}, {report['image_size']}x{report['image_size']}, "
+        f"{report['episodes']} noisy-expert episodes of {ENV_ID} (noise {report['noise']}); "
+        f"{report['train_steps']} steps in {report['train_minutes']:.1f} min on {report['device']}; "
+        f"held-out: {trained['scored_pairs']} pairs of {report['val_episodes']} episodes "
+        f"({trained['excluded_pairs']} with o_t == o_t+1 excluded). Pooled gain: summed numerators over summed "
+        f"denominators of the paper's formula (robust to near-static pairs). Frozen components: "
+        f"{describe_components(trained['components'])}.",
+        "",
+        "| metric | trained | untrained |",
+        "|---|---|---|",
+    ]
     lines += [f"| {label} | {trained[key]:.4f} | {untrained[key]:.4f} |" for label, key in rows]
     lines += ["", f"Predicting the mean training action gives a held-out MSE of {report['mean_action_mse']:.4f}."]
     return "\n".join(lines) + "\n"
@@ -145,8 +177,9 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     lam_config, result = train_model(args, data_dir, run_dir)
     # All sessions of a resumed run count toward the budget: take the trainer's own clock.
-    train_minutes = json.loads((run_dir / "trainer_state.json").read_text()).get(
-        "train_seconds", time.perf_counter() - started) / 60
+    train_minutes = (
+        json.loads((run_dir / "trainer_state.json").read_text()).get("train_seconds", time.perf_counter() - started) / 60
+    )
 
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -156,12 +189,19 @@ def main(argv=None) -> int:
     torch.manual_seed(args.seed)
     mean_action_mse = float(((val_pairs.actions - train_pairs.actions.mean(axis=0)) ** 2).mean())
     report = {
-        "mean_action_mse": mean_action_mse, "episodes": args.episodes, "noise": args.noise, "image_size": args.image_size,
-        "latent_dim": args.latent_dim, "train_steps": result.step, "train_minutes": train_minutes,
-        "stop_reason": result.stop_reason, "batch_size": args.batch_size, "lr": args.lr,
+        "mean_action_mse": mean_action_mse,
+        "episodes": args.episodes,
+        "noise": args.noise,
+        "image_size": args.image_size,
+        "latent_dim": args.latent_dim,
+        "train_steps": result.step,
+        "train_minutes": train_minutes,
+        "stop_reason": result.stop_reason,
+        "batch_size": args.batch_size,
+        "lr": args.lr,
         "val_episodes": val_split.num_episodes,
         "device": f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-                  f"{torch.get_num_threads()} torch threads)",
+        f"{torch.get_num_threads()} torch threads)",
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "trained": proxy_metrics(load(run_dir), train_pairs, val_pairs, args.seed),
         "untrained": proxy_metrics(build(lam_config).eval(), train_pairs, val_pairs, args.seed),
@@ -169,8 +209,7 @@ def main(argv=None) -> int:
     report["targets_met"] = {
         "ssim_gain": report["trained"]["ssim_gain"] >= TARGETS["ssim_gain"],
         "mse_gain": report["trained"]["mse_gain"] >= TARGETS["mse_gain"],
-        "probes_better_than_untrained": all(report["trained"][k] < report["untrained"][k]
-                                            for k in ("linear_probe", "mlp_probe")),
+        "probes_better_than_untrained": all(report["trained"][k] < report["untrained"][k] for k in ("linear_probe", "mlp_probe")),
     }
     table = markdown(report)
     print(table)

@@ -58,7 +58,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="latent_gym/FrankaLiftCube-v0")
     parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--steps", type=int, default=200, help="env steps per run (per sub-env for vector envs: steps / num-envs)")
+    parser.add_argument(
+        "--steps", type=int, default=200, help="env steps per run (per sub-env for vector envs: steps / num-envs)"
+    )
     parser.add_argument("--num-envs", type=int, default=8)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
@@ -77,9 +79,16 @@ def main() -> None:
         rows.append((f"1 env, {kind}", *overhead(lambda: LatentActionSpace(make(), decoder), make, args.steps, args.repeats)))
         vector_steps = max(1, args.steps // args.num_envs)
         n = args.num_envs
+
         def bare_vector():
             return gym.vector.SyncVectorEnv([make] * n)
-        per_env = overhead(lambda: gym.vector.SyncVectorEnv([lambda: LatentActionSpace(make(), decoder)] * n), bare_vector, vector_steps, args.repeats)
+
+        per_env = overhead(
+            lambda: gym.vector.SyncVectorEnv([lambda: LatentActionSpace(make(), decoder)] * n),
+            bare_vector,
+            vector_steps,
+            args.repeats,
+        )
         batched = overhead(lambda: vector.LatentActionSpace(bare_vector(), decoder), bare_vector, vector_steps, args.repeats)
         rows.append((f"{n} sync sub-envs, {kind} inside each sub-env", per_env[0] * n, per_env[1] * n))
         rows.append((f"{n} sync sub-envs, {kind} batched (vector.LatentActionSpace)", batched[0] * n, batched[1] * n))

@@ -62,7 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--style", default="human", choices=["human", "fast"], help="expert style")
     parser.add_argument("--labels", nargs="*", help="only entries with these labels (e.g. layout=3 default)")
     parser.add_argument("--ids", nargs="*", help="only these env ids")
-    parser.add_argument("--output", type=Path, default=None, help="Markdown file (default results/suite_expert_success_<suite>.md)")
+    parser.add_argument(
+        "--output", type=Path, default=None, help="Markdown file (default results/suite_expert_success_<suite>.md)"
+    )
     argv = sys.argv[1:] if argv is None else argv
     args = parser.parse_args(argv)
     if args.seeds < 1:

@@ -68,13 +68,21 @@ def task_table() -> str:
         instructions = getattr(cls, "instructions", ())
         steps, source = lengths.get(env_id, ("not measured", ""))
         sources.add(source)
-        rows.append([f"`{env_id}`", instructions[0] if instructions else "(none)", str(len(instructions) - 1), str(spec.max_episode_steps), steps])
+        rows.append(
+            [
+                f"`{env_id}`",
+                instructions[0] if instructions else "(none)",
+                str(len(instructions) - 1),
+                str(spec.max_episode_steps),
+                steps,
+            ]
+        )
     table = _table(["id", "instruction", "paraphrases", "horizon", "mean human-style episode (steps)"], rows)
     named = ", ".join(f"`benchmarks/results/{s}`" for s in sorted(sources) if s)
     notes = [f"Episode lengths from {named}."] if named else []
     if "" in sources:
         notes.append(
-            "\"not measured\": no human-style, noise-0 row for the task in those files yet "
+            '"not measured": no human-style, noise-0 row for the task in those files yet '
             "(`python benchmarks/expert_success.py --style human --ids ...` writes one)."
         )
     return table + "".join(f"\n\n{note}" for note in notes)

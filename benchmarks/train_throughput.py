@@ -49,16 +49,24 @@ def recording(args) -> str:
     from latent_gym.data import CollectConfig, collect
 
     out = Path(args.work_dir) / f"franka_lift_{args.episodes}ep_{args.image_size}px"
-    collect(CollectConfig(env_id=ENV_ID, out=str(out), episodes=args.episodes, noise=0.1,
-                          image_size=args.image_size, resume=True, show_progress=False))
+    collect(
+        CollectConfig(
+            env_id=ENV_ID,
+            out=str(out),
+            episodes=args.episodes,
+            noise=0.1,
+            image_size=args.image_size,
+            resume=True,
+            show_progress=False,
+        )
+    )
     return str(out)
 
 
 def lam_config(args):
     from latent_gym.lam import LAMConfig
 
-    return LAMConfig(paradigm="lapo", regularizer="vae", reg_weight=1e-7, latent_dim=32,
-                     image_size=args.image_size)
+    return LAMConfig(paradigm="lapo", regularizer="vae", reg_weight=1e-7, latent_dim=32, image_size=args.image_size)
 
 
 def pipeline_round(args, data: str, round_index: int) -> float:
@@ -71,15 +79,31 @@ def pipeline_round(args, data: str, round_index: int) -> float:
 
         shutil.rmtree(out)
     steps = args.warmup + args.steps
-    result = train(TrainConfig(data=data, out=str(out), steps=steps, batch_size=args.batch_size,
-                               lr=1e-3, val_every=0, save_every=0, log_every=args.warmup,
-                               val_samples=args.batch_size, num_workers=args.num_workers,
-                               num_threads=args.threads, device="cpu", progress=False),
-                   lam_config(args))
+    result = train(
+        TrainConfig(
+            data=data,
+            out=str(out),
+            steps=steps,
+            batch_size=args.batch_size,
+            lr=1e-3,
+            val_every=0,
+            save_every=0,
+            log_every=args.warmup,
+            val_samples=args.batch_size,
+            num_workers=args.num_workers,
+            num_threads=args.threads,
+            device="cpu",
+            progress=False,
+        ),
+        lam_config(args),
+    )
     records = [r for r in result.history if r["split"] == "train"]
     # Each record covers the steps since the previous one; the first covers the warmup.
-    timed = [(now["step"] - before["step"], now["samples_per_s"])
-             for before, now in zip(records, records[1:]) if before["step"] >= args.warmup]
+    timed = [
+        (now["step"] - before["step"], now["samples_per_s"])
+        for before, now in zip(records, records[1:])
+        if before["step"] >= args.warmup
+    ]
     seconds = sum(steps * args.batch_size / rate for steps, rate in timed)
     return sum(steps for steps, _ in timed) * args.batch_size / seconds
 
@@ -127,13 +151,23 @@ def main(argv=None) -> int:
         print(f"round {round_index + 1}: pipeline {pipeline[-1]:.1f} samples/s, bare {bare[-1]:.1f} samples/s")
     pipe_median, bare_median = statistics.median(pipeline), statistics.median(bare)
     overhead = 100.0 * (bare_median - pipe_median) / bare_median
-    report = {"pipeline_samples_per_s": pipe_median, "bare_samples_per_s": bare_median,
-              "overhead_percent": overhead, "rounds": {"pipeline": pipeline, "bare": bare},
-              "image_size": args.image_size, "batch_size": args.batch_size, "steps": args.steps,
-              "num_workers": args.num_workers, "threads": args.threads, "pairs": len(dataset),
-              "command": " ".join(["train_throughput.py", *(argv if argv is not None else sys.argv[1:])])}
-    print(f"LAPO+VAE d_z=32 {args.image_size}x{args.image_size}, batch {args.batch_size}, "
-          f"{args.threads} thread(s), {args.num_workers} workers")
+    report = {
+        "pipeline_samples_per_s": pipe_median,
+        "bare_samples_per_s": bare_median,
+        "overhead_percent": overhead,
+        "rounds": {"pipeline": pipeline, "bare": bare},
+        "image_size": args.image_size,
+        "batch_size": args.batch_size,
+        "steps": args.steps,
+        "num_workers": args.num_workers,
+        "threads": args.threads,
+        "pairs": len(dataset),
+        "command": " ".join(["train_throughput.py", *(argv if argv is not None else sys.argv[1:])]),
+    }
+    print(
+        f"LAPO+VAE d_z=32 {args.image_size}x{args.image_size}, batch {args.batch_size}, "
+        f"{args.threads} thread(s), {args.num_workers} workers"
+    )
     print(f"pipeline (FramePairDataset + DataLoader + trainer step): {pipe_median:.1f} samples/s")
     print(f"bare loop over in-memory tensors:                          {bare_median:.1f} samples/s")
     print(f"pipeline overhead: {overhead:.1f}% (target <= 15%)")

@@ -149,35 +149,65 @@ def main() -> None:
 
     rows = {"single env": measure(make_single, lam, args.steps, vector=False, rounds=args.rounds)}
     if args.num_envs:
+
         def make_vector():
             # spawn, not fork: a child forked after this process opened an EGL context hangs.
             return gym.vector.AsyncVectorEnv([make_single] * args.num_envs, context="spawn")
 
-        rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(make_vector, lam, max(args.steps // 4, 10), vector=True, rounds=args.rounds)
+        rows[f"{args.num_envs} AsyncVectorEnv sub-envs"] = measure(
+            make_vector, lam, max(args.steps // 4, 10), vector=True, rounds=args.rounds
+        )
 
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
-    lines = [f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
-             f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
-             f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds", "",
-             f"LAM alone: batched IDM + FDM + gains at batch {LAM_BATCH}, timed in each round beside the stacks. "
-             f"Budget = {TARGET_RATIO} x (env step + LAM per pair x pairs per step).", "",
-             "| Setting (ms per step) | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | LAM alone per pair | budget | best deferred within budget |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
+        f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
+        f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds",
+        "",
+        f"LAM alone: batched IDM + FDM + gains at batch {LAM_BATCH}, timed in each round beside the stacks. "
+        f"Budget = {TARGET_RATIO} x (env step + LAM per pair x pairs per step).",
+        "",
+        "| Setting (ms per step) | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | LAM alone per pair | budget | best deferred within budget |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     figures = {}
     for name, times in rows.items():
         pairs = args.num_envs if name != "single env" else 1
         per_pair = times["lam per pair"]
         budget = TARGET_RATIO * (times["env"] + pairs * per_pair)
         best = min(times["annotate+score deferred"], times["annotate+score deferred, thread"])
-        figures[name] = {**{key: value * 1e3 for key, value in times.items()}, "budget": budget * 1e3, "within_budget": best <= budget}
-        cells = " | ".join(f"{times[key] * 1e3:.2f}" for key in ("env", "annotate", "annotate+score per step",
-                                                                   "annotate+score deferred", "annotate+score deferred, thread"))
+        figures[name] = {
+            **{key: value * 1e3 for key, value in times.items()},
+            "budget": budget * 1e3,
+            "within_budget": best <= budget,
+        }
+        cells = " | ".join(
+            f"{times[key] * 1e3:.2f}"
+            for key in (
+                "env",
+                "annotate",
+                "annotate+score per step",
+                "annotate+score deferred",
+                "annotate+score deferred, thread",
+            )
+        )
         lines.append(f"| {name} | {cells} | {per_pair * 1e3:.2f} | {budget * 1e3:.2f} | {'yes' if best <= budget else 'no'} |")
     print("\n".join(lines))
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"env": env_id, "env_kwargs": env_kwargs, "threads": args.threads, "device": args.device, "rounds": args.rounds,
-                       "lam_parameters": sum(p.numel() for p in lam.parameters()), "rows_ms": figures}, handle, indent=2)
+            json.dump(
+                {
+                    "env": env_id,
+                    "env_kwargs": env_kwargs,
+                    "threads": args.threads,
+                    "device": args.device,
+                    "rounds": args.rounds,
+                    "lam_parameters": sum(p.numel() for p in lam.parameters()),
+                    "rows_ms": figures,
+                },
+                handle,
+                indent=2,
+            )
         markdown = os.path.splitext(args.json)[0] + ".md"
         with open(markdown, "w") as handle:
             handle.write("\n".join(lines) + "\n")

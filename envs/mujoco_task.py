@@ -38,8 +38,7 @@ def validate_action(action: Any, space: spaces.Box, bounds: tuple[np.ndarray, np
     array = np.asarray(action, dtype=np.float64)
     if array.shape != space.shape:
         raise ValueError(
-            f"action must have shape {space.shape} (bounds {space.low.min():g}..{space.high.max():g}), "
-            f"got shape {array.shape}"
+            f"action must have shape {space.shape} (bounds {space.low.min():g}..{space.high.max():g}), got shape {array.shape}"
         )
     if not np.isfinite(array).all():
         raise ValueError(f"action must be finite, got {array.tolist()}")
@@ -111,7 +110,12 @@ class MujocoTaskEnv(gym.Env):
         if not names or unknown:
             raise ValueError(f"unknown camera(s) {unknown or names!r}; available: {self.available_cameras}")
         self.perturbations = pert.PerturbationLevels(
-            camera=camera, robot_init=robot_init, noise=noise, language=language, layout=layout, light=light,
+            camera=camera,
+            robot_init=robot_init,
+            noise=noise,
+            language=language,
+            layout=layout,
+            light=light,
             background=background,
         )
         if not self.instructions:
@@ -122,9 +126,13 @@ class MujocoTaskEnv(gym.Env):
         if instruction is not None:
             count = len(self.instructions)
             if isinstance(instruction, bool) or not isinstance(instruction, (int, np.integer)) or not 0 <= instruction < count:
-                raise ValueError(f"instruction must be an index 0..{count - 1} into {type(self).__name__}.instructions, got {instruction!r}")
+                raise ValueError(
+                    f"instruction must be an index 0..{count - 1} into {type(self).__name__}.instructions, got {instruction!r}"
+                )
             if language:
-                raise ValueError(f"pass either instruction={instruction!r} or the language perturbation (language={language!r}), not both")
+                raise ValueError(
+                    f"pass either instruction={instruction!r} or the language perturbation (language={language!r}), not both"
+                )
         if self.perturbations.layout and self.clutter_region is None:
             raise ValueError(f"{type(self).__name__} defines no clutter_region, so layout={layout!r} is not available")
         self._instruction_index = 0 if instruction is None else int(instruction)
@@ -264,7 +272,9 @@ class MujocoTaskEnv(gym.Env):
         image = self._renderer.render(self.data, camera)
         if self.perturbations.noise:
             # One generator per (episode, frame, camera): render() repeats the observed frame exactly.
-            index = self.camera_config.names.index(camera) if camera in self.camera_config.names else len(self.camera_config.names)
+            index = (
+                self.camera_config.names.index(camera) if camera in self.camera_config.names else len(self.camera_config.names)
+            )
             rng = np.random.default_rng([self._noise_key, self._frame_index, index])
             image = pert.add_sensor_noise(image, pert.MAGNITUDES.of("noise", self.perturbations.noise).sigma, rng)
         return image

@@ -301,6 +301,7 @@ def reword_instruction(instructions: tuple[str, ...], level: int, rng: np.random
     choices = instructions[1:] or instructions
     text = choices[int(rng.integers(len(choices)))] if magnitude.paraphrase else instructions[0]
     if magnitude.reword:
+
         def swap(match: re.Match) -> str:
             options = _SYNONYMS[match.group(0).lower()]
             return options[int(rng.integers(len(options)))] if rng.random() < 0.6 else match.group(0)
@@ -356,7 +357,11 @@ class SceneAdditions:
         """
         if self.assets:
             texture = spec.add_texture()
-            texture.name, texture.type, texture.builtin = PATTERN_NAME, mujoco.mjtTexture.mjTEXTURE_2D, mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+            texture.name, texture.type, texture.builtin = (
+                PATTERN_NAME,
+                mujoco.mjtTexture.mjTEXTURE_2D,
+                mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            )
             texture.width = texture.height = PATTERN_SIZE
             texture.rgb1, texture.rgb2 = (0.7, 0.7, 0.7), (0.4, 0.4, 0.4)
             material = spec.add_material()
@@ -424,7 +429,9 @@ class PerturbationState:
         self.headlight = (model.vis.headlight.ambient.copy(), model.vis.headlight.diffuse.copy())
         geom_names = _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom)
         body_of_geom = model.geom_bodyid
-        self.distractor_bodies = [i for i, n in enumerate(_names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody)) if n.startswith(DISTRACTOR_PREFIX)]
+        self.distractor_bodies = [
+            i for i, n in enumerate(_names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody)) if n.startswith(DISTRACTOR_PREFIX)
+        ]
         distractor_set = set(self.distractor_bodies)
         self.distractor_geoms = [int(np.flatnonzero(body_of_geom == body)[0]) for body in self.distractor_bodies]
         self.distractor_qpos = [int(model.jnt_qposadr[model.body_jntadr[body]]) for body in self.distractor_bodies]
@@ -450,7 +457,9 @@ class PerturbationState:
         self.textured_geoms = [i for i, n in enumerate(geom_names) if n in ("table", BACKDROP_NAME)]
         """Geoms that wear the pattern material at the textures level (table top, backdrop)."""
         self.geom_matid = model.geom_matid.copy()
-        pattern_textures = [] if self.pattern_material < 0 else [int(t) for t in np.atleast_1d(model.mat_texid[self.pattern_material]) if t >= 0]
+        pattern_textures = (
+            [] if self.pattern_material < 0 else [int(t) for t in np.atleast_1d(model.mat_texid[self.pattern_material]) if t >= 0]
+        )
         self.patterned_textures = self._floor_textures(model, material_names) + pattern_textures
         """Textures the textures level rewrites each reset (the floor's and the pattern material's)."""
         self.changed_textures: list[int] = []
@@ -512,7 +521,9 @@ class PerturbationState:
         for geom in self.background_geoms:
             material = int(model.geom_matid[geom])
             current = (self.mat_rgba[material] if material >= 0 else self.geom_rgba[geom])[:3]
-            colour = rng.uniform(0.1, 0.9, 3) if m.random_colours else np.clip(current + rng.uniform(-m.jitter, m.jitter, 3), 0, 1)
+            colour = (
+                rng.uniform(0.1, 0.9, 3) if m.random_colours else np.clip(current + rng.uniform(-m.jitter, m.jitter, 3), 0, 1)
+            )
             if material >= 0:
                 model.mat_rgba[material, :3] = colour
             else:

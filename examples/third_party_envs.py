@@ -58,7 +58,9 @@ def run_suite(suite: str, image_size: int = 32, steps: int = 20, lam_dir: str | 
     decoder, report = fit_decoder(config, train, val, FitConfig(steps=100, batch_size=32, seed=seed), progress=False)
 
     # 3. Act in the latent space, scored: one short episode of random latent actions.
-    env = LatentActionSpace(ScoreLatentActions(gym.wrappers.TimeLimit(make_third_party_env(suite, image_size=image_size), steps), lam), decoder)
+    env = LatentActionSpace(
+        ScoreLatentActions(gym.wrappers.TimeLimit(make_third_party_env(suite, image_size=image_size), steps), lam), decoder
+    )
     env.action_space.seed(seed)
     env.reset(seed=seed)
     while True:

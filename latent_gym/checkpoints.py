@@ -57,8 +57,10 @@ class CheckpointMixin:
     @classmethod
     def upgrade_document(cls, document: dict[str, Any], path: Path) -> dict[str, Any]:
         """Turn an older version's config.json into the current one; default: no older versions."""
-        raise ValueError(f"{path} has {cls.checkpoint_format} checkpoint version {document.get('version')!r}; "
-                         f"this latent_gym reads version {cls.checkpoint_version}")
+        raise ValueError(
+            f"{path} has {cls.checkpoint_format} checkpoint version {document.get('version')!r}; "
+            f"this latent_gym reads version {cls.checkpoint_version}"
+        )
 
     @classmethod
     def missing_checkpoint_hint(cls, directory: Path) -> str:
@@ -75,20 +77,29 @@ class CheckpointMixin:
         directory = Path(directory)
         if directory.exists() and not directory.is_dir():
             raise NotADirectoryError(f"checkpoint directory {str(directory)!r} is a file; name a directory")
-        document = {"format": self.checkpoint_format, "version": self.checkpoint_version,
-                    "config": self.config.to_dict(), **self.checkpoint_fields(), "extra": extra or {}}
+        document = {
+            "format": self.checkpoint_format,
+            "version": self.checkpoint_version,
+            "config": self.config.to_dict(),
+            **self.checkpoint_fields(),
+            "extra": extra or {},
+        }
         try:
             text = json.dumps(document, indent=2, sort_keys=True) + "\n"
         except TypeError as error:
             raise ValueError(f"extra must be JSON-serializable: {error}") from error
         # safetensors refuses shared or non-contiguous storage: store independent contiguous copies.
-        tensors = {key: value.detach().cpu().clone(memory_format=torch.contiguous_format)
-                   for key, value in self.checkpoint_state().items()}
+        tensors = {
+            key: value.detach().cpu().clone(memory_format=torch.contiguous_format)
+            for key, value in self.checkpoint_state().items()
+        }
         # config.json last: readers check it first, so a crash between the renames shows as a mismatch.
-        write_files_together({
-            directory / WEIGHTS_FILE: lambda path: save_file(tensors, str(path), metadata={"format": self.checkpoint_format}),
-            directory / CONFIG_FILE: lambda path: path.write_text(text),
-        })
+        write_files_together(
+            {
+                directory / WEIGHTS_FILE: lambda path: save_file(tensors, str(path), metadata={"format": self.checkpoint_format}),
+                directory / CONFIG_FILE: lambda path: path.write_text(text),
+            }
+        )
         self.checkpoint_extra = document["extra"]
         return directory
 
@@ -99,20 +110,24 @@ class CheckpointMixin:
         version): ``{"format", "version", "config", "extra", ...}``."""
         directory = Path(directory)
         if not directory.is_dir():
-            raise FileNotFoundError(f"checkpoint directory not found: {str(directory)!r}"
-                                    + cls.missing_checkpoint_hint(directory))
+            raise FileNotFoundError(
+                f"checkpoint directory not found: {str(directory)!r}" + cls.missing_checkpoint_hint(directory)
+            )
         path = directory / CONFIG_FILE
         if not path.is_file():
-            raise FileNotFoundError(f"checkpoint {str(directory)!r} has no {CONFIG_FILE}"
-                                    + cls.missing_checkpoint_hint(directory))
+            raise FileNotFoundError(
+                f"checkpoint {str(directory)!r} has no {CONFIG_FILE}" + cls.missing_checkpoint_hint(directory)
+            )
         try:
             document = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as error:
             raise ValueError(f"{path} is not valid JSON: {error}") from error
         if not isinstance(document, dict) or document.get("format") != cls.checkpoint_format or "config" not in document:
             found = document.get("format") if isinstance(document, dict) else None
-            raise ValueError(f"{path} is not a {cls.checkpoint_format} checkpoint (format {found!r}, expected "
-                             f"{cls.checkpoint_format!r} with a 'config')")
+            raise ValueError(
+                f"{path} is not a {cls.checkpoint_format} checkpoint (format {found!r}, expected "
+                f"{cls.checkpoint_format!r} with a 'config')"
+            )
         if document.get("version") != cls.checkpoint_version:
             document = cls.upgrade_document(document, path)
         return document
@@ -139,11 +154,16 @@ class CheckpointMixin:
         model = cls.from_config(config)
         expected = model.checkpoint_state()
         missing, unexpected = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
-        mismatched = [f"{key}: saved {tuple(state[key].shape)}, config needs {tuple(expected[key].shape)}"
-                      for key in sorted(set(state) & set(expected)) if state[key].shape != expected[key].shape]
+        mismatched = [
+            f"{key}: saved {tuple(state[key].shape)}, config needs {tuple(expected[key].shape)}"
+            for key in sorted(set(state) & set(expected))
+            if state[key].shape != expected[key].shape
+        ]
         if missing or unexpected or mismatched:
-            raise ValueError(f"{weights} does not match {CONFIG_FILE}: missing {missing[:5]}, unexpected "
-                             f"{unexpected[:5]}, shape mismatches {mismatched[:5]}")
+            raise ValueError(
+                f"{weights} does not match {CONFIG_FILE}: missing {missing[:5]}, unexpected "
+                f"{unexpected[:5]}, shape mismatches {mismatched[:5]}"
+            )
         # strict=False: checkpoint_state may leave out frozen weights loaded from their own files.
         model.load_state_dict(state, strict=False)
         model.checkpoint_extra = document.get("extra", {})

@@ -70,10 +70,15 @@ def _dataclass_flags(info) -> StructConstructorSpec | None:
     if not isinstance(spec, StructConstructorSpec):
         return spec
     markers = _flags.get({}).get(info.type, {})
-    factories = {field.name: field.default_factory for field in dataclasses.fields(info.type)
-                 if field.default_factory is not dataclasses.MISSING}
-    fields = tuple(_marked(field, markers[field.name], factories.get(field.name)) if field.name in markers else field
-                   for field in spec.fields)
+    factories = {
+        field.name: field.default_factory
+        for field in dataclasses.fields(info.type)
+        if field.default_factory is not dataclasses.MISSING
+    }
+    fields = tuple(
+        _marked(field, markers[field.name], factories.get(field.name)) if field.name in markers else field
+        for field in spec.fields
+    )
 
     @functools.wraps(spec.instantiate)  # keeps the class docstring as the help description
     def instantiate(*args, **kwargs):
@@ -92,8 +97,9 @@ def _marked(field, marker, default_factory):
     return dataclasses.replace(field, type=Annotated[field.type, marker], default=default)
 
 
-def parse(config_type: type[ConfigT], argv: Sequence[str], prog: str, default: ConfigT | None = None,
-          flags: Flags | None = None) -> ConfigT:
+def parse(
+    config_type: type[ConfigT], argv: Sequence[str], prog: str, default: ConfigT | None = None, flags: Flags | None = None
+) -> ConfigT:
     """``argv`` parsed by tyro into ``config_type`` (defaults from ``default`` where given).
 
     ``flags`` adds markers to fields of config classes this command does not own, for example
@@ -134,8 +140,16 @@ def known_errors() -> tuple[type[BaseException], ...]:
 def usage() -> str:
     width = max(map(len, SUBCOMMANDS))
     lines = [f"  {name:<{width}}  {help_text}" for name, (_, help_text) in SUBCOMMANDS.items()]
-    return "\n".join(["usage: latent-gym COMMAND [OPTIONS]   (latent-gym COMMAND --help for its flags)", "",
-                      "Latent action models in Gymnasium loops: record, train, fit, score.", "", "commands:", *lines])
+    return "\n".join(
+        [
+            "usage: latent-gym COMMAND [OPTIONS]   (latent-gym COMMAND --help for its flags)",
+            "",
+            "Latent action models in Gymnasium loops: record, train, fit, score.",
+            "",
+            "commands:",
+            *lines,
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -76,8 +76,14 @@ class PipelineConfig:
         """The LAM this pipeline trains: LAPO with the configured regularizer and size."""
         from latent_gym.lam import LAMConfig
 
-        return LAMConfig(paradigm="lapo", regularizer=self.regularizer, latent_dim=self.latent_dim,
-                         image_size=self.image_size, width=self.width, seed=self.seed)
+        return LAMConfig(
+            paradigm="lapo",
+            regularizer=self.regularizer,
+            latent_dim=self.latent_dim,
+            image_size=self.image_size,
+            width=self.width,
+            seed=self.seed,
+        )
 
 
 @dataclass(frozen=True)
@@ -131,8 +137,11 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> PipelineResult:
     if not config.score:
         return PipelineResult(data, lam_dir, decoder, None, None)
     metrics_path = out / "proxy_metrics.json"
-    _stage("score", score.run, score.Config(lam=(str(lam_dir),), data=str(data), json=str(metrics_path), force=True,
-                                           progress=config.progress))
+    _stage(
+        "score",
+        score.run,
+        score.Config(lam=(str(lam_dir),), data=str(data), json=str(metrics_path), force=True, progress=config.progress),
+    )
     from latent_gym.lam import load
 
     print(f"\nscoring {config.score_episodes} expert episodes of {config.env} inside the env loop", flush=True)

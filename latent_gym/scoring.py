@@ -49,7 +49,9 @@ def _checked_prediction(predicted, current: torch.Tensor, device: torch.device) 
     (B, 3, H, W), refused by name where it is not a finite batch of frames like ``current`` (a NaN
     gain would pass for an identical frame)."""
     if torch.as_tensor(predicted).ndim != 4:
-        raise ValueError(f"the LAM's predict() returned an array of shape {tuple(np.shape(predicted))}, expected a batch of frames")
+        raise ValueError(
+            f"the LAM's predict() returned an array of shape {tuple(np.shape(predicted))}, expected a batch of frames"
+        )
     prediction = torch.as_tensor(predicted)
     is_uint8 = prediction.dtype == torch.uint8
     if is_uint8 or isinstance(predicted, np.ndarray):  # channels last
@@ -57,8 +59,10 @@ def _checked_prediction(predicted, current: torch.Tensor, device: torch.device) 
     prediction = prediction.to(device=device, dtype=torch.float64)
     prediction = (prediction / 255.0 if is_uint8 else prediction).contiguous()
     if prediction.shape != current.shape:
-        raise ValueError(f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
-                         f"expected {tuple(current.shape)}")
+        raise ValueError(
+            f"the LAM's predict() returned frames of shape {tuple(prediction.shape)} (as B, C, H, W), "
+            f"expected {tuple(current.shape)}"
+        )
     if not torch.isfinite(prediction).all():
         raise ValueError("the LAM's predict() returned NaN or infinite pixels")
     return prediction
@@ -73,7 +77,9 @@ def _checked_latents(output, count: int, latent_dim: int) -> np.ndarray:
     return latents
 
 
-def _score_batch(lam, obs_frames: np.ndarray, next_frames: np.ndarray, predict: bool, latents: np.ndarray | None) -> TransitionBatch:
+def _score_batch(
+    lam, obs_frames: np.ndarray, next_frames: np.ndarray, predict: bool, latents: np.ndarray | None
+) -> TransitionBatch:
     size = int(lam.image_size)
     obs_input = _model_inputs(lam, resize_frames(obs_frames, size, "obs"))
     next_input = _model_inputs(lam, resize_frames(next_frames, size, "next_obs"))

@@ -144,7 +144,9 @@ def make_third_party_env(suite: str, image_size: int = 64, **kwargs: Any) -> gym
     return _MAKERS[suite](image_size=image_size, **kwargs)
 
 
-def scripted_or_random_policy(suite: str, env: gym.Env, seed: int = 0, task: str = "pick-place-v3") -> Callable[[dict], np.ndarray]:
+def scripted_or_random_policy(
+    suite: str, env: gym.Env, seed: int = 0, task: str = "pick-place-v3"
+) -> Callable[[dict], np.ndarray]:
     """Meta-World's scripted policy for ``task`` (it reads obs["state"]); uniform actions elsewhere."""
     if suite == "metaworld":
         from latent_gym.data.policies import MetaworldExpert

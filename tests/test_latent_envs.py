@@ -21,7 +21,9 @@ def lam_dir(tmp_path_factory):
 
 
 def saved_decoder(path, latent_dim=4, action_dim=7, condition_on_obs=False) -> str:
-    decoder = LatentActionDecoder(DecoderConfig(latent_dim, action_dim, hidden_sizes=(8,), condition_on_obs=condition_on_obs, obs_image_size=16))
+    decoder = LatentActionDecoder(
+        DecoderConfig(latent_dim, action_dim, hidden_sizes=(8,), condition_on_obs=condition_on_obs, obs_image_size=16)
+    )
     rng = np.random.default_rng(0)
     decoder.set_statistics(rng.normal(size=(30, latent_dim)), rng.uniform(-1, 1, (30, action_dim)))
     return str(save_decoder(decoder, path))
@@ -87,8 +89,13 @@ def test_vector_env_decodes_all_sub_envs_in_one_batch(lam_dir, tmp_path):
 
 
 def test_aloha_ids_decode_into_the_true_joint_bounds(lam_dir, tmp_path):
-    env = gym.make("latent_gym/Latent-AlohaTransferCube-v0", lam=lam_dir, decoder=saved_decoder(tmp_path / "d", action_dim=14),
-                   obs_type="state", image_size=32)
+    env = gym.make(
+        "latent_gym/Latent-AlohaTransferCube-v0",
+        lam=lam_dir,
+        decoder=saved_decoder(tmp_path / "d", action_dim=14),
+        obs_type="state",
+        image_size=32,
+    )
     physical = env.unwrapped.action_space
     env.reset(seed=0)
     for latent in (-np.ones(4, np.float32), np.ones(4, np.float32)):

@@ -272,7 +272,9 @@ class WaypointExpert:
         """Joint angles at each waypoint, each solve warm-started from the one before."""
         joints, keyframes = self._joints[side], []
         for waypoint in path:
-            joints, _ = self._solvers[side].solve(np.array(waypoint.position), np.array(waypoint.quat), joints, max_iterations=100)
+            joints, _ = self._solvers[side].solve(
+                np.array(waypoint.position), np.array(waypoint.quat), joints, max_iterations=100
+            )
             keyframes.append(joints)
         return keyframes
 

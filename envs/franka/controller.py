@@ -58,7 +58,9 @@ class EndEffectorControlConfig:
 
     def __post_init__(self):
         if not np.all(np.less(self.workspace_low, self.workspace_high)) or len(self.workspace_low) != 3:
-            raise ValueError(f"workspace_low {self.workspace_low!r} must be 3 values below workspace_high {self.workspace_high!r}")
+            raise ValueError(
+                f"workspace_low {self.workspace_low!r} must be 3 values below workspace_high {self.workspace_high!r}"
+            )
         for name in ("max_translation", "max_rotation", "damping", "max_goal_lead", "max_goal_lead_rotation"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -212,6 +214,8 @@ def solve_home_qpos(model: mujoco.MjModel, position, rotation, initial_qpos, ite
         tool_position, tool_rotation = controller.tool_pose(data)
         error = np.concatenate([np.asarray(position) - tool_position, rotation_vector(np.asarray(rotation) @ tool_rotation.T)])
         data.qpos[controller.qpos_index] = np.clip(
-            data.qpos[controller.qpos_index] + controller.joint_increment(data, error), controller.joint_low, controller.joint_high
+            data.qpos[controller.qpos_index] + controller.joint_increment(data, error),
+            controller.joint_low,
+            controller.joint_high,
         )
     return data.qpos[controller.qpos_index].copy()

@@ -26,8 +26,18 @@ def cube(name: str, half_size: float, color, mass: float = 0.05) -> Props:
     )
 
 
-def _wall_ring(name: str | None, inner_radius: float, thickness: float, half_width: float, bottom: float, height: float,
-               walls: int, color, mass: float, extra: str = "") -> list[str]:
+def _wall_ring(
+    name: str | None,
+    inner_radius: float,
+    thickness: float,
+    half_width: float,
+    bottom: float,
+    height: float,
+    walls: int,
+    color,
+    mass: float,
+    extra: str = "",
+) -> list[str]:
     """``walls`` thin wall boxes in a ring around the z axis from ``bottom`` up by ``height`` (a
     bowl's side), sharing ``mass``; named ``{name}_wall<i>`` when ``name`` is given."""
     radius = inner_radius + thickness / 2
@@ -86,8 +96,18 @@ def free_bowl(name: str, inner_radius: float, height: float, color, walls: int =
             'contype="0" conaffinity="0" mass="0"/>'
         ),
     ]
-    geoms += _wall_ring(name, inner_radius, thickness, half_width, base, height - base, walls, color, mass / 2,
-                        extra=' friction="1.2 0.02 0.001" condim="4"')
+    geoms += _wall_ring(
+        name,
+        inner_radius,
+        thickness,
+        half_width,
+        base,
+        height - base,
+        walls,
+        color,
+        mass / 2,
+        extra=' friction="1.2 0.02 0.001" condim="4"',
+    )
     body = "\n      ".join(geoms)
     return Props(
         worldbody=f"""

@@ -134,9 +134,7 @@ class FrankaPressButtonEnv(FrankaTaskEnv):
 
     def _build_model(self, high_quality_render: bool):
         model = super()._build_model(high_quality_render)
-        self._press_qpos = {
-            name: model.joint(f"{name}_press").qposadr[0] for name in ("red_button", "blue_button")
-        }
+        self._press_qpos = {name: model.joint(f"{name}_press").qposadr[0] for name in ("red_button", "blue_button")}
         return model
 
     def _place_objects(self) -> None:

@@ -15,8 +15,11 @@ FLAGS = {
         "env_id": tyro.conf.arg(aliases=("--env",)),
         "show_progress": tyro.conf.arg(aliases=("--progress",)),  # so --no-progress, as in every command
         "shard": PrimitiveConstructorSpec(
-            nargs=1, metavar="I/N", instance_from_str=lambda args: Shard.parse(args[0]),
-            is_instance=lambda value: isinstance(value, Shard), str_from_instance=lambda shard: [str(shard)],
+            nargs=1,
+            metavar="I/N",
+            instance_from_str=lambda args: Shard.parse(args[0]),
+            is_instance=lambda value: isinstance(value, Shard),
+            str_from_instance=lambda shard: [str(shard)],
         ),  # fmt: skip
     },
 }

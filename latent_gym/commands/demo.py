@@ -46,8 +46,12 @@ def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) 
     index = np.sort(rng.choice(moving, size=min(count, len(moving)), replace=False))
     obs, next_obs = transitions.obs[index], transitions.next_obs[index]
     predicted = lam.predict(obs, lam.encode(obs, next_obs))
-    columns = [("o_t", obs / 255.0), ("real o_t+1", next_obs / 255.0), ("predicted o_t+1", predicted),
-               ("|error| x4", np.clip(4 * np.abs(predicted - next_obs / 255.0), 0, 1))]
+    columns = [
+        ("o_t", obs / 255.0),
+        ("real o_t+1", next_obs / 255.0),
+        ("predicted o_t+1", predicted),
+        ("|error| x4", np.clip(4 * np.abs(predicted - next_obs / 255.0), 0, 1)),
+    ]
     figure, axes = plt.subplots(len(index), len(columns), figsize=(2.2 * len(columns), 2.2 * len(index)), squeeze=False)
     for row in range(len(index)):
         for column, (title, images) in enumerate(columns):
@@ -68,45 +72,54 @@ def _summary_markdown(config: PipelineConfig, table: str, loop: list[dict], deco
     episodes = [entry for entry in loop if "probes" not in entry]
     probes = next(entry["probes"] for entry in loop if "probes" in entry)
     gain_columns = ("ssim_gain", ("ssim_gain_mean", "ssim_gain_median"), "mse_gain", ("mse_gain_mean", "mse_gain_median"))
-    rows = ["| Episode | Steps | Scored | Identical frames | SSIM gain | SSIM gain per-pair mean / median | MSE gain | "
-            "MSE gain per-pair mean / median | Success |", "|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| Episode | Steps | Scored | Identical frames | SSIM gain | SSIM gain per-pair mean / median | MSE gain | "
+        "MSE gain per-pair mean / median | Success |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for number, entry in enumerate(episodes):
         gains = " | ".join(metric_cell(entry, key) for key in gain_columns)
-        rows.append(f"| {number} | {entry['steps']} | {entry['scored_steps']} | {entry['identical_frame_steps']} | "
-                    f"{gains} | {entry['is_success']} |")
-    probe_line = ("Probes on the loop's own (z, a) pairs: need 2 scored episodes or more (whole episodes are held out)."
-                  if probes is None else
-                  f"Probes on the loop's own (z, a) pairs ({probes['probe_train_pairs']} to fit, {probes['probe_held_out_pairs']} "
-                  f"of {probes['probe_held_out_episodes']} held-out episode(s); few pairs, so a rough figure): "
-                  f"linear {probes['linear_probe']:.4f}, MLP {probes['mlp_probe']:.4f} (held-out MSE).")
+        rows.append(
+            f"| {number} | {entry['steps']} | {entry['scored_steps']} | {entry['identical_frame_steps']} | "
+            f"{gains} | {entry['is_success']} |"
+        )
+    probe_line = (
+        "Probes on the loop's own (z, a) pairs: need 2 scored episodes or more (whole episodes are held out)."
+        if probes is None
+        else f"Probes on the loop's own (z, a) pairs ({probes['probe_train_pairs']} to fit, {probes['probe_held_out_pairs']} "
+        f"of {probes['probe_held_out_episodes']} held-out episode(s); few pairs, so a rough figure): "
+        f"linear {probes['linear_probe']:.4f}, MLP {probes['mlp_probe']:.4f} (held-out MSE)."
+    )
     val = decoder_report.get("val") or {}
-    return "\n".join([
-        f"# latent-gym demo: {config.env}",
-        "",
-        f"LAPO + {config.regularizer}, d_z={config.latent_dim}, {config.steps} steps on {config.episodes} noisy-expert episodes "
-        f"at {config.image_size}x{config.image_size}.",
-        "",
-        "## Proxy metrics on held-out episodes (`latent-gym score`)",
-        "",
-        "SSIM gain and MSE gain are pooled (summed numerators over summed denominators, robust to near-static "
-        "pairs; the composite uses them), with the per-pair mean / median beside them.",
-        "",
-        table,
-        "",
-        "## Scored inside the env loop (`ScoreLatentActions`)",
-        "",
-        *rows,
-        "",
-        probe_line,
-        "",
-        "## Latent-to-action decoder (`latent-gym fit-decoder`)",
-        "",
-        f"Held-out physical-action MSE: {val.get('mse', float('nan')):.4f} "
-        f"(predicting the mean action: {decoder_report.get('val_mean_action_mse') or float('nan'):.4f}).",
-        "",
-        "![predicted vs real next frames](predictions.png)",
-        "",
-    ])
+    return "\n".join(
+        [
+            f"# latent-gym demo: {config.env}",
+            "",
+            f"LAPO + {config.regularizer}, d_z={config.latent_dim}, {config.steps} steps on {config.episodes} noisy-expert episodes "
+            f"at {config.image_size}x{config.image_size}.",
+            "",
+            "## Proxy metrics on held-out episodes (`latent-gym score`)",
+            "",
+            "SSIM gain and MSE gain are pooled (summed numerators over summed denominators, robust to near-static "
+            "pairs; the composite uses them), with the per-pair mean / median beside them.",
+            "",
+            table,
+            "",
+            "## Scored inside the env loop (`ScoreLatentActions`)",
+            "",
+            *rows,
+            "",
+            probe_line,
+            "",
+            "## Latent-to-action decoder (`latent-gym fit-decoder`)",
+            "",
+            f"Held-out physical-action MSE: {val.get('mse', float('nan')):.4f} "
+            f"(predicting the mean action: {decoder_report.get('val_mean_action_mse') or float('nan'):.4f}).",
+            "",
+            "![predicted vs real next frames](predictions.png)",
+            "",
+        ]
+    )
 
 
 def run(config: Config) -> int:

@@ -72,7 +72,11 @@ def _fingerprint(checkpoint: Path) -> dict:
     """What identifies a checkpoint's weights, so a retrained one is scored again."""
     weights = checkpoint / "model.safetensors"
     stat = weights.stat() if weights.is_file() else None
-    return {"path": str(checkpoint.resolve()), "weights_bytes": stat.st_size if stat else None, "weights_mtime": stat.st_mtime if stat else None}
+    return {
+        "path": str(checkpoint.resolve()),
+        "weights_bytes": stat.st_size if stat else None,
+        "weights_mtime": stat.st_mtime if stat else None,
+    }
 
 
 def _read_previous(path: Path | None, settings: dict) -> dict:
@@ -117,8 +121,12 @@ def score_checkpoints(config: Config) -> dict[str, dict]:
     }
     json_path = Path(config.json) if config.json else None
     previous = {} if config.force else _read_previous(json_path, settings)
-    train = _subset(load_transitions(config.data, "train", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed)
-    val = _subset(load_transitions(config.data, "val", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed)
+    train = _subset(
+        load_transitions(config.data, "train", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed
+    )
+    val = _subset(
+        load_transitions(config.data, "val", config.val_fraction, config.split_seed), config.max_pairs, config.split_seed
+    )
     results: dict[str, dict] = {}
     for directory in config.lam:
         fingerprint = _fingerprint(Path(directory))

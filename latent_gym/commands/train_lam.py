@@ -35,8 +35,10 @@ class Config:
 
 FLAGS = {
     TrainConfig: {"extra": tyro.conf.Suppress},  # filled with the command line below
-    LAMConfig: {name: tyro.conf.arg(aliases=(f"--{name.replace('_', '-')}",))
-                for name in ("paradigm", "regularizer", "reg_weight", "latent_dim", "image_size", "backbone")},
+    LAMConfig: {
+        name: tyro.conf.arg(aliases=(f"--{name.replace('_', '-')}",))
+        for name in ("paradigm", "regularizer", "reg_weight", "latent_dim", "image_size", "backbone")
+    },
 }
 
 

@@ -130,11 +130,16 @@ def _record(config: CollectConfig, family, env: gym.Env, out: Path, recorder, re
     if config.max_steps is not None:
         env = gym.wrappers.TimeLimit(env, config.max_steps)
     env = recorder(
-        env, out, camera=family.camera, task_id=family.task_id, image_size=config.image_size,
+        env,
+        out,
+        camera=family.camera,
+        task_id=family.task_id,
+        image_size=config.image_size,
         success_key=family.success_key,
     )
-    bar = tqdm(total=len(indices), initial=len(indices) - len(todo), desc="collect", unit="episode",
-               disable=not config.show_progress)
+    bar = tqdm(
+        total=len(indices), initial=len(indices) - len(todo), desc="collect", unit="episode", disable=not config.show_progress
+    )
     successes = 0
     try:
         for done_now, i in enumerate(todo, start=1):

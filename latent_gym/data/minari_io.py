@@ -324,8 +324,7 @@ def _pixel_space(space: gym.Space, where: Path) -> tuple[str, gym.spaces.Box]:
                 if is_image_space(sub):
                     return name, sub
     raise ValueError(
-        f"the dataset at {where} has no pixel observations (HxWx3 uint8 under 'pixels'); "
-        f"its observation space is {space}"
+        f"the dataset at {where} has no pixel observations (HxWx3 uint8 under 'pixels'); its observation space is {space}"
     )
 
 

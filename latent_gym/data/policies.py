@@ -133,8 +133,13 @@ class MetaworldFamily(EnvFamily):
 
         # The seed fixes MT1's list of 50 task variations; each episode then picks one with env.seed.
         env = gym.make(
-            METAWORLD_MT1, env_name=self.task, seed=seed, render_mode="rgb_array",
-            camera_name=self.camera, width=self.image_size, height=self.image_size,
+            METAWORLD_MT1,
+            env_name=self.task,
+            seed=seed,
+            render_mode="rgb_array",
+            camera_name=self.camera,
+            width=self.image_size,
+            height=self.image_size,
         )
         return MetaworldConventions(env)
 

@@ -14,7 +14,18 @@ from latent_gym.data.minari_io import EPISODES_DIR, read_episode_record, recorde
 
 COLLECTION_FILE = "collection.json"
 # Settings that must agree for shards to form one dataset (the shard itself may differ).
-COMPATIBLE_SETTINGS = ("env_id", "task", "policy", "noise", "expert_style", "seed", "episodes", "image_size", "camera", "max_steps")
+COMPATIBLE_SETTINGS = (
+    "env_id",
+    "task",
+    "policy",
+    "noise",
+    "expert_style",
+    "seed",
+    "episodes",
+    "image_size",
+    "camera",
+    "max_steps",
+)
 
 
 @dataclass(frozen=True)
@@ -109,7 +120,9 @@ def merge_recordings(shards: list[str | os.PathLike], out: str | os.PathLike, sh
                 )
             if episode_dir.name in plan:
                 if not _same_files(plan[episode_dir.name], episode_dir):
-                    raise ValueError(f"shards disagree on episode {episode_dir.name}: {plan[episode_dir.name]} and {episode_dir} differ")
+                    raise ValueError(
+                        f"shards disagree on episode {episode_dir.name}: {plan[episode_dir.name]} and {episode_dir} differ"
+                    )
                 continue
             plan[episode_dir.name] = episode_dir
 

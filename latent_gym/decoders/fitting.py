@@ -77,9 +77,13 @@ def encode_episode_pairs(
             if pixels.ndim != 4 or pixels.shape[-1] != 3:
                 raise ValueError(f"episode {index}: pixels must have shape (T+1, H, W, 3), got {pixels.shape}")
             if len(pixels) != len(episode_actions) + 1:
-                raise ValueError(f"episode {index}: {len(pixels)} frames for {len(episode_actions)} actions (expected T+1 frames)")
+                raise ValueError(
+                    f"episode {index}: {len(pixels)} frames for {len(episode_actions)} actions (expected T+1 frames)"
+                )
             pixels = resize_frames(pixels, int(lam.image_size))
-            latents.append(score_transitions(lam, pixels[:-1], pixels[1:], predict=False, batch_size=batch_size, progress=bar.update).latents)
+            latents.append(
+                score_transitions(lam, pixels[:-1], pixels[1:], predict=False, batch_size=batch_size, progress=bar.update).latents
+            )
             actions.append(episode_actions)
             episode_ids.append(np.full(len(episode_actions), index, dtype=np.int64))
             if frame_size is not None:

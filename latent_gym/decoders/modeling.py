@@ -64,9 +64,11 @@ class LatentActionDecoder(CheckpointMixin, nn.Module):
         # Version 1 wrote a file pair, decoder.safetensors + decoder.json, instead of a directory.
         stem = directory.with_suffix("") if directory.suffix in (".safetensors", ".json") else directory
         if any(stem.with_name(stem.name + suffix).is_file() for suffix in (".safetensors", ".json")):
-            return (f"; {str(stem)!r}.safetensors/.json is a decoder in the old two-file layout, which this "
-                    "latent_gym no longer reads: refit it into a directory with `latent-gym fit-decoder "
-                    f"--lam LAM_DIR --data DATA_DIR --out {stem}`")
+            return (
+                f"; {str(stem)!r}.safetensors/.json is a decoder in the old two-file layout, which this "
+                "latent_gym no longer reads: refit it into a directory with `latent-gym fit-decoder "
+                f"--lam LAM_DIR --data DATA_DIR --out {stem}`"
+            )
         return ""
 
     def __init__(self, config: DecoderConfig):

@@ -165,11 +165,15 @@ class LAMConfig:
             allowed = PARADIGMS[self.paradigm].deltas
             allowed = DELTAS.names() if allowed is None else allowed
             if self.delta not in allowed:
-                raise ValueError(f"delta={self.delta!r} does not apply to paradigm={self.paradigm!r}"
-                                 f" (allowed: {list(allowed) or 'none, leave delta unset'})")
+                raise ValueError(
+                    f"delta={self.delta!r} does not apply to paradigm={self.paradigm!r}"
+                    f" (allowed: {list(allowed) or 'none, leave delta unset'})"
+                )
         if self.feature_encoder == "dinov2" and not self.dinov2_weights:
-            raise ValueError("feature_encoder='dinov2' needs dinov2_weights: a local state-dict file or torch.hub "
-                             "repo directory (nothing is downloaded); use feature_encoder='random_conv' to run without")
+            raise ValueError(
+                "feature_encoder='dinov2' needs dinov2_weights: a local state-dict file or torch.hub "
+                "repo directory (nothing is downloaded); use feature_encoder='random_conv' to run without"
+            )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise ValueError(f"seed must be an int, got {self.seed!r}")
 
@@ -185,8 +189,11 @@ class LAMConfig:
             data = dict(data)
             chosen = data.get("regularizer", "vae")
             defaults = dataclasses.asdict(REGULARIZERS[chosen].config()) if chosen in REGULARIZERS else {}
-            options = {option: data[key] for key, (regularizer, option) in _VERSION_1_OPTIONS.items()
-                       if key in data and regularizer == chosen and data[key] != defaults.get(option)}
+            options = {
+                option: data[key]
+                for key, (regularizer, option) in _VERSION_1_OPTIONS.items()
+                if key in data and regularizer == chosen and data[key] != defaults.get(option)
+            }
             for key in _VERSION_1_OPTIONS.keys() & data.keys():
                 del data[key]  # version 1 held every regularizer's options, used or not
             data.setdefault("regularizer_options", options)
@@ -212,17 +219,25 @@ def describe_components(components: dict[str, str] | None) -> str:
         return "n/a"
     if not components:
         return "none"
-    return ", ".join(f"{key}={value}" + (f" (stand-in for {STAND_INS[value]})" if value in STAND_INS else "")
-                     for key, value in components.items())
+    return ", ".join(
+        f"{key}={value}" + (f" (stand-in for {STAND_INS[value]})" if value in STAND_INS else "")
+        for key, value in components.items()
+    )
 
 
 # Version-1 LAMConfig fields -> (regularizer, option): options were flat fields then.
 _VERSION_1_OPTIONS = {
-    "vq_codebook_size": ("vq", "codebook_size"), "vq_beta": ("vq", "beta"), "vq_ema_decay": ("vq", "ema_decay"),
-    "vq_dead_code_threshold": ("vq", "dead_code_threshold"), "sigreg_num_projections": ("sigreg", "num_projections"),
-    "sigreg_t_max": ("sigreg", "t_max"), "sigreg_num_points": ("sigreg", "num_points"),
-    "sparsity_l1": ("sparsity", "lambda_l1"), "sparsity_l2": ("sparsity", "lambda_l2"),
-    "vcm_variance": ("sparsity", "lambda_v"), "vcm_covariance": ("sparsity", "lambda_c"),
+    "vq_codebook_size": ("vq", "codebook_size"),
+    "vq_beta": ("vq", "beta"),
+    "vq_ema_decay": ("vq", "ema_decay"),
+    "vq_dead_code_threshold": ("vq", "dead_code_threshold"),
+    "sigreg_num_projections": ("sigreg", "num_projections"),
+    "sigreg_t_max": ("sigreg", "t_max"),
+    "sigreg_num_points": ("sigreg", "num_points"),
+    "sparsity_l1": ("sparsity", "lambda_l1"),
+    "sparsity_l2": ("sparsity", "lambda_l2"),
+    "vcm_variance": ("sparsity", "lambda_v"),
+    "vcm_covariance": ("sparsity", "lambda_c"),
     "vcm_mean": ("sparsity", "lambda_m"),
 }
 

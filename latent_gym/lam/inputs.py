@@ -30,8 +30,10 @@ def to_model_images(images, image_size: int, name: str, device: torch.device) ->
         if images.ndim != 4 or images.shape[1] != 3:
             raise ValueError(f"{name} must be a float tensor (B, 3, H, W), got shape {tuple(images.shape)}")
         if images.shape[2] != image_size or images.shape[3] != image_size:
-            raise ValueError(f"{name} has image size {tuple(images.shape[2:])}; this model reads "
-                             f"{image_size}x{image_size} frames (resize them first)")
+            raise ValueError(
+                f"{name} has image size {tuple(images.shape[2:])}; this model reads "
+                f"{image_size}x{image_size} frames (resize them first)"
+            )
         return _check_values(images.to(device=device, dtype=torch.float32), name), False
     raise ValueError(f"{name} must be a numpy array or torch tensor, got {type(images).__name__}")
 
@@ -42,8 +44,9 @@ def _check_channels_last(shape, image_size: int, name: str) -> None:
     if len(shape) != 4 or shape[-1] != 3:
         raise ValueError(f"{name} must be a batch of RGB frames (B, H, W, 3), got shape {tuple(shape)}")
     if shape[1] != image_size or shape[2] != image_size:
-        raise ValueError(f"{name} has image size {tuple(shape[1:3])}; this model reads "
-                         f"{image_size}x{image_size} frames (resize them first)")
+        raise ValueError(
+            f"{name} has image size {tuple(shape[1:3])}; this model reads {image_size}x{image_size} frames (resize them first)"
+        )
 
 
 def _check_values(tensor: torch.Tensor, name: str) -> torch.Tensor:

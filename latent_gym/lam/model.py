@@ -36,8 +36,7 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
         self.config = config
         self.latent_dim, self.image_size = config.latent_dim, config.image_size
         self.reg_weight = config.effective_reg_weight
-        self.regularizer = regularizers.build(config.regularizer, config.latent_dim, config.seed,
-                                              **config.regularizer_options)
+        self.regularizer = regularizers.build(config.regularizer, config.latent_dim, config.seed, **config.regularizer_options)
 
     # -- subclass hooks -----------------------------------------------------------------------
     def encoder_input(self, obs, next_obs, flow=None) -> torch.Tensor:
@@ -94,8 +93,10 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
 
     def predict(self, obs, z):
         predicting = [entry.name for entry in PARADIGMS if entry.target.can_predict]
-        raise ValueError(f"paradigm {self.config.paradigm!r} has no forward dynamics model, so it cannot "
-                         f"predict frames (can_predict is False); use one of {predicting}")
+        raise ValueError(
+            f"paradigm {self.config.paradigm!r} has no forward dynamics model, so it cannot "
+            f"predict frames (can_predict is False); use one of {predicting}"
+        )
 
     @property
     def resolved_components(self) -> dict[str, str]:
@@ -148,8 +149,11 @@ def _map_decoder(config: LAMConfig, channels: int, size: int) -> LatentToMapDeco
     # z-only decoders are convolutional whatever the backbone; with another backbone they take
     # the conv backbone's default width and depth.
     conv = BACKBONES["conv"]
-    width, depth = ((config.effective_width, config.effective_depth) if config.backbone == conv.name
-                    else (conv.default_width, conv.default_depth))
+    width, depth = (
+        (config.effective_width, config.effective_depth)
+        if config.backbone == conv.name
+        else (conv.default_width, conv.default_depth)
+    )
     return LatentToMapDecoder(config.latent_dim, channels, size, width, depth)
 
 
@@ -168,8 +172,7 @@ class IDMFDMModel(LatentActionModelModule):
         self.fdm = BACKBONES[config.backbone].target.fdm(config)
         targets_flow = PARADIGMS[config.paradigm].targets_flow
         self.flow_decoder = _map_decoder(config, 2, config.image_size) if targets_flow else None
-        self.flow_estimator = (FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model)
-                               if targets_flow else None)
+        self.flow_estimator = FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model) if targets_flow else None
 
     def encoder_input(self, obs, next_obs, flow=None):
         if self.delta is None:

@@ -37,8 +37,11 @@ def measure(config: LAMConfig, batch_size: int, steps: int) -> dict[str, float]:
     start = time.perf_counter()
     model.encode(obs, next_obs)
     encode_seconds = time.perf_counter() - start
-    return {"parameters": trainable_parameters(model), "train_samples_per_s": batch_size * steps / sum(timings[1:]),
-            "encode_pairs_per_s": batch_size / encode_seconds}
+    return {
+        "parameters": trainable_parameters(model),
+        "train_samples_per_s": batch_size * steps / sum(timings[1:]),
+        "encode_pairs_per_s": batch_size / encode_seconds,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,8 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     for paradigm in PARADIGMS.names():
         config = LAMConfig(paradigm=paradigm, image_size=args.image_size, backbone=args.backbone)
         figures = measure(config, args.batch_size, args.steps)
-        print(f"{paradigm:10s} {figures['parameters']:>10,d} {figures['train_samples_per_s']:>16.1f} "
-              f"{figures['encode_pairs_per_s']:>15.1f}")
+        print(
+            f"{paradigm:10s} {figures['parameters']:>10,d} {figures['train_samples_per_s']:>16.1f} "
+            f"{figures['encode_pairs_per_s']:>15.1f}"
+        )
     return 0
 
 

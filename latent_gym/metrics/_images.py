@@ -48,7 +48,9 @@ def as_unit_pair(x, y, names: tuple[str, str] = ("x", "y")) -> tuple[torch.Tenso
     xt, single_x = as_batch(x, names[0])
     yt, single_y = as_batch(y, names[1])
     if xt.shape != yt.shape:
-        raise ValueError(f"{names[0]} and {names[1]} must have the same shape, got {tuple(xt.shape)} and {tuple(yt.shape)} (as B, C, H, W)")
+        raise ValueError(
+            f"{names[0]} and {names[1]} must have the same shape, got {tuple(xt.shape)} and {tuple(yt.shape)} (as B, C, H, W)"
+        )
     if both_uint8:
         return xt, yt, single_x and single_y, 255.0
     if is_uint8(x):

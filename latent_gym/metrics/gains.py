@@ -129,7 +129,9 @@ def _same_frames(current: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 def _normalized(improvement: torch.Tensor, scale: torch.Tensor, same: torch.Tensor) -> torch.Tensor:
     """improvement / scale, NaN where the frames are identical (there scale is 0)."""
-    return torch.where(same, torch.full_like(improvement, float("nan")), improvement / torch.where(same, torch.ones_like(scale), scale))
+    return torch.where(
+        same, torch.full_like(improvement, float("nan")), improvement / torch.where(same, torch.ones_like(scale), scale)
+    )
 
 
 def _ssim_terms(current, target, prediction, same):
@@ -208,8 +210,14 @@ def summarize_gains(values, copy_errors=None) -> GainSummary:
             raise ValueError("copy_errors must be finite (they are the gains' denominators)")
         total = weights.sum()
         pooled = float((gains * weights).sum() / total) if total > 0 else float("nan")
-    return GainSummary(pooled=pooled, mean=float(gains.mean()), median=float(np.median(gains)), std=float(gains.std()),
-                       scored=int(gains.size), excluded=excluded)
+    return GainSummary(
+        pooled=pooled,
+        mean=float(gains.mean()),
+        median=float(np.median(gains)),
+        std=float(gains.std()),
+        scored=int(gains.size),
+        excluded=excluded,
+    )
 
 
 GAIN_STATISTICS = ("", "_mean", "_median", "_std")
@@ -224,8 +232,10 @@ def gain_aggregates(gains: PairGains) -> dict[str, float | int]:
     ``ssim_gain_std`` (and the same for MSE) over the scored pairs, plus ``scored`` and
     ``excluded`` (pairs with o_t == o_t+1; both gains are undefined at the same pairs)."""
     result: dict[str, float | int] = {}
-    for name, values, copy_errors in (("ssim_gain", gains.ssim_gain, gains.ssim_copy_error),
-                                      ("mse_gain", gains.mse_gain, gains.mse_copy_error)):
+    for name, values, copy_errors in (
+        ("ssim_gain", gains.ssim_gain, gains.ssim_copy_error),
+        ("mse_gain", gains.mse_gain, gains.mse_copy_error),
+    ):
         summary = summarize_gains(values, copy_errors)
         for suffix, value in zip(GAIN_STATISTICS, (summary.pooled, summary.mean, summary.median, summary.std)):
             result[name + suffix] = value

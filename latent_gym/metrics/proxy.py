@@ -51,7 +51,9 @@ def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress
             raise ValueError(f"the {name} transitions are empty: record more episodes")
     from latent_gym.scoring import score_transitions
 
-    train_latents = score_transitions(lam, train.obs, train.next_obs, predict=False, batch_size=batch_size, progress=progress).latents
+    train_latents = score_transitions(
+        lam, train.obs, train.next_obs, predict=False, batch_size=batch_size, progress=progress
+    ).latents
     val_latents = score_transitions(lam, val.obs, val.next_obs, predict=False, batch_size=batch_size, progress=progress).latents
     result: dict = dict(fit_probes(train_latents, train.actions, val_latents, val.actions, seed=seed))
     result.update(train_pairs=int(len(train.obs)), val_pairs=int(len(val.obs)), components=lam_components(lam))
@@ -85,7 +87,11 @@ def markdown_table(results: dict[str, dict]) -> str:
     frozen components the LAM ran (so a random-conv "dino" model is never read as DINOv2)."""
     from latent_gym.lam.config import describe_components
 
-    header = "| Checkpoint | " + " | ".join(title for _, title in METRIC_COLUMNS) + " | Held-out pairs (identical) | Frozen components |"
+    header = (
+        "| Checkpoint | "
+        + " | ".join(title for _, title in METRIC_COLUMNS)
+        + " | Held-out pairs (identical) | Frozen components |"
+    )
     rule = "|" + "---|" * (len(METRIC_COLUMNS) + 3)
     rows = [header, rule]
     for name, result in results.items():

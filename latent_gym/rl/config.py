@@ -11,8 +11,18 @@ import tyro
 
 from latent_gym.pipeline import PipelineConfig, run_pipeline
 
-TINY_PIPELINE = PipelineConfig(episodes=8, noise=0.2, image_size=32, steps=200, batch_size=16, latent_dim=8, width=16,
-                               decoder_steps=500, decoder_hidden_sizes=(128, 128), score=False)
+TINY_PIPELINE = PipelineConfig(
+    episodes=8,
+    noise=0.2,
+    image_size=32,
+    steps=200,
+    batch_size=16,
+    latent_dim=8,
+    width=16,
+    decoder_steps=500,
+    decoder_hidden_sizes=(128, 128),
+    score=False,
+)
 """The tiny LAM and decoder the examples build when no --lam/--decoder is given (about a minute)."""
 
 FLAGS = {PipelineConfig: {name: tyro.conf.Suppress for name in ("env", "seed", "score", "score_episodes")}}

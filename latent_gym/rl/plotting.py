@@ -7,7 +7,9 @@ from pathlib import Path
 from typing import Any
 
 
-def save_training_report(curve: list[tuple[int, float]], final_success_rate: float, out: Path, title: str, extra: dict[str, Any]) -> Path:
+def save_training_report(
+    curve: list[tuple[int, float]], final_success_rate: float, out: Path, title: str, extra: dict[str, Any]
+) -> Path:
     """Write ``training_curve.png`` (success rate vs timesteps) and ``results.json`` under ``out``."""
     import matplotlib
 

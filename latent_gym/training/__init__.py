@@ -9,5 +9,4 @@ from latent_gym.training.checkpointing import CheckpointError
 from latent_gym.training.config import TrainConfig
 from latent_gym.training.trainer import Components, Trainer, TrainResult, learning_rate, train
 
-__all__ = ["CheckpointError", "Components", "TrainConfig", "TrainResult", "Trainer",
-           "learning_rate", "train"]
+__all__ = ["CheckpointError", "Components", "TrainConfig", "TrainResult", "Trainer", "learning_rate", "train"]

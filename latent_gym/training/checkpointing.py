@@ -44,8 +44,10 @@ def capture_rng_state() -> tuple[dict[str, torch.Tensor], dict]:
     kind, keys, pos, has_gauss, cached = np.random.get_state()
     tensors["numpy.keys"] = torch.from_numpy(np.asarray(keys, dtype=np.int64))
     python_version, python_state, python_gauss = random.getstate()
-    meta = {"numpy": [kind, int(pos), int(has_gauss), float(cached)],
-            "python": [python_version, list(python_state), python_gauss]}
+    meta = {
+        "numpy": [kind, int(pos), int(has_gauss), float(cached)],
+        "python": [python_version, list(python_state), python_gauss],
+    }
     return tensors, meta
 
 
@@ -100,9 +102,13 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def save_checkpoint(out_dir: Path, save_model: Callable[[Path], None],
-                    optimizer: torch.optim.Optimizer, rng_per_rank: list[tuple[dict, dict]],
-                    state: dict) -> None:
+def save_checkpoint(
+    out_dir: Path,
+    save_model: Callable[[Path], None],
+    optimizer: torch.optim.Optimizer,
+    rng_per_rank: list[tuple[dict, dict]],
+    state: dict,
+) -> None:
     """Write a checkpoint into out_dir, replacing the previous one file by file.
 
     ``save_model(folder)`` writes model.safetensors + config.json (latent_gym.lam.save);
@@ -121,8 +127,13 @@ def save_checkpoint(out_dir: Path, save_model: Callable[[Path], None],
         tensors.update({f"rng.{rank}.{k}": v.cpu().contiguous() for k, v in rng_tensors.items()})
         rng_meta.append(meta)
     save_file(tensors, str(staging / STATE_TENSORS))
-    payload = dict(state, format_version=FORMAT_VERSION, optimizer=optimizer_meta, rng=rng_meta,
-                   sha256={name: _sha256(staging / name) for name in (MODEL_WEIGHTS, STATE_TENSORS)})
+    payload = dict(
+        state,
+        format_version=FORMAT_VERSION,
+        optimizer=optimizer_meta,
+        rng=rng_meta,
+        sha256={name: _sha256(staging / name) for name in (MODEL_WEIGHTS, STATE_TENSORS)},
+    )
     (staging / STATE_JSON).write_text(json.dumps(payload, indent=1))
     # The JSON goes last: until it is replaced, the old JSON's checksums reject the new files.
     names = sorted(p.name for p in staging.iterdir() if p.name != STATE_JSON) + [STATE_JSON]
@@ -152,7 +163,8 @@ def read_state_json(out_dir: Path) -> dict:
         raise CheckpointError(
             f"corrupt checkpoint: {json_path} has format_version "
             f"{state.get('format_version') if isinstance(state, dict) else None!r}, "
-            f"expected {FORMAT_VERSION}")
+            f"expected {FORMAT_VERSION}"
+        )
     return state
 
 
@@ -168,7 +180,8 @@ def read_checkpoint(out_dir: Path) -> tuple[dict, dict[str, torch.Tensor]]:
         if _sha256(path) != expected:
             raise CheckpointError(
                 f"corrupt checkpoint: {path} does not match the SHA-256 recorded in {json_path} "
-                "(truncated, edited, or left over from another run)")
+                "(truncated, edited, or left over from another run)"
+            )
     try:
         tensors = load_file(str(out_dir / STATE_TENSORS))
     except (SafetensorError, OSError) as error:
@@ -181,5 +194,4 @@ def rng_state_of_rank(state: dict, tensors: dict[str, torch.Tensor], rank: int):
     if rank >= len(state["rng"]):
         return None
     prefix = f"rng.{rank}."
-    return ({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)},
-            state["rng"][rank])
+    return ({k[len(prefix) :]: v for k, v in tensors.items() if k.startswith(prefix)}, state["rng"][rank])

@@ -12,8 +12,19 @@ LR_SCHEDULES = ("constant", "cosine")
 # Fields that may change when a run is resumed: they steer how long and how visibly the run
 # goes on, not what it computes, so changing them keeps the resumed run equal to a long one.
 RESUMABLE_OVERRIDES = frozenset(
-    {"steps", "out", "resume", "val_every", "save_every", "log_every", "num_workers",
-     "num_threads", "device", "max_minutes", "progress"}
+    {
+        "steps",
+        "out",
+        "resume",
+        "val_every",
+        "save_every",
+        "log_every",
+        "num_workers",
+        "num_threads",
+        "device",
+        "max_minutes",
+        "progress",
+    }
 )
 
 
@@ -92,15 +103,23 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field and its value."""
-        positive_ints = {"steps": self.steps, "batch_size": self.batch_size,
-                         "log_every": self.log_every, "val_samples": self.val_samples}
+        positive_ints = {
+            "steps": self.steps,
+            "batch_size": self.batch_size,
+            "log_every": self.log_every,
+            "val_samples": self.val_samples,
+        }
         for name, value in positive_ints.items():
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"TrainConfig.{name} must be a positive integer, got {value!r}")
-        non_negative_ints = {"val_every": self.val_every, "save_every": self.save_every,
-                             "warmup_steps": self.warmup_steps, "num_workers": self.num_workers,
-                             "num_threads": self.num_threads,
-                             "seed": self.seed}
+        non_negative_ints = {
+            "val_every": self.val_every,
+            "save_every": self.save_every,
+            "warmup_steps": self.warmup_steps,
+            "num_workers": self.num_workers,
+            "num_threads": self.num_threads,
+            "seed": self.seed,
+        }
         for name, value in non_negative_ints.items():
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {value!r}")
@@ -113,20 +132,17 @@ class TrainConfig:
         if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
             raise ValueError(f"TrainConfig.betas must be two numbers in [0, 1), got {self.betas!r}")
         if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(
-                f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+            raise ValueError(f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
         if not 0.0 <= self.min_lr_ratio <= 1.0:
             raise ValueError(f"TrainConfig.min_lr_ratio must be in [0, 1], got {self.min_lr_ratio!r}")
         for name in ("offsets", "val_offsets"):
             offsets = getattr(self, name)
             if not offsets or any(k < 1 for k in offsets) or len(set(offsets)) != len(offsets):
-                raise ValueError(
-                    f"TrainConfig.{name} must be distinct integers >= 1, got {offsets!r}")
+                raise ValueError(f"TrainConfig.{name} must be distinct integers >= 1, got {offsets!r}")
         if not 0.0 < self.val_fraction < 1.0:
             raise ValueError(f"TrainConfig.val_fraction must be in (0, 1), got {self.val_fraction!r}")
         if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
-            raise ValueError(
-                f"TrainConfig.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {self.device!r}")
+            raise ValueError(f"TrainConfig.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {self.device!r}")
         if not self.out:
             raise ValueError("TrainConfig.out (the output folder) must be set, got ''")
 
@@ -152,5 +168,8 @@ class TrainConfig:
 def changed_fields(saved: TrainConfig, current: TrainConfig) -> dict[str, tuple]:
     """Fields, outside RESUMABLE_OVERRIDES, whose values differ: {name: (saved, current)}."""
     before, after = saved.to_dict(), current.to_dict()
-    return {name: (before[name], after[name]) for name in before
-            if name not in RESUMABLE_OVERRIDES | {"extra"} and before[name] != after[name]}
+    return {
+        name: (before[name], after[name])
+        for name in before
+        if name not in RESUMABLE_OVERRIDES | {"extra"} and before[name] != after[name]
+    }

@@ -22,8 +22,7 @@ class ResumableDistributedSampler(DistributedSampler):
     """
 
     def __init__(self, dataset: Dataset, context: DistContext, seed: int):
-        super().__init__(dataset, num_replicas=context.world_size, rank=context.rank,
-                         shuffle=True, seed=seed, drop_last=False)
+        super().__init__(dataset, num_replicas=context.world_size, rank=context.rank, shuffle=True, seed=seed, drop_last=False)
         self.start_index = 0
 
     def set_start_index(self, start_index: int) -> None:
@@ -31,7 +30,7 @@ class ResumableDistributedSampler(DistributedSampler):
 
     def __iter__(self) -> Iterator[int]:
         indices = list(super().__iter__())
-        return iter(indices[self.start_index:])
+        return iter(indices[self.start_index :])
 
     def __len__(self) -> int:
         return max(self.num_samples - self.start_index, 0)
@@ -49,15 +48,21 @@ def _seed_worker(worker_id: int) -> None:
     random.seed(seed)
 
 
-def make_train_loader(dataset: Dataset, sampler: ResumableDistributedSampler, per_rank_batch: int,
-                      num_workers: int, device: torch.device) -> DataLoader:
+def make_train_loader(
+    dataset: Dataset, sampler: ResumableDistributedSampler, per_rank_batch: int, num_workers: int, device: torch.device
+) -> DataLoader:
     """DataLoader with full batches only (constant batch statistics for VCM/SIGReg)."""
     return DataLoader(
-        dataset, batch_size=per_rank_batch, sampler=sampler, drop_last=True,
-        num_workers=num_workers, pin_memory=device.type == "cuda",
+        dataset,
+        batch_size=per_rank_batch,
+        sampler=sampler,
+        drop_last=True,
+        num_workers=num_workers,
+        pin_memory=device.type == "cuda",
         # Workers restart each epoch with seeds from a private generator that the trainer
         # reseeds per (epoch, rank): reproducible, resumable, and off the model's global RNG.
-        persistent_workers=False, worker_init_fn=_seed_worker if num_workers else None,
+        persistent_workers=False,
+        worker_init_fn=_seed_worker if num_workers else None,
         generator=torch.Generator(),
     )
 

@@ -62,8 +62,7 @@ def setup_distributed(device_name: str) -> DistContext:
         backend = "nccl" if device.type == "cuda" else "gloo"
         dist.init_process_group(backend=backend, timeout=datetime.timedelta(minutes=30))
         initialized_here = True
-    return DistContext(rank=dist.get_rank(), world_size=dist.get_world_size(),
-                       device=device, initialized_here=initialized_here)
+    return DistContext(rank=dist.get_rank(), world_size=dist.get_world_size(), device=device, initialized_here=initialized_here)
 
 
 def teardown_distributed(context: DistContext) -> None:
@@ -85,8 +84,7 @@ def sum_across_ranks(values: dict[str, float], context: DistContext) -> dict[str
     if not context.is_distributed or not values:
         return dict(values)
     keys = sorted(values)
-    packed = torch.tensor([float(values[k]) for k in keys], dtype=torch.float64,
-                          device=context.device)
+    packed = torch.tensor([float(values[k]) for k in keys], dtype=torch.float64, device=context.device)
     dist.all_reduce(packed, op=dist.ReduceOp.SUM)
     return dict(zip(keys, packed.tolist()))
 

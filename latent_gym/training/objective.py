@@ -27,8 +27,9 @@ def check_loss_output(output) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     loss tensor and a dict of scalar tensors. Returns them as 0-d tensors, stats detached;
     nothing is copied to the host (the trainer reduces the statistics once per log interval)."""
     if not (isinstance(output, tuple) and len(output) == 2 and isinstance(output[1], dict)):
-        raise TypeError(f"compute_loss must return (loss, stats), a scalar tensor and a dict of scalar "
-                        f"tensors; got {type(output).__name__}")
+        raise TypeError(
+            f"compute_loss must return (loss, stats), a scalar tensor and a dict of scalar tensors; got {type(output).__name__}"
+        )
     loss, stats = output
     if not isinstance(loss, torch.Tensor) or loss.numel() != 1:
         raise ValueError(f"the loss must be a scalar tensor, got {loss!r}")

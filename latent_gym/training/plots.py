@@ -24,8 +24,12 @@ def plot_training_curve(history: list[dict], path: Path, title: str = "") -> Pat
     import matplotlib.pyplot as plt
 
     figure, (loss_axis, gain_axis) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for split, key, style in (("train", "loss", "-"), ("train", "recon_loss", ":"),
-                              ("val", "loss", "o-"), ("val", "recon_loss", "s--")):
+    for split, key, style in (
+        ("train", "loss", "-"),
+        ("train", "recon_loss", ":"),
+        ("val", "loss", "o-"),
+        ("val", "recon_loss", "s--"),
+    ):
         steps, values = _series(history, split, key)
         if steps:
             loss_axis.plot(steps, values, style, label=f"{split} {key}", markersize=3)

@@ -77,14 +77,15 @@ class Components:
         def make_dataset(path, offsets, split, val_fraction, seed):
             from latent_gym.data import FramePairDataset
 
-            return FramePairDataset(path, offsets=offsets, split=split,
-                                    val_fraction=val_fraction, seed=seed)
+            return FramePairDataset(path, offsets=offsets, split=split, val_fraction=val_fraction, seed=seed)
 
-        return Components(make_dataset=self.make_dataset or make_dataset,
-                          build_model=self.build_model or lam.build,
-                          save_model=self.save_model or lam.save,
-                          load_model=self.load_model or lam.load,
-                          compute_loss=self.compute_loss)
+        return Components(
+            make_dataset=self.make_dataset or make_dataset,
+            build_model=self.build_model or lam.build,
+            save_model=self.save_model or lam.save,
+            load_model=self.load_model or lam.load,
+            compute_loss=self.compute_loss,
+        )
 
 
 @dataclass
@@ -119,9 +120,14 @@ def optimizer_parameters(optimizer: torch.optim.Optimizer) -> list[torch.Tensor]
     return [p for group in optimizer.param_groups for p in group["params"]]
 
 
-def optimizer_step(forward: nn.Module, optimizer: torch.optim.Optimizer, lr: float,
-                   grad_clip: float, batch: dict,
-                   clip_params: list[torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+def optimizer_step(
+    forward: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    lr: float,
+    grad_clip: float,
+    batch: dict,
+    clip_params: list[torch.Tensor] | None = None,
+) -> dict[str, torch.Tensor]:
     """One AdamW step on the objective; returns the detached loss and its statistics.
 
     ``clip_params``: optimizer_parameters(optimizer), built once by the caller; None builds it.
@@ -219,12 +225,15 @@ class Trainer:
             conflicts = changed_fields(saved, self.config)
             if conflicts:
                 details = ", ".join(f"{k}: saved {a!r}, now {b!r}" for k, (a, b) in conflicts.items())
-                raise ValueError(f"cannot resume {out}: the run's settings changed ({details}); "
-                                 "resume with the saved values or train into a new --out")
+                raise ValueError(
+                    f"cannot resume {out}: the run's settings changed ({details}); "
+                    "resume with the saved values or train into a new --out"
+                )
             return {"state": state, "tensors": tensors}
         if ckpt.has_checkpoint(out):
-            raise ValueError(f"{out} already holds a checkpoint; pass resume=True (--resume) to "
-                             "continue it, or choose another output folder")
+            raise ValueError(
+                f"{out} already holds a checkpoint; pass resume=True (--resume) to continue it, or choose another output folder"
+            )
         return None
 
     def _resolve_lam_config(self, dataset):
@@ -242,14 +251,15 @@ class Trainer:
         if not cfg.data:
             raise ValueError("TrainConfig.data (the dataset path) must be set")
         if not Path(cfg.data).exists():
-            raise FileNotFoundError(f"dataset path {cfg.data!r} does not exist "
-                                    "(record one with `latent-gym collect --out PATH`)")
+            raise FileNotFoundError(f"dataset path {cfg.data!r} does not exist (record one with `latent-gym collect --out PATH`)")
         make = self.components.make_dataset
         train = make(cfg.data, cfg.offsets, "train", cfg.val_fraction, cfg.seed)
         val = make(cfg.data, cfg.val_offsets, "val", cfg.val_fraction, cfg.seed)
         if len(val) == 0:
-            raise ValueError(f"dataset {cfg.data!r} has no validation pairs with val_fraction="
-                             f"{cfg.val_fraction!r}; record more episodes or raise val_fraction")
+            raise ValueError(
+                f"dataset {cfg.data!r} has no validation pairs with val_fraction="
+                f"{cfg.val_fraction!r}; record more episodes or raise val_fraction"
+            )
         return train, val
 
     # -- running ----------------------------------------------------------------------------
@@ -275,16 +285,20 @@ class Trainer:
                 run.progress.close()
         final_validation = {} if stop_reason.startswith("signal") else self._validate(run)
         self._save(run)
-        return TrainResult(step=run.step, stop_reason=stop_reason, out=self.config.out_path,
-                           final_validation=final_validation, history=run.history)
+        return TrainResult(
+            step=run.step,
+            stop_reason=stop_reason,
+            out=self.config.out_path,
+            final_validation=final_validation,
+            history=run.history,
+        )
 
     # -- setup of one run ---------------------------------------------------------------------
     def _start_run(self, context: DistContext) -> _Run:
         """Check the output folder, load the data, build (or restore) model and optimizer."""
         cfg = self.config
         if cfg.batch_size % context.world_size:
-            raise ValueError(f"batch_size={cfg.batch_size!r} is not divisible by the "
-                             f"{context.world_size} training processes")
+            raise ValueError(f"batch_size={cfg.batch_size!r} is not divisible by the {context.world_size} training processes")
         per_rank_batch = cfg.batch_size // context.world_size
         resume = self._check_output_folder()
         train_set, val_set = self._load_datasets()
@@ -315,8 +329,9 @@ class Trainer:
         cfg, parts = self.config, self.components
         _seed_everything(cfg.seed)
         model = parts.build_model(lam_config).to(context.device)
-        optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
-                                      lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+        optimizer = torch.optim.AdamW(
+            [p for p in model.parameters() if p.requires_grad], lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay
+        )
         if context.is_distributed:
             _seed_everything(cfg.seed + 1_000 * context.rank)  # own noise per rank
         step, history, seconds_before = 0, [], 0.0
@@ -329,12 +344,23 @@ class Trainer:
             from torch.nn.parallel import DistributedDataParallel
 
             forward = DistributedDataParallel(
-                objective, device_ids=[context.device.index] if context.device.type == "cuda" else None,
-                find_unused_parameters=cfg.find_unused_parameters)
-        return _Run(context=context, lam_config=lam_config, model=model, optimizer=optimizer,
-                    objective=objective, forward=forward, per_rank_batch=per_rank_batch, step=step,
-                    history=history, seconds_before=seconds_before,
-                    clip_params=optimizer_parameters(optimizer))  # load_state_dict keeps the same tensors
+                objective,
+                device_ids=[context.device.index] if context.device.type == "cuda" else None,
+                find_unused_parameters=cfg.find_unused_parameters,
+            )
+        return _Run(
+            context=context,
+            lam_config=lam_config,
+            model=model,
+            optimizer=optimizer,
+            objective=objective,
+            forward=forward,
+            per_rank_batch=per_rank_batch,
+            step=step,
+            history=history,
+            seconds_before=seconds_before,
+            clip_params=optimizer_parameters(optimizer),
+        )  # load_state_dict keeps the same tensors
 
     def _attach_data(self, run: _Run, train_set, val_set) -> None:
         """This rank's resumable training loader and validation subset."""
@@ -343,11 +369,15 @@ class Trainer:
         run.loader = make_train_loader(train_set, run.sampler, per_rank_batch, cfg.num_workers, context.device)
         run.epoch_batches = batches_per_epoch(run.sampler, per_rank_batch)
         if run.epoch_batches == 0:
-            raise ValueError(f"the training split has {len(train_set)} frame pairs, fewer than one "
-                             f"batch of {per_rank_batch} per process; lower batch_size or record more")
+            raise ValueError(
+                f"the training split has {len(train_set)} frame pairs, fewer than one "
+                f"batch of {per_rank_batch} per process; lower batch_size or record more"
+            )
         if min(cfg.val_samples, len(val_set)) < context.world_size:
-            raise ValueError(f"{min(cfg.val_samples, len(val_set))} validation pairs cannot be shared "
-                             f"by {context.world_size} processes; raise val_samples or val_fraction")
+            raise ValueError(
+                f"{min(cfg.val_samples, len(val_set))} validation pairs cannot be shared "
+                f"by {context.world_size} processes; raise val_samples or val_fraction"
+            )
         run.val_subset = validation_subset(val_set, cfg.val_samples, cfg.seed, context)
 
     # -- the loop -----------------------------------------------------------------------------
@@ -418,11 +448,20 @@ class Trainer:
         if not math.isfinite(means["loss"]):
             raise FloatingPointError(
                 f"training loss became {means['loss']} by step {run.step} (lr={lr:g}); "
-                f"window stats {means}; lower --lr or check the data")
-        self._log(run, {"split": "train", "step": run.step, "epoch": epoch, "lr": lr,
-                        "elapsed_s": run.elapsed_s(),
-                        "samples_per_s": run.window_steps * cfg.batch_size / max(seconds, 1e-9),
-                        **means})
+                f"window stats {means}; lower --lr or check the data"
+            )
+        self._log(
+            run,
+            {
+                "split": "train",
+                "step": run.step,
+                "epoch": epoch,
+                "lr": lr,
+                "elapsed_s": run.elapsed_s(),
+                "samples_per_s": run.window_steps * cfg.batch_size / max(seconds, 1e-9),
+                **means,
+            },
+        )
         if run.progress is not None:
             run.progress.set_postfix(loss=f"{means['loss']:.4g}")
         run.window, run.window_steps, run.window_start = {}, 0, time.perf_counter()
@@ -439,8 +478,7 @@ class Trainer:
     # -- validation, logging, checkpoints -----------------------------------------------------
     def _validate(self, run: _Run) -> dict:
         rng = ckpt.capture_rng_state()  # validation must not shift the training RNG stream
-        results = validate(run.objective, run.val_subset, run.per_rank_batch, run.context,
-                           run.lam_config.image_size)
+        results = validate(run.objective, run.val_subset, run.per_rank_batch, run.context, run.lam_config.image_size)
         ckpt.restore_rng_state(*rng)
         self._log(run, {"split": "val", "step": run.step, **results})
         return results
@@ -457,13 +495,19 @@ class Trainer:
         cfg, context, out = self.config, run.context, self.config.out_path
         rng_states = gather_to_main(ckpt.capture_rng_state(), context)
         if context.is_main:
-            state = {"step": run.step, "train_seconds": run.elapsed_s(), "train_config": cfg.to_dict(),
-                     "lam_config": run.lam_config.to_dict(), "world_size": context.world_size,
-                     "history": run.history}
+            state = {
+                "step": run.step,
+                "train_seconds": run.elapsed_s(),
+                "train_config": cfg.to_dict(),
+                "lam_config": run.lam_config.to_dict(),
+                "world_size": context.world_size,
+                "history": run.history,
+            }
             last_val = next((r for r in reversed(run.history) if r["split"] == "val"), None)
             extra = {"training": {"step": run.step, "validation": last_val}}
-            ckpt.save_checkpoint(out, lambda folder: self.components.save_model(run.model, folder, extra),
-                                 run.optimizer, rng_states, state)
+            ckpt.save_checkpoint(
+                out, lambda folder: self.components.save_model(run.model, folder, extra), run.optimizer, rng_states, state
+            )
             plot_training_curve(run.history, out / CURVE_FILE, title=_title(run.lam_config))
         barrier(context)
 
@@ -478,8 +522,9 @@ class Trainer:
         try:
             optimizer.load_state_dict(ckpt.optimizer_state_join(tensors, state["optimizer"]))
         except (KeyError, ValueError, RuntimeError) as error:
-            raise ckpt.CheckpointError(f"corrupt checkpoint: optimizer state in {out} does not "
-                                       f"fit this model ({error})") from error
+            raise ckpt.CheckpointError(
+                f"corrupt checkpoint: optimizer state in {out} does not fit this model ({error})"
+            ) from error
         _match_parameter_layouts(optimizer)
         rng = ckpt.rng_state_of_rank(state, tensors, context.rank)
         if rng is not None and state.get("world_size") == context.world_size:
@@ -497,8 +542,10 @@ class Trainer:
 
 
 def _title(lam_config) -> str:
-    return (f"{lam_config.paradigm} + {lam_config.regularizer} "
-            f"(lambda={lam_config.effective_reg_weight:g}), d_z={lam_config.latent_dim}")
+    return (
+        f"{lam_config.paradigm} + {lam_config.regularizer} "
+        f"(lambda={lam_config.effective_reg_weight:g}), d_z={lam_config.latent_dim}"
+    )
 
 
 def train(train_config: TrainConfig, lam_config, components: Components | None = None) -> TrainResult:

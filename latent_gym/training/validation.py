@@ -17,12 +17,13 @@ def validation_subset(dataset: Dataset, num_samples: int, seed: int, context: Di
     """This rank's share of a fixed, seeded subset of the validation pairs."""
     generator = torch.Generator().manual_seed(seed)
     chosen = torch.randperm(len(dataset), generator=generator)[:num_samples].tolist()
-    return Subset(dataset, sorted(chosen)[context.rank::context.world_size])
+    return Subset(dataset, sorted(chosen)[context.rank :: context.world_size])
 
 
 @torch.no_grad()
-def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
-             context: DistContext, image_size: int) -> dict[str, float]:
+def validate(
+    objective: TrainingObjective, subset: Subset, batch_size: int, context: DistContext, image_size: int
+) -> dict[str, float]:
     """Mean validation losses and gains over the subset, combined across ranks.
 
     Gains follow the paper: SSIM gain = [SSIM(o', o^') - SSIM(o, o')] / [1 - SSIM(o, o')] and
@@ -34,8 +35,7 @@ def validate(objective: TrainingObjective, subset: Subset, batch_size: int,
     model = objective.model
     was_training = model.training
     model.eval()
-    sums: dict[str, float] = {"samples": 0.0, "gain_scored": 0.0,
-                              "ssim_gain_sum": 0.0, "mse_gain_sum": 0.0}
+    sums: dict[str, float] = {"samples": 0.0, "gain_scored": 0.0, "ssim_gain_sum": 0.0, "mse_gain_sum": 0.0}
     can_predict = bool(getattr(model, "can_predict", False))
     try:
         for batch in DataLoader(subset, batch_size=batch_size, shuffle=False):

@@ -39,8 +39,12 @@ class EpisodeScores:
         gains = PairGains(*(np.asarray(column, dtype=np.float64) for column in self.columns))
         aggregates = gain_aggregates(gains)
         scored, excluded = aggregates.pop("scored"), aggregates.pop("excluded")
-        summary = {**aggregates, "steps": len(self.columns[0]) if steps is None else steps, "scored_steps": scored,
-                   "identical_frame_steps": excluded}
+        summary = {
+            **aggregates,
+            "steps": len(self.columns[0]) if steps is None else steps,
+            "scored_steps": scored,
+            "identical_frame_steps": excluded,
+        }
         if sampled_fraction < 1.0:
             summary["sampled_steps"] = len(self.columns[0])
             summary["ssim_gain_interval"] = pooled_gain_interval(gains.ssim_gain, gains.ssim_copy_error, sampled_fraction)
@@ -84,8 +88,10 @@ class ProbePairs:
         episode_ids = np.fromiter(self.episodes, dtype=np.int64, count=len(self))
         episodes = np.unique(episode_ids)
         if len(episodes) < 2:
-            raise ValueError(f"probes hold out whole episodes, so they need (z, a) pairs of at least 2 episodes; the "
-                             f"{len(self)} pairs collected come from {len(episodes)}: run more episodes first")
+            raise ValueError(
+                f"probes hold out whole episodes, so they need (z, a) pairs of at least 2 episodes; the "
+                f"{len(self)} pairs collected come from {len(episodes)}: run more episodes first"
+            )
         latents, actions = np.stack(self.latents), np.stack(self.actions)
         if not np.isfinite(actions).all():
             raise ValueError("the collected physical actions contain NaN or infinite values")
@@ -150,14 +156,20 @@ class ScoreOptions:
         if not (isinstance(self.sample_fraction, (int, float)) and 0 < self.sample_fraction <= 1):
             raise ValueError(f"sample_fraction must be in (0, 1], got {self.sample_fraction!r}")
         if self.per_step and (self.sample_fraction < 1 or self.background):
-            raise ValueError("sample_fraction and background are options of deferred scoring; per_step=True scores every step inline")
+            raise ValueError(
+                "sample_fraction and background are options of deferred scoring; per_step=True scores every step inline"
+            )
 
 
 class ScoreBook:
     """All that ScoreLatentActions keeps across steps, for one or ``num_envs`` sub-envs."""
 
     def __init__(self, num_envs: int, options: ScoreOptions):
-        self.probe_every, self.probe_val_fraction, self.probe_seed = options.probe_every, options.probe_val_fraction, options.probe_seed
+        self.probe_every, self.probe_val_fraction, self.probe_seed = (
+            options.probe_every,
+            options.probe_val_fraction,
+            options.probe_seed,
+        )
         self.episodes = [EpisodeScores() for _ in range(num_envs)]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         """Real transitions of each sub-env's running episode (scored or, when sampling, not)."""
@@ -187,8 +199,9 @@ class ScoreBook:
         """The ``valid`` sub-envs made one real transition each."""
         self.steps[valid] += 1
 
-    def record(self, env_indices: np.ndarray, episode_ids: np.ndarray, gains: PairGains, latents: np.ndarray,
-               actions: np.ndarray | None) -> None:
+    def record(
+        self, env_indices: np.ndarray, episode_ids: np.ndarray, gains: PairGains, latents: np.ndarray, actions: np.ndarray | None
+    ) -> None:
         """Gains, latents and actions of scored steps: step k was made by sub-env
         ``env_indices[k]`` in its episode ``episode_ids[k]`` (still running: its gains join it)."""
         for index, step_gains in zip(env_indices, zip(*gains)):
@@ -238,12 +251,21 @@ class DeferredTransitions:
         self._waiting_count = 0
         self._running: deque = deque()
 
-    def add(self, env_indices: np.ndarray, episode_ids: np.ndarray, obs_frames: np.ndarray, next_frames: np.ndarray,
-            latents: np.ndarray | None, actions: np.ndarray | None) -> None:
+    def add(
+        self,
+        env_indices: np.ndarray,
+        episode_ids: np.ndarray,
+        obs_frames: np.ndarray,
+        next_frames: np.ndarray,
+        latents: np.ndarray | None,
+        actions: np.ndarray | None,
+    ) -> None:
         """One step's transitions (row k made by sub-env ``env_indices[k]``); a seeded share when sampling."""
         keep = slice(None) if self.sample_fraction >= 1 else self.rng.random(len(env_indices)) < self.sample_fraction
-        part = tuple(None if values is None else np.array(values[keep], copy=True)
-                     for values in (env_indices, episode_ids, obs_frames, next_frames, latents, actions))
+        part = tuple(
+            None if values is None else np.array(values[keep], copy=True)
+            for values in (env_indices, episode_ids, obs_frames, next_frames, latents, actions)
+        )
         if len(part[0]):
             self._waiting.append(part)
             self._waiting_count += len(part[0])
@@ -255,7 +277,8 @@ class DeferredTransitions:
             return
         columns = list(zip(*self._waiting))
         env_indices, episode_ids, obs, following, latents, actions = (
-            None if column[0] is None else np.concatenate(column) for column in columns)
+            None if column[0] is None else np.concatenate(column) for column in columns
+        )
         self._waiting, self._waiting_count = [], 0
         from latent_gym.scoring import score_transitions
 

@@ -28,8 +28,10 @@ def _as_decoder(decoder: Decoder | str | Path) -> Decoder:
     if isinstance(decoder, (str, Path)):
         return load_decoder(decoder)
     if not isinstance(decoder, Decoder):
-        raise TypeError(f"decoder must be a checkpoint directory or implement latent_gym.decoders.Decoder "
-                        f"(latent_dim, action_dim, condition_on_obs, decode), got {type(decoder).__name__}")
+        raise TypeError(
+            f"decoder must be a checkpoint directory or implement latent_gym.decoders.Decoder "
+            f"(latent_dim, action_dim, condition_on_obs, decode), got {type(decoder).__name__}"
+        )
     if callable(getattr(decoder, "eval", None)):
         decoder.eval()  # torch heads: inference mode
     return decoder

@@ -97,7 +97,10 @@ class RecordFramePairs(gym.Wrapper):
         self._episode = {
             "pixels": [self._frame(obs)],
             "state": [obs["state"]] if self._has_state(obs) else None,
-            "actions": [], "rewards": [], "terminations": [], "truncations": [],
+            "actions": [],
+            "rewards": [],
+            "terminations": [],
+            "truncations": [],
             "is_success": [self._success(info)],
         }
         return obs, info

@@ -86,7 +86,9 @@ def check_lam(lam, needs_fdm: bool, wrapper: str) -> None:
     """Fail early on an object that is not a LAM, or one without an FDM where one is needed."""
     missing = [name for name in ("encode", "latent_dim", "image_size") if not hasattr(lam, name)]
     if missing:
-        raise TypeError(f"{wrapper} needs a latent action model (see latent_gym.lam.protocol); {type(lam).__name__} lacks {missing}")
+        raise TypeError(
+            f"{wrapper} needs a latent action model (see latent_gym.lam.protocol); {type(lam).__name__} lacks {missing}"
+        )
     if needs_fdm and not getattr(lam, "can_predict", False):
         raise ValueError(
             f"{wrapper} needs a LAM with a forward dynamics model (can_predict=True) to score predicted frames; "
@@ -145,8 +147,14 @@ class TransitionTracker:
     the name of ``wrapper``.
     """
 
-    def __init__(self, source: FrameSource, image_size: int, num_envs: int = 1, mode: AutoresetMode | None = None,
-                 wrapper: str = "a latent_gym wrapper"):
+    def __init__(
+        self,
+        source: FrameSource,
+        image_size: int,
+        num_envs: int = 1,
+        mode: AutoresetMode | None = None,
+        wrapper: str = "a latent_gym wrapper",
+    ):
         self.source, self.image_size, self.num_envs, self.mode = source, int(image_size), num_envs, mode
         self.previous: np.ndarray | None = None
         self.pending_reset = np.zeros(num_envs, dtype=bool)

@@ -22,8 +22,18 @@ def latent_gym(*args):
 
 
 def test_killed_run_resumes_to_the_same_dataset(tmp_path):
-    args = ["collect", "--env", "fakes.envs:FakePixelsSlow-v0", "--policy", "random", "--episodes", 6,
-            "--image-size", 32, "--no-progress"]
+    args = [
+        "collect",
+        "--env",
+        "fakes.envs:FakePixelsSlow-v0",
+        "--policy",
+        "random",
+        "--episodes",
+        6,
+        "--image-size",
+        32,
+        "--no-progress",
+    ]
     argv, env = command(*args, "--out", tmp_path / "cut")
     process = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     episodes_dir = tmp_path / "cut" / "episodes"

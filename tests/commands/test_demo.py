@@ -7,8 +7,21 @@ import pytest
 from latent_gym.cli import main
 from latent_gym.pipeline import PipelineConfig
 
-TINY = ["--episodes", "3", "--steps", "4", "--batch-size", "4", "--image-size", "32", "--latent-dim", "4",
-        "--score-episodes", "2", "--no-progress"]  # the in-loop probes hold out whole episodes: 2 at least
+TINY = [
+    "--episodes",
+    "3",
+    "--steps",
+    "4",
+    "--batch-size",
+    "4",
+    "--image-size",
+    "32",
+    "--latent-dim",
+    "4",
+    "--score-episodes",
+    "2",
+    "--no-progress",
+]  # the in-loop probes hold out whole episodes: 2 at least
 
 
 @pytest.mark.slow
@@ -16,8 +29,16 @@ def test_demo_runs_the_pipeline_and_writes_its_outputs(tmp_path, capsys):
     out = tmp_path / "demo"
     assert main(["demo", "--out", str(out), *TINY]) == 0
     printed = capsys.readouterr().out
-    for name in ("summary.md", "predictions.png", "proxy_metrics.json", "env_loop_metrics.json",
-                 "decoder/model.safetensors", "decoder/config.json", "lam/model.safetensors", "lam/training_curve.png"):
+    for name in (
+        "summary.md",
+        "predictions.png",
+        "proxy_metrics.json",
+        "env_loop_metrics.json",
+        "decoder/model.safetensors",
+        "decoder/config.json",
+        "lam/model.safetensors",
+        "lam/training_curve.png",
+    ):
         assert (out / name).is_file(), name
     summary = (out / "summary.md").read_text()
     assert "| Checkpoint | Linear probe" in summary and "SSIM gain" in summary
@@ -34,8 +55,10 @@ def test_demo_runs_the_pipeline_and_writes_its_outputs(tmp_path, capsys):
     assert sorted(p.name for p in (out / "data" / "episodes").iterdir()) == episodes
 
 
-@pytest.mark.parametrize("field, value", [("episodes", 1), ("steps", 0), ("image_size", -3), ("score_episodes", True),
-                                          ("noise", -0.5), ("regularizer", "nope")])
+@pytest.mark.parametrize(
+    "field, value",
+    [("episodes", 1), ("steps", 0), ("image_size", -3), ("score_episodes", True), ("noise", -0.5), ("regularizer", "nope")],
+)
 def test_pipeline_config_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         PipelineConfig(**{field: value})

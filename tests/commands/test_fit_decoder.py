@@ -33,11 +33,31 @@ def lam_dir(tmp_path_factory):
     return str(save(model, tmp_path_factory.mktemp("lam") / "lapo"))
 
 
-@pytest.mark.parametrize("extra", [["--kind", "linear"], ["--kind", "mlp", "--hidden-sizes", "16", "16", "--condition-on-obs", "--obs-image-size", "16"]])
+@pytest.mark.parametrize(
+    "extra",
+    [["--kind", "linear"], ["--kind", "mlp", "--hidden-sizes", "16", "16", "--condition-on-obs", "--obs-image-size", "16"]],
+)
 def test_fits_reports_held_out_error_and_writes_a_loadable_decoder(recording, lam_dir, tmp_path, capsys, extra):
     out = tmp_path / "decoder"
-    args = ["fit-decoder", "--lam", lam_dir, "--data", str(recording), "--out", str(out), "--steps", "20",
-            "--batch-size", "16", "--val-fraction", "0.25", "--num-threads", "1", "--no-progress", *extra]
+    args = [
+        "fit-decoder",
+        "--lam",
+        lam_dir,
+        "--data",
+        str(recording),
+        "--out",
+        str(out),
+        "--steps",
+        "20",
+        "--batch-size",
+        "16",
+        "--val-fraction",
+        "0.25",
+        "--num-threads",
+        "1",
+        "--no-progress",
+        *extra,
+    ]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| val | 12 |" in printed and "| train | 36 |" in printed  # 2 of 8 six-step episodes held out

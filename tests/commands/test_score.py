@@ -41,7 +41,19 @@ def checkpoints(tmp_path_factory):
 
 def test_scores_several_checkpoints_into_a_table_and_json(recording, checkpoints, tmp_path, capsys):
     out = tmp_path / "scores.json"
-    code = main(["score", "--lam", checkpoints["lapo"], checkpoints["cfd_ae"], "--data", str(recording), "--json", str(out), "--no-progress"])
+    code = main(
+        [
+            "score",
+            "--lam",
+            checkpoints["lapo"],
+            checkpoints["cfd_ae"],
+            "--data",
+            str(recording),
+            "--json",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     table = capsys.readouterr().out
     lines = table.strip().splitlines()
@@ -60,7 +72,23 @@ def test_scores_several_checkpoints_into_a_table_and_json(recording, checkpoints
 
 def test_max_pairs_caps_both_splits(recording, checkpoints, tmp_path):
     out = tmp_path / "capped.json"
-    assert main(["score", "--lam", checkpoints["lapo"], "--data", str(recording), "--json", str(out), "--max-pairs", "5", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "score",
+                "--lam",
+                checkpoints["lapo"],
+                "--data",
+                str(recording),
+                "--json",
+                str(out),
+                "--max-pairs",
+                "5",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     result = json.loads(out.read_text())["results"][checkpoints["lapo"]]
     assert result["train_pairs"] == 5 and result["val_pairs"] == 5
 
@@ -103,8 +131,12 @@ def test_the_table_leads_with_pooled_gains_and_names_the_frozen_components(recor
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StandInWarning)
-        como = str(save(build(LAMConfig(paradigm="como", regularizer="ae", latent_dim=4, image_size=16, width=4, depth=2)),
-                        tmp_path / "como"))
+        como = str(
+            save(
+                build(LAMConfig(paradigm="como", regularizer="ae", latent_dim=4, image_size=16, width=4, depth=2)),
+                tmp_path / "como",
+            )
+        )
     out = tmp_path / "scores.json"
     assert main(["score", "--lam", checkpoints["lapo"], como, "--data", str(recording), "--json", str(out), "--no-progress"]) == 0
     header, _, lapo_row, como_row = capsys.readouterr().out.strip().splitlines()

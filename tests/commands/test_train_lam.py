@@ -10,9 +10,29 @@ import pytest
 from fakes import write_square_recording
 from latent_gym.cli import main
 
-TINY = ["--paradigm", "lapo", "--regularizer", "vae", "--reg-weight", "1e-7", "--latent-dim", "4",
-        "--lam.width", "8", "--lam.depth", "2", "--batch-size", "8", "--val-fraction", "0.2",
-        "--val-samples", "10", "--num-threads", "1", "--no-progress"]
+TINY = [
+    "--paradigm",
+    "lapo",
+    "--regularizer",
+    "vae",
+    "--reg-weight",
+    "1e-7",
+    "--latent-dim",
+    "4",
+    "--lam.width",
+    "8",
+    "--lam.depth",
+    "2",
+    "--batch-size",
+    "8",
+    "--val-fraction",
+    "0.2",
+    "--val-samples",
+    "10",
+    "--num-threads",
+    "1",
+    "--no-progress",
+]
 
 
 @pytest.fixture(scope="module")
@@ -22,11 +42,24 @@ def data(tmp_path_factory):
 
 def test_cli_smoke_run_with_progress_bar_then_resume(data, tmp_path):
     out = tmp_path / "run"
-    args = ["train-lam", "--data", data, "--out", str(out), "--steps", "6", "--val-every", "3",
-            "--log-every", "2", *[a for a in TINY if a != "--no-progress"]]
+    args = [
+        "train-lam",
+        "--data",
+        data,
+        "--out",
+        str(out),
+        "--steps",
+        "6",
+        "--val-every",
+        "3",
+        "--log-every",
+        "2",
+        *[a for a in TINY if a != "--no-progress"],
+    ]
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    finished = subprocess.run([sys.executable, "-m", "latent_gym.cli", *args], capture_output=True,
-                              text=True, timeout=180, env=env)
+    finished = subprocess.run(
+        [sys.executable, "-m", "latent_gym.cli", *args], capture_output=True, text=True, timeout=180, env=env
+    )
     assert finished.returncode == 0, finished.stderr[-2000:]
     assert "stopped at step 6 (completed)" in finished.stdout
     assert "val ssim_gain" in finished.stdout and "val mse_gain" in finished.stdout
@@ -56,14 +89,17 @@ def test_defaults_come_from_the_dataset_and_the_saved_run(data, tmp_path):
     assert resumed.lam.latent_dim == 4 and resumed.lam.width == 8 and resumed.train.progress
 
 
-@pytest.mark.parametrize("flags, problem", [
-    (["--steps", "0"], "steps must be a positive integer, got 0"),
-    (["--lr", "-1"], "lr must be a finite number > 0, got -1.0"),
-    (["--latent-dim", "0"], "latent_dim"),
-    (["--lam.latent-dim", "0"], "latent_dim"),
-    (["--paradigm", "lapox"], "lapox"),
-    (["--batch-size", "5000"], "fewer than one batch"),
-])
+@pytest.mark.parametrize(
+    "flags, problem",
+    [
+        (["--steps", "0"], "steps must be a positive integer, got 0"),
+        (["--lr", "-1"], "lr must be a finite number > 0, got -1.0"),
+        (["--latent-dim", "0"], "latent_dim"),
+        (["--lam.latent-dim", "0"], "latent_dim"),
+        (["--paradigm", "lapox"], "lapox"),
+        (["--batch-size", "5000"], "fewer than one batch"),
+    ],
+)
 def test_bad_values_exit_2_with_one_line_naming_the_problem(data, tmp_path, capsys, flags, problem):
     code = main(["train-lam", "--data", data, "--out", str(tmp_path / "x"), *TINY, *flags])
     assert code == 2

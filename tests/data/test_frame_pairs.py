@@ -117,10 +117,21 @@ def test_dataset_without_pixels_is_named(tmp_path):
     from minari.dataset.minari_storage import MinariStorage
 
     storage = MinariStorage.new(
-        tmp_path / "states", observation_space=gym.spaces.Box(-1, 1, (3,)), action_space=gym.spaces.Box(-1, 1, (2,)),
+        tmp_path / "states",
+        observation_space=gym.spaces.Box(-1, 1, (3,)),
+        action_space=gym.spaces.Box(-1, 1, (2,)),
         jpeg_encoding=False,
     )
-    storage.update_episodes([EpisodeBuffer(observations=np.zeros((3, 3), np.float32), actions=np.zeros((2, 2), np.float32),
-                                           rewards=[0.0, 0.0], terminations=[False, True], truncations=[False, False])])
+    storage.update_episodes(
+        [
+            EpisodeBuffer(
+                observations=np.zeros((3, 3), np.float32),
+                actions=np.zeros((2, 2), np.float32),
+                rewards=[0.0, 0.0],
+                terminations=[False, True],
+                truncations=[False, False],
+            )
+        ]
+    )
     with pytest.raises(ValueError, match="has no pixel observations"):
         FramePairDataset(tmp_path / "states", split="all")

@@ -11,10 +11,23 @@ from latent_gym.data.minari_io import recorded_seeds
 
 def plain_minari(path, jpeg_encoding):
     frames = np.random.default_rng(0).integers(0, 256, (4, 32, 32, 3), dtype=np.uint8)
-    storage = MinariStorage.new(path, observation_space=gym.spaces.Box(0, 255, (32, 32, 3), np.uint8),
-                                action_space=gym.spaces.Box(-1, 1, (2,), np.float32), jpeg_encoding=jpeg_encoding)
-    storage.update_episodes([EpisodeBuffer(observations=frames, actions=np.ones((3, 2), np.float32), rewards=[0.0] * 3,
-                                           terminations=[False, False, True], truncations=[False] * 3)])
+    storage = MinariStorage.new(
+        path,
+        observation_space=gym.spaces.Box(0, 255, (32, 32, 3), np.uint8),
+        action_space=gym.spaces.Box(-1, 1, (2,), np.float32),
+        jpeg_encoding=jpeg_encoding,
+    )
+    storage.update_episodes(
+        [
+            EpisodeBuffer(
+                observations=frames,
+                actions=np.ones((3, 2), np.float32),
+                rewards=[0.0] * 3,
+                terminations=[False, False, True],
+                truncations=[False] * 3,
+            )
+        ]
+    )
     return frames
 
 

@@ -23,8 +23,9 @@ def test_env_without_expert_suggests_random(tmp_path, monkeypatch):
 
 def test_metaworld_mt1_expert_is_upright_and_deterministic(tmp_path):
     pytest.importorskip("metaworld")
-    settings = dict(env_id="Meta-World/MT1", task="pick-place-v3", policy="expert", noise=0.1, image_size=32,
-                    max_steps=3, show_progress=False)
+    settings = dict(
+        env_id="Meta-World/MT1", task="pick-place-v3", policy="expert", noise=0.1, image_size=32, max_steps=3, show_progress=False
+    )
     collect(CollectConfig(out=str(tmp_path / "a"), episodes=2, **settings))
     collect(CollectConfig(out=str(tmp_path / "b"), episodes=1, **settings))
     a, b = load_episodes(tmp_path / "a"), load_episodes(tmp_path / "b")
@@ -42,8 +43,9 @@ def test_real_franka_task_records_reproducibly(tmp_path):
 
     if "latent_gym/FrankaLiftCube-v0" not in gym.registry:
         pytest.skip("latent_gym/FrankaLiftCube-v0 is not registered yet")
-    settings = dict(env_id="latent_gym/FrankaLiftCube-v0", policy="expert", noise=0.3, image_size=32, max_steps=6,
-                    show_progress=False)
+    settings = dict(
+        env_id="latent_gym/FrankaLiftCube-v0", policy="expert", noise=0.3, image_size=32, max_steps=6, show_progress=False
+    )
     collect(CollectConfig(out=str(tmp_path / "a"), episodes=2, **settings))
     collect(CollectConfig(out=str(tmp_path / "b"), episodes=1, **settings))
     a, b = load_episodes(tmp_path / "a"), load_episodes(tmp_path / "b")

@@ -30,8 +30,13 @@ def test_linear_decoders_need_no_hidden_sizes_and_configs_round_trip():
 
 @pytest.mark.parametrize(
     "kwargs, message",
-    [({"steps": 0}, "steps"), ({"lr": float("nan")}, "lr"), ({"val_fraction": 1.0}, "val_fraction"),
-     ({"range_quantile": 0.5}, "range_quantile"), ({"batch_size": -3}, "batch_size")],
+    [
+        ({"steps": 0}, "steps"),
+        ({"lr": float("nan")}, "lr"),
+        ({"val_fraction": 1.0}, "val_fraction"),
+        ({"range_quantile": 0.5}, "range_quantile"),
+        ({"batch_size": -3}, "batch_size"),
+    ],
 )
 def test_bad_fit_config_values_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):

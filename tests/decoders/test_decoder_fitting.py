@@ -44,8 +44,15 @@ def test_split_holds_out_whole_episodes(episodes, fake_lam):
 def test_decoders_recover_actions_from_latents_far_better_than_the_mean(episodes, fake_lam, kind, condition_on_obs):
     pairs = encode_episode_pairs(fake_lam, episodes, frame_size=16 if condition_on_obs else None, progress=False)
     train, val = split_by_episode(pairs, 0.2, seed=0)
-    config = DecoderConfig(fake_lam.latent_dim, 2, kind=kind, hidden_sizes=(32, 32), condition_on_obs=condition_on_obs,
-                           obs_image_size=16, obs_feature_dim=8)
+    config = DecoderConfig(
+        fake_lam.latent_dim,
+        2,
+        kind=kind,
+        hidden_sizes=(32, 32),
+        condition_on_obs=condition_on_obs,
+        obs_image_size=16,
+        obs_feature_dim=8,
+    )
     decoder, report = fit_decoder(config, train, val, FitConfig(steps=300, batch_size=64, lr=3e-3), progress=False)
     assert report["val"]["pairs"] == len(val) and len(report["val"]["mse_per_dim"]) == 2
     # The patch moves by 3 px per unit action: the fake IDM's latents carry the action.
@@ -55,10 +62,14 @@ def test_decoders_recover_actions_from_latents_far_better_than_the_mean(episodes
 
 def test_unit_box_maps_onto_the_training_latent_range(episodes, fake_lam):
     pairs = encode_episode_pairs(fake_lam, episodes, progress=False)
-    decoder, _ = fit_decoder(DecoderConfig(fake_lam.latent_dim, 2, kind="linear"), pairs, None, FitConfig(steps=5), progress=False)
+    decoder, _ = fit_decoder(
+        DecoderConfig(fake_lam.latent_dim, 2, kind="linear"), pairs, None, FitConfig(steps=5), progress=False
+    )
     np.testing.assert_allclose(decoder.latent_low.numpy(), pairs.latents.min(0), rtol=1e-6)
     np.testing.assert_allclose(decoder.latent_high.numpy(), pairs.latents.max(0), rtol=1e-6)
-    np.testing.assert_allclose(decoder.decode(-np.ones(fake_lam.latent_dim)), decoder.decode_latent(pairs.latents.min(0)), atol=1e-5)
+    np.testing.assert_allclose(
+        decoder.decode(-np.ones(fake_lam.latent_dim)), decoder.decode_latent(pairs.latents.min(0)), atol=1e-5
+    )
 
 
 def test_fitting_rejects_mismatched_pairs(episodes, fake_lam):
@@ -97,5 +108,7 @@ def test_early_stopping_keeps_the_best_step_on_set_aside_training_episodes(episo
     assert stopping["pairs"] == len(set_aside) and not set(set_aside.episode) & set(val.episode)
     assert stopping["best_step"] in range(20, 121, 20)
     assert action_errors(decoder, set_aside)["mse"] == pytest.approx(stopping["mse"], rel=1e-5)
-    _, without = fit_decoder(DecoderConfig(fake_lam.latent_dim, 2), train, val, FitConfig(steps=5, early_stopping_fraction=0.0), progress=False)
+    _, without = fit_decoder(
+        DecoderConfig(fake_lam.latent_dim, 2), train, val, FitConfig(steps=5, early_stopping_fraction=0.0), progress=False
+    )
     assert without["early_stopping"] is None

@@ -27,7 +27,9 @@ def make_peer(name: str) -> gym.Env:
     if name == "metaworld":
         import metaworld  # noqa: F401
 
-        return fast_render(gym.make("Meta-World/MT1", env_name="reach-v3", seed=0, render_mode="rgb_array", width=SIZE, height=SIZE))
+        return fast_render(
+            gym.make("Meta-World/MT1", env_name="reach-v3", seed=0, render_mode="rgb_array", width=SIZE, height=SIZE)
+        )
     if name == "franka_kitchen":
         import gymnasium_robotics
 
@@ -145,25 +147,33 @@ first.close()
 
 
 def test_a_fork_after_rendering_fails_fast_with_a_message_naming_the_fix():
-    result = run_script(RENDER_IN_PARENT, f"""
+    result = run_script(
+        RENDER_IN_PARENT,
+        f"""
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("{OURS}", image_size=16)] * 2, context="fork")
     try:
         envs.reset(seed=0)
     except Exception as error:
         print("RAISED", type(error).__name__, error)
     envs.close(terminate=True)
-    """, timeout=120)
+    """,
+        timeout=120,
+    )
     assert "RAISED" in result.stdout, result.stderr[-2000:]
     assert "InheritedGLContextError" in result.stdout and "context='spawn'" in result.stdout
 
 
 def test_state_only_sub_envs_still_fork_after_rendering():
-    result = run_script(RENDER_IN_PARENT, f"""
+    result = run_script(
+        RENDER_IN_PARENT,
+        f"""
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("{OURS}", obs_type="state")] * 2, context="fork")
     obs, _ = envs.reset(seed=0)
     print("OK", obs.shape)
     envs.close()
-    """, timeout=120)
+    """,
+        timeout=120,
+    )
     assert "OK (2, 15)" in result.stdout, result.stderr[-2000:]
 
 
@@ -173,7 +183,9 @@ def test_render_then_make_latent_vec_env_async_finishes(tmp_path):
 
     lam_dir = save(build(LAMConfig(latent_dim=4, image_size=16, width=4, depth=2)), tmp_path / "lam")
     decoder = save_decoder(LatentActionDecoder(DecoderConfig(latent_dim=4, action_dim=7, kind="linear")), tmp_path / "d")
-    result = run_script(RENDER_IN_PARENT, f"""
+    result = run_script(
+        RENDER_IN_PARENT,
+        f"""
     from latent_gym.latent_envs import make_latent_vec_env
     envs = make_latent_vec_env("{OURS}", 2, lam={str(lam_dir)!r}, decoder={str(decoder)!r},
                                vectorization_mode="async", image_size=16)
@@ -181,5 +193,6 @@ def test_render_then_make_latent_vec_env_async_finishes(tmp_path):
     obs, *_ = envs.step(np.zeros((2, 4), dtype=np.float32))
     print("OK", obs["pixels"].shape, int(obs["pixels"].max() > 0))
     envs.close()
-    """)
+    """,
+    )
     assert "OK (2, 16, 16, 3) 1" in result.stdout, result.stderr[-2000:]

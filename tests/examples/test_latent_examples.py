@@ -15,7 +15,17 @@ TINY_PIPELINE = ["--pipeline.episodes", "2", "--pipeline.image-size", "16", "--p
 
 def run_example(script: str, *flags: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    command = [sys.executable, str(EXAMPLES / script), "--eval-episodes", "1", "--obs-type", "state", "--image-size", "16", *flags]
+    command = [
+        sys.executable,
+        str(EXAMPLES / script),
+        "--eval-episodes",
+        "1",
+        "--obs-type",
+        "state",
+        "--image-size",
+        "16",
+        *flags,
+    ]
     result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
     return result

@@ -143,8 +143,16 @@ class BlackoutPatchEnv(PatchEnv):
 class FakePixelEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, image_size: int = 32, obs_type: str = "pixels", cameras=None, render_mode=None,
-                 min_length: int = 3, max_length: int = 8, step_seconds: float = 0.0):
+    def __init__(
+        self,
+        image_size: int = 32,
+        obs_type: str = "pixels",
+        cameras=None,
+        render_mode=None,
+        min_length: int = 3,
+        max_length: int = 8,
+        step_seconds: float = 0.0,
+    ):
         self.image_size = image_size
         self.obs_type = obs_type
         self.cameras = tuple(cameras) if cameras else ()

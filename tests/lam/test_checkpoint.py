@@ -21,13 +21,16 @@ def _trained(config, square_pairs, steps=3):
     return model.eval()
 
 
-@pytest.mark.parametrize("settings", [
-    dict(paradigm="lapo", regularizer="vae"),
-    dict(paradigm="laof", regularizer="vq", regularizer_options={"ema_decay": 0.9}),
-    dict(paradigm="como", regularizer="sigreg"),
-    dict(paradigm="cfd_ae", regularizer="sparsity", delta="dino"),
-    dict(paradigm="lapo", regularizer="ae", backbone="st_transformer", width=16, depth=1, num_heads=2, patch_size=4),
-])
+@pytest.mark.parametrize(
+    "settings",
+    [
+        dict(paradigm="lapo", regularizer="vae"),
+        dict(paradigm="laof", regularizer="vq", regularizer_options={"ema_decay": 0.9}),
+        dict(paradigm="como", regularizer="sigreg"),
+        dict(paradigm="cfd_ae", regularizer="sparsity", delta="dino"),
+        dict(paradigm="lapo", regularizer="ae", backbone="st_transformer", width=16, depth=1, num_heads=2, patch_size=4),
+    ],
+)
 def test_round_trip_gives_identical_outputs(settings, square_pairs, tmp_path):
     obs, next_obs, _ = square_pairs
     model = _trained(tiny_config(**settings), square_pairs)
@@ -117,8 +120,15 @@ def test_a_version_1_checkpoint_with_flat_regularizer_fields_still_loads(tmp_pat
     # How version 1 wrote it: "format_version", and every regularizer's options as flat fields.
     del document["version"], document["config"]["regularizer_options"]
     document.update(format_version=1)
-    document["config"].update(vq_codebook_size=8, vq_beta=0.25, vq_ema_decay=None, vq_dead_code_threshold=0.01,
-                              sigreg_num_projections=256, sparsity_l1=0.01, vcm_mean=0.1)
+    document["config"].update(
+        vq_codebook_size=8,
+        vq_beta=0.25,
+        vq_ema_decay=None,
+        vq_dead_code_threshold=0.01,
+        sigreg_num_projections=256,
+        sparsity_l1=0.01,
+        vcm_mean=0.1,
+    )
     config_path.write_text(json.dumps(document))
     restored = load(tmp_path / "ckpt")
     assert restored.config == model.config

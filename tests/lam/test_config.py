@@ -32,11 +32,22 @@ def test_feature_encoder_auto_resolves_by_weights():
     assert LAMConfig(paradigm="como", dinov2_weights="/some/file.pth").effective_feature_encoder == "dinov2"
 
 
-@pytest.mark.parametrize("field, value", [
-    ("paradigm", "genie"), ("regularizer", "l2"), ("backbone", "mlp"), ("latent_dim", 0), ("latent_dim", 2.5),
-    ("reg_weight", -1.0), ("reg_weight", float("nan")), ("image_size", 4), ("flow_backend", "lk"),
-    ("dinov2_input_size", 100), ("delta", "depth"),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("paradigm", "genie"),
+        ("regularizer", "l2"),
+        ("backbone", "mlp"),
+        ("latent_dim", 0),
+        ("latent_dim", 2.5),
+        ("reg_weight", -1.0),
+        ("reg_weight", float("nan")),
+        ("image_size", 4),
+        ("flow_backend", "lk"),
+        ("dinov2_input_size", 100),
+        ("delta", "depth"),
+    ],
+)
 def test_bad_values_are_quoted(field, value):
     with pytest.raises(ValueError, match=field) as error:
         LAMConfig(**{field: value})
@@ -50,9 +61,15 @@ def test_unknown_names_list_the_registered_ones():
         LAMConfig(paradigm="genie")
 
 
-@pytest.mark.parametrize("regularizer, option, value", [
-    ("vq", "ema_decay", 1.0), ("sigreg", "num_points", 16), ("sparsity", "lambda_m", -0.1), ("vq", "codebook_size", 1),
-])
+@pytest.mark.parametrize(
+    "regularizer, option, value",
+    [
+        ("vq", "ema_decay", 1.0),
+        ("sigreg", "num_points", 16),
+        ("sparsity", "lambda_m", -0.1),
+        ("vq", "codebook_size", 1),
+    ],
+)
 def test_bad_regularizer_options_are_quoted(regularizer, option, value):
     with pytest.raises(ValueError, match=f"regularizer_options.*{option}.*{value!r}"):
         LAMConfig(regularizer=regularizer, regularizer_options={option: value})
@@ -64,8 +81,13 @@ def test_options_of_another_regularizer_are_refused():
 
 
 def test_version_1_flat_regularizer_fields_are_read_into_options():
-    flat = {**LAMConfig(regularizer="vq").to_dict(), "vq_codebook_size": 16, "vq_ema_decay": 0.9, "sigreg_t_max": 2.0,
-            "sparsity_l1": 0.5}
+    flat = {
+        **LAMConfig(regularizer="vq").to_dict(),
+        "vq_codebook_size": 16,
+        "vq_ema_decay": 0.9,
+        "sigreg_t_max": 2.0,
+        "sparsity_l1": 0.5,
+    }
     del flat["regularizer_options"]
     assert LAMConfig.from_dict(flat) == LAMConfig(regularizer="vq", regularizer_options={"codebook_size": 16, "ema_decay": 0.9})
 
@@ -82,8 +104,7 @@ def test_cross_field_checks():
 
 
 def test_json_round_trip():
-    config = LAMConfig(paradigm="cfd_ae", delta="flow", regularizer="vq", reg_weight=0.3,
-                       regularizer_options={"ema_decay": 0.99})
+    config = LAMConfig(paradigm="cfd_ae", delta="flow", regularizer="vq", reg_weight=0.3, regularizer_options={"ema_decay": 0.99})
     assert LAMConfig.from_json(config.to_json()) == config
 
 

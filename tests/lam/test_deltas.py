@@ -30,8 +30,9 @@ def test_opencv_flow_recovers_a_shift(backend):
 def test_flow_accepts_float_tensors_like_uint8():
     first, second = _textured_shift(dx=1, dy=1)
     estimator = FlowEstimator("dis")
-    np.testing.assert_allclose(estimator(to_tensor(first), to_tensor(second)).numpy(),
-                               estimator(first, second).numpy(), atol=1e-5)
+    np.testing.assert_allclose(
+        estimator(to_tensor(first), to_tensor(second)).numpy(), estimator(first, second).numpy(), atol=1e-5
+    )
 
 
 def test_raft_needs_local_weights_and_torchvision(tmp_path):
@@ -76,7 +77,7 @@ def _tiny_dinov2_state(dim=16, depth=2, grid=4, chunked=False):
         key = key.replace(".fc1.", ".mlp.fc1.").replace(".fc2.", ".mlp.fc2.")
         key = key.replace(".ls1", ".ls1.gamma").replace(".ls2", ".ls2.gamma")
         if chunked and key.startswith("blocks."):
-            key = "blocks.0." + key[len("blocks."):]
+            key = "blocks.0." + key[len("blocks.") :]
         state[key] = torch.randn_like(value) * 0.1
     state["mask_token"] = torch.zeros(1, dim)
     return state
@@ -88,6 +89,7 @@ def test_dinov2_loads_official_layout_state_dicts(tmp_path, suffix, chunked):
     path = tmp_path / f"dinov2_tiny{suffix}"
     if suffix == ".safetensors":
         from safetensors.torch import save_file
+
         save_file(state, str(path))
     else:
         torch.save(state, path)

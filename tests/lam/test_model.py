@@ -35,8 +35,12 @@ def test_every_combination_trains(paradigm, regularizer, square_pairs):
     assert all(np.isfinite(s["loss"]) for s in history)
     assert np.mean([s["method_loss"] for s in history[-3:]]) < 0.85 * np.mean([s["method_loss"] for s in history[:3]])
     assert np.mean([s["loss"] for s in history[-3:]]) < np.mean([s["loss"] for s in history[:3]])
-    expected_terms = {"lapo": ["recon_loss"], "laof": ["recon_loss", "flow_loss"], "como": ["recon_loss"],
-                      "cfd_ae": ["delta_loss"]}[paradigm]
+    expected_terms = {
+        "lapo": ["recon_loss"],
+        "laof": ["recon_loss", "flow_loss"],
+        "como": ["recon_loss"],
+        "cfd_ae": ["delta_loss"],
+    }[paradigm]
     assert all(key in history[-1] for key in [*expected_terms, "loss", "reg_loss", "reg_weight"])
 
 
@@ -86,7 +90,7 @@ def test_batched_inference_matches_one_pair_at_a_time(square_pairs):
     obs, next_obs, _ = square_pairs
     model = build(tiny_config(regularizer="vq")).eval()
     batched = model.encode(obs[:5], next_obs[:5])
-    single = np.concatenate([model.encode(obs[i:i + 1], next_obs[i:i + 1]) for i in range(5)])
+    single = np.concatenate([model.encode(obs[i : i + 1], next_obs[i : i + 1]) for i in range(5)])
     np.testing.assert_allclose(batched, single, atol=1e-5)
 
 
@@ -138,8 +142,9 @@ def test_precomputed_flow_is_used(square_pairs):
 
 @pytest.mark.parametrize("paradigm", ["lapo", "como", "cfd_ae"])
 def test_spatiotemporal_transformer_backbone_trains(paradigm, square_pairs):
-    config = tiny_config(paradigm=paradigm, regularizer="vae", backbone="st_transformer", width=16, depth=2,
-                         num_heads=2, patch_size=4)
+    config = tiny_config(
+        paradigm=paradigm, regularizer="vae", backbone="st_transformer", width=16, depth=2, num_heads=2, patch_size=4
+    )
     model = build(config)
     obs, next_obs = to_tensor(square_pairs[0]), to_tensor(square_pairs[1])
     history = _train(model, obs, next_obs, steps=20)
@@ -199,5 +204,6 @@ def test_uint8_torch_frames_give_the_numpy_results(square_pairs):
     model = build(tiny_config(regularizer="vq")).eval()
     z = model.encode(obs, next_obs)
     np.testing.assert_allclose(model.encode(torch.from_numpy(obs), torch.from_numpy(next_obs)).numpy(), z, atol=1e-6)
-    np.testing.assert_allclose(model.predict(torch.from_numpy(obs), torch.from_numpy(z)).permute(0, 2, 3, 1).numpy(),
-                               model.predict(obs, z), atol=1e-6)
+    np.testing.assert_allclose(
+        model.predict(torch.from_numpy(obs), torch.from_numpy(z)).permute(0, 2, 3, 1).numpy(), model.predict(obs, z), atol=1e-6
+    )

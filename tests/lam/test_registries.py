@@ -59,8 +59,10 @@ def test_a_registered_regularizer_trains_saves_and_loads(shrink, square_pairs, t
     assert "shrink/energy" in stats
     loss.backward()
     save(model.eval(), tmp_path / "shrink")
-    torch.testing.assert_close(torch.from_numpy(load(tmp_path / "shrink").encode(square_pairs[0], square_pairs[1])),
-                               torch.from_numpy(model.encode(square_pairs[0], square_pairs[1])))
+    torch.testing.assert_close(
+        torch.from_numpy(load(tmp_path / "shrink").encode(square_pairs[0], square_pairs[1])),
+        torch.from_numpy(model.encode(square_pairs[0], square_pairs[1])),
+    )
 
 
 def test_registry_refuses_a_second_class_under_a_taken_name_and_bad_metadata():

@@ -85,8 +85,8 @@ def test_sparsity_hinges_switch_off_for_spread_out_latents():
 def _numpy_epps_pulley(samples, t_max=3.0, points=17):
     t = np.linspace(0, t_max, points)
     phase = samples[:, None] * t[None]
-    ecf_error = (np.cos(phase).mean(0) - np.exp(-t**2 / 2)) ** 2 + np.sin(phase).mean(0) ** 2
-    integrand = ecf_error * np.exp(-t**2 / 2)
+    ecf_error = (np.cos(phase).mean(0) - np.exp(-(t**2) / 2)) ** 2 + np.sin(phase).mean(0) ** 2
+    integrand = ecf_error * np.exp(-(t**2) / 2)
     return len(samples) * 2 * np.trapezoid(integrand, t)
 
 

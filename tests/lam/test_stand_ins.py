@@ -21,12 +21,15 @@ def stand_in_warnings(caught):
     return [str(warning.message) for warning in caught if issubclass(warning.category, StandInWarning)]
 
 
-@pytest.mark.parametrize(("settings", "names"), [
-    (dict(paradigm="como"), ["random conv net", "DINOv2", "dinov2_weights="]),
-    (dict(paradigm="cfd_ae", delta="dino"), ["random conv net", "DINOv2", "dinov2_weights="]),
-    (dict(paradigm="laof"), ["OpenCV DIS", "RAFT", "raft_weights="]),
-    (dict(paradigm="cfd_ae", delta="flow", flow_backend="farneback"), ["OpenCV Farneback", "RAFT", "raft_weights="]),
-])
+@pytest.mark.parametrize(
+    ("settings", "names"),
+    [
+        (dict(paradigm="como"), ["random conv net", "DINOv2", "dinov2_weights="]),
+        (dict(paradigm="cfd_ae", delta="dino"), ["random conv net", "DINOv2", "dinov2_weights="]),
+        (dict(paradigm="laof"), ["OpenCV DIS", "RAFT", "raft_weights="]),
+        (dict(paradigm="cfd_ae", delta="flow", flow_backend="farneback"), ["OpenCV Farneback", "RAFT", "raft_weights="]),
+    ],
+)
 def test_a_stand_in_warns_once_naming_itself_and_the_real_one(settings, names):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -57,7 +60,8 @@ def test_resolved_components_say_what_auto_became():
     assert LAMConfig(paradigm="como", delta="rgb").resolved_components() == {}
     assert LAMConfig(paradigm="laof").resolved_components() == {"flow_backend": "dis"}
     assert LAMConfig(paradigm="cfd_ae", delta="flow", flow_backend="raft", raft_weights="/r.pth").resolved_components() == {
-        "flow_backend": "raft"}
+        "flow_backend": "raft"
+    }
     assert describe_components({"feature_encoder": "random_conv"}) == "feature_encoder=random_conv (stand-in for DINOv2)"
     assert describe_components({"feature_encoder": "dinov2"}) == "feature_encoder=dinov2"
     assert describe_components({}) == "none" and describe_components(None) == "n/a"

@@ -50,8 +50,9 @@ def test_rng_state_restores_every_generator():
 
 def test_save_then_read_round_trip(tmp_path):
     _, optimizer = _trained_optimizer()
-    ckpt.save_checkpoint(tmp_path, _save_weights, optimizer, [ckpt.capture_rng_state()],
-                         {"step": 7, "history": [{"split": "train", "step": 7}]})
+    ckpt.save_checkpoint(
+        tmp_path, _save_weights, optimizer, [ckpt.capture_rng_state()], {"step": 7, "history": [{"split": "train", "step": 7}]}
+    )
     state, tensors = ckpt.read_checkpoint(tmp_path)
     assert state["step"] == 7 and state["history"][0]["step"] == 7
     assert ckpt.rng_state_of_rank(state, tensors, 0) is not None
@@ -69,8 +70,9 @@ def test_missing_checkpoint_is_named(tmp_path):
 def test_corrupt_checkpoints_are_detected(tmp_path, damage):
     _, optimizer = _trained_optimizer()
     ckpt.save_checkpoint(tmp_path, _save_weights, optimizer, [ckpt.capture_rng_state()], {"step": 1})
-    target = {"truncate_weights": ckpt.MODEL_WEIGHTS, "garble_json": ckpt.STATE_JSON,
-              "truncate_state": ckpt.STATE_TENSORS}[damage]
+    target = {"truncate_weights": ckpt.MODEL_WEIGHTS, "garble_json": ckpt.STATE_JSON, "truncate_state": ckpt.STATE_TENSORS}[
+        damage
+    ]
     path = tmp_path / target
     path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
     with pytest.raises(ckpt.CheckpointError, match="corrupt checkpoint"):

@@ -14,8 +14,19 @@ TINY_LAM = {"paradigm": "lapo", "regularizer": "vae", "latent_dim": 4, "width": 
 
 
 def config(data, out, **overrides):
-    values = dict(data=data, out=str(out), steps=24, batch_size=8, lr=2e-3, val_every=12,
-                  save_every=12, log_every=4, val_fraction=0.2, val_samples=16, progress=False)
+    values = dict(
+        data=data,
+        out=str(out),
+        steps=24,
+        batch_size=8,
+        lr=2e-3,
+        val_every=12,
+        save_every=12,
+        log_every=4,
+        val_fraction=0.2,
+        val_samples=16,
+        progress=False,
+    )
     values.update(overrides)
     return TrainConfig(**values)
 
@@ -33,8 +44,14 @@ def test_loss_falls_and_outputs_are_written(square_data, tmp_path):
     train_losses = [r["loss"] for r in result.history if r["split"] == "train"]
     assert result.stop_reason == "completed" and result.step == 40
     assert sum(train_losses[-2:]) < 0.8 * sum(train_losses[:2])
-    for name in ("model.safetensors", "config.json", "trainer_state.json",
-                 "trainer_state.safetensors", "metrics.jsonl", "training_curve.png"):
+    for name in (
+        "model.safetensors",
+        "config.json",
+        "trainer_state.json",
+        "trainer_state.safetensors",
+        "metrics.jsonl",
+        "training_curve.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
     assert (tmp_path / "training_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     records = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
@@ -49,8 +66,10 @@ def test_loss_falls_and_outputs_are_written(square_data, tmp_path):
 
 
 def test_same_seed_gives_the_same_weights_and_another_seed_does_not(square_data, tmp_path):
-    runs = {name: train(config(square_data, tmp_path / name, steps=8, val_every=0, save_every=0, seed=seed),
-                        TINY_LAM).out for name, seed in (("a", 0), ("b", 0), ("c", 1))}
+    runs = {
+        name: train(config(square_data, tmp_path / name, steps=8, val_every=0, save_every=0, seed=seed), TINY_LAM).out
+        for name, seed in (("a", 0), ("b", 0), ("c", 1))
+    }
     assert same_weights(weights(runs["a"]), weights(runs["b"]))
     assert not same_weights(weights(runs["a"]), weights(runs["c"]))
 
@@ -112,10 +131,10 @@ def test_sigterm_checkpoints_and_stops(square_data, tmp_path):
         if loss_then_signal.calls == 5:
             os.kill(os.getpid(), signal.SIGTERM)
         return model.compute_loss(batch["obs"], batch["next_obs"])
+
     loss_then_signal.calls = 0
 
-    result = train(config(square_data, tmp_path, steps=100), TINY_LAM,
-                   Components(compute_loss=loss_then_signal))
+    result = train(config(square_data, tmp_path, steps=100), TINY_LAM, Components(compute_loss=loss_then_signal))
     assert result.stop_reason == "signal:SIGTERM"
     assert result.step == 5
     state = json.loads((tmp_path / "trainer_state.json").read_text())
@@ -132,28 +151,27 @@ def test_time_budget_stops_with_a_validated_checkpoint(square_data, tmp_path):
 
 
 def test_paradigm_without_fdm_validates_without_gains(square_data, tmp_path):
-    result = train(config(square_data, tmp_path, steps=6, val_every=0),
-                   dict(TINY_LAM, paradigm="cfd_ae", regularizer="sparsity"))
+    result = train(config(square_data, tmp_path, steps=6, val_every=0), dict(TINY_LAM, paradigm="cfd_ae", regularizer="sparsity"))
     assert "delta_loss" in result.final_validation
     assert "ssim_gain" not in result.final_validation
 
 
 def test_frames_are_resized_to_the_model_image_size(square_data, tmp_path):
-    result = train(config(square_data, tmp_path, steps=4, val_every=0),
-                   dict(TINY_LAM, image_size=12))
+    result = train(config(square_data, tmp_path, steps=4, val_every=0), dict(TINY_LAM, image_size=12))
     assert lam.load(result.out).image_size == 12
     assert result.final_validation["samples"] > 0
 
 
-@pytest.mark.parametrize("regularizer, final_train_loss, final_val_loss", [
-    # Recorded with the trainer and LAM before issue 10 (float statistics, the closure-built loop).
-    ("vae", 0.03862442076206207, 0.03046410083770752),
-    ("vq", 0.18730969727039337, 0.33796372413635256),
-])
-def test_a_fixed_seed_run_reproduces_the_recorded_losses(square_data, tmp_path, regularizer, final_train_loss,
-                                                         final_val_loss):
-    result = train(config(square_data, tmp_path, steps=12, val_every=0, save_every=0),
-                   dict(TINY_LAM, regularizer=regularizer))
+@pytest.mark.parametrize(
+    "regularizer, final_train_loss, final_val_loss",
+    [
+        # Recorded with the trainer and LAM before issue 10 (float statistics, the closure-built loop).
+        ("vae", 0.03862442076206207, 0.03046410083770752),
+        ("vq", 0.18730969727039337, 0.33796372413635256),
+    ],
+)
+def test_a_fixed_seed_run_reproduces_the_recorded_losses(square_data, tmp_path, regularizer, final_train_loss, final_val_loss):
+    result = train(config(square_data, tmp_path, steps=12, val_every=0, save_every=0), dict(TINY_LAM, regularizer=regularizer))
     train_records = [r for r in result.history if r["split"] == "train"]
     assert [r["step"] for r in train_records] == [4, 8, 12]
     assert train_records[-1]["loss"] == pytest.approx(final_train_loss, rel=1e-6)
@@ -200,6 +218,7 @@ def test_dataloader_workers_do_not_change_the_result(square_data, tmp_path):
     in_process = train(config(square_data, tmp_path / "w0", **quiet), TINY_LAM)
     with_workers = train(config(square_data, tmp_path / "w2", num_workers=2, **quiet), TINY_LAM)
     assert same_weights(weights(in_process.out), weights(with_workers.out))
+
 
 def test_restored_optimizer_moments_take_their_parameters_memory_layout():
     from latent_gym.training.trainer import _match_parameter_layouts

@@ -10,12 +10,25 @@ def test_defaults_validate_and_round_trip_through_a_dict():
     assert again.offsets == (1, 3)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("steps", 0), ("batch_size", -4), ("lr", 0.0), ("lr", float("nan")), ("weight_decay", -1.0),
-    ("offsets", ()), ("offsets", (0, 1)), ("offsets", (2, 2)), ("val_fraction", 1.0),
-    ("lr_schedule", "linear"), ("device", "tpu"), ("val_every", -1), ("betas", (0.9, 1.5)),
-    ("max_minutes", float("inf")),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("steps", 0),
+        ("batch_size", -4),
+        ("lr", 0.0),
+        ("lr", float("nan")),
+        ("weight_decay", -1.0),
+        ("offsets", ()),
+        ("offsets", (0, 1)),
+        ("offsets", (2, 2)),
+        ("val_fraction", 1.0),
+        ("lr_schedule", "linear"),
+        ("device", "tpu"),
+        ("val_every", -1),
+        ("betas", (0.9, 1.5)),
+        ("max_minutes", float("inf")),
+    ],
+)
 def test_bad_values_raise_an_error_quoting_the_field_and_value(field, value):
     with pytest.raises(ValueError) as error:
         TrainConfig(out="runs/x", **{field: value})

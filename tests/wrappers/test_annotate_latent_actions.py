@@ -80,7 +80,9 @@ def test_a_lam_returning_bad_latents_is_reported(fake_lam, bad_output, message):
 def test_vector_env_batches_the_idm_and_skips_reset_steps(vector_class):
     num_envs, episode_length, steps = 3, 4, 11
     lam = FakeLAM()
-    wrapped, actions, infos = run_vector(lambda envs: vector.AnnotateLatentActions(envs, lam), vector_class, num_envs, episode_length, steps)
+    wrapped, actions, infos = run_vector(
+        lambda envs: vector.AnnotateLatentActions(envs, lam), vector_class, num_envs, episode_length, steps
+    )
     assert isinstance(wrapped, vector.AnnotateLatentActions)
     reported = [info["latent_action"] for info in infos]
     # One IDM call per vector step, holding only the sub-envs that made a real transition.
@@ -98,9 +100,7 @@ def test_vector_env_batches_the_idm_and_skips_reset_steps(vector_class):
 
 
 def test_vector_reset_mask_restarts_only_the_masked_sub_envs(fake_lam):
-    envs = gym.vector.SyncVectorEnv(
-        [lambda: PatchEnv(10) for _ in range(2)], autoreset_mode=gym.vector.AutoresetMode.DISABLED
-    )
+    envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(10) for _ in range(2)], autoreset_mode=gym.vector.AutoresetMode.DISABLED)
     wrapped = vector.AnnotateLatentActions(envs, fake_lam)
     wrapped.reset(seed=[0, 1])
     wrapped.step(np.ones((2, 2), np.float32))
@@ -148,12 +148,16 @@ def test_a_sub_env_gone_black_is_warned_about_naming_it(fake_lam):
     from fakes import BlackoutPatchEnv
     from latent_gym.wrappers._constant_frames import ConstantFrameWarning
 
-    envs = gym.vector.SyncVectorEnv([lambda: PatchEnv(episode_length=6), lambda: BlackoutPatchEnv(black_after=3, episode_length=6)])
+    envs = gym.vector.SyncVectorEnv(
+        [lambda: PatchEnv(episode_length=6), lambda: BlackoutPatchEnv(black_after=3, episode_length=6)]
+    )
     try:
         env = vector.AnnotateLatentActions(envs, fake_lam)
         env.reset(seed=0)
         env.step(np.full((2, 2), 0.5, np.float32))
-        with pytest.warns(ConstantFrameWarning, match=r"vector.AnnotateLatentActions: env SyncVectorEnv of PatchEnv \(sub-env 1\)"):
+        with pytest.warns(
+            ConstantFrameWarning, match=r"vector.AnnotateLatentActions: env SyncVectorEnv of PatchEnv \(sub-env 1\)"
+        ):
             env.step(np.full((2, 2), 0.5, np.float32))
             env.step(np.full((2, 2), 0.5, np.float32))
     finally:

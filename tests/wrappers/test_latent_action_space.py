@@ -33,8 +33,15 @@ def make_decoder(condition_on_obs: bool = False, seed: int = 0) -> LatentActionD
     import torch
 
     torch.manual_seed(seed)
-    config = DecoderConfig(LATENT_DIM, ACTION_DIM, kind="mlp", hidden_sizes=(16,), condition_on_obs=condition_on_obs,
-                           obs_image_size=16, obs_feature_dim=8)
+    config = DecoderConfig(
+        LATENT_DIM,
+        ACTION_DIM,
+        kind="mlp",
+        hidden_sizes=(16,),
+        condition_on_obs=condition_on_obs,
+        obs_image_size=16,
+        obs_feature_dim=8,
+    )
     decoder = LatentActionDecoder(config)
     rng = np.random.default_rng(seed)
     decoder.set_statistics(rng.normal(1.0, 3.0, (200, LATENT_DIM)), rng.normal(0.0, 2.0, (200, ACTION_DIM)))
@@ -170,7 +177,6 @@ def test_per_sub_env_wrappers_work_in_an_async_vector_env():
         assert infos["physical_action"].shape == (2, ACTION_DIM)
     finally:
         envs.close()
-
 
 
 @pytest.mark.parametrize("name", ["AnnotateLatentActions", "ScoreLatentActions", "LatentActionSpace"])

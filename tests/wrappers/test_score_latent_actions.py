@@ -115,11 +115,14 @@ class BrokenFDM(FakeLAM):
         return self.output(super().predict(obs, z))
 
 
-@pytest.mark.parametrize(("output", "message"), [
-    (lambda p: np.where(p > 0.5, np.nan, p), "NaN or infinite pixels"),
-    (lambda p: p[:, :8], r"frames of shape \(1, 3, 8, 16\)"),
-    (lambda p: p[..., 0], "expected a batch of frames"),
-])
+@pytest.mark.parametrize(
+    ("output", "message"),
+    [
+        (lambda p: np.where(p > 0.5, np.nan, p), "NaN or infinite pixels"),
+        (lambda p: p[:, :8], r"frames of shape \(1, 3, 8, 16\)"),
+        (lambda p: p[..., 0], "expected a batch of frames"),
+    ],
+)
 def test_a_broken_fdm_output_is_named(output, message):
     env = ScoreLatentActions(PatchEnv(), BrokenFDM(output), per_step=True)
     env.reset(seed=0)
@@ -140,7 +143,9 @@ def single_env_step_metrics(seed, actions, episode_length):
     plus its episode summaries, from the single-env wrapper."""
     env = ScoreLatentActions(PatchEnv(episode_length), FakeLAM(), per_step=True)
     infos = replay_as_sub_env(env, seed, actions)
-    per_step = [None if info is None else (info["lam_step_metrics"]["ssim_gain"], info["lam_step_metrics"]["mse_gain"]) for info in infos]
+    per_step = [
+        None if info is None else (info["lam_step_metrics"]["ssim_gain"], info["lam_step_metrics"]["mse_gain"]) for info in infos
+    ]
     return per_step, [info["lam_metrics"] for info in infos if info is not None and "lam_metrics" in info]
 
 
@@ -148,7 +153,9 @@ def single_env_step_metrics(seed, actions, episode_length):
 def test_vector_env_matches_single_envs_with_one_batched_call_per_step(vector_class):
     num_envs, episode_length, steps = 3, 4, 11
     lam = FakeLAM()
-    wrapped, actions, step_infos = run_vector(lambda envs: vector.ScoreLatentActions(envs, lam, per_step=True), vector_class, num_envs, episode_length, steps)
+    wrapped, actions, step_infos = run_vector(
+        lambda envs: vector.ScoreLatentActions(envs, lam, per_step=True), vector_class, num_envs, episode_length, steps
+    )
     assert isinstance(wrapped, vector.ScoreLatentActions)
     masks = np.array([info["_lam_step_metrics"] for info in step_infos])
     valid_steps = [int(mask.sum()) for mask in masks if mask.any()]
@@ -227,7 +234,9 @@ def test_real_lam_batched_in_a_vector_env_matches_the_single_env(tiny_lam):
     infos = [wrapped.step(step_actions)[-1] for step_actions in actions]
     envs.close()
     for index in range(2):
-        expected = replay_as_sub_env(ScoreLatentActions(PatchEnv(episode_length), tiny_lam, per_step=True), index, actions[:, index])
+        expected = replay_as_sub_env(
+            ScoreLatentActions(PatchEnv(episode_length), tiny_lam, per_step=True), index, actions[:, index]
+        )
         for step, info in enumerate(expected):
             assert infos[step]["_lam_step_metrics"][index] == (info is not None)
             if info is None:
@@ -327,7 +336,12 @@ def test_real_lam_on_metaworld_frames_from_render(tiny_lam):
         for _ in range(2):
             _, _, _, _, info = env.step(env.action_space.sample())
         assert info["latent_action"].shape == (4,) and set(info["lam_step_metrics"]) == {
-            "ssim_gain", "mse_gain", "ssim_copy_error", "mse_copy_error", "identical_frames"}
+            "ssim_gain",
+            "mse_gain",
+            "ssim_copy_error",
+            "mse_copy_error",
+            "identical_frames",
+        }
     finally:
         env.close()
 
@@ -396,8 +410,13 @@ def test_probes_hold_out_whole_episodes(probe_split):
 
 def test_vector_probes_hold_out_whole_sub_env_episodes(probe_split):
     num_envs, episode_length, steps = 3, 4, 30
-    wrapped, _, infos = run_vector(lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True), gym.vector.SyncVectorEnv,
-                                   num_envs, episode_length, steps)
+    wrapped, _, infos = run_vector(
+        lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True),
+        gym.vector.SyncVectorEnv,
+        num_envs,
+        episode_length,
+        steps,
+    )
     latents_by_episode = {}
     for step, info in enumerate(infos):
         for index in np.flatnonzero(info["_latent_action"]):
@@ -425,7 +444,7 @@ def episode_summaries(env, episodes: int, episode_length: int) -> list[dict]:
     actions = action_sequence(episodes * episode_length, 1)[:, 0]
     summaries = []
     for episode in range(episodes):
-        _, infos = run_episode(env, actions[episode * episode_length:(episode + 1) * episode_length], seed=episode)
+        _, infos = run_episode(env, actions[episode * episode_length : (episode + 1) * episode_length], seed=episode)
         summaries.append(infos[-1]["lam_metrics"])
     return summaries
 
@@ -473,8 +492,12 @@ def test_deferred_scoring_with_a_real_lam_and_an_annotator_matches_per_step(tiny
 def test_deferred_vector_scoring_gives_the_per_step_episode_metrics(vector_class):
     num_envs, episode_length, steps = 3, 4, 14
     lam = FakeLAM()
-    _, _, expected = run_vector(lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True), vector_class, num_envs, episode_length, steps)
-    _, _, got = run_vector(lambda envs: vector.ScoreLatentActions(envs, lam, batch_steps=5), vector_class, num_envs, episode_length, steps)
+    _, _, expected = run_vector(
+        lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), per_step=True), vector_class, num_envs, episode_length, steps
+    )
+    _, _, got = run_vector(
+        lambda envs: vector.ScoreLatentActions(envs, lam, batch_steps=5), vector_class, num_envs, episode_length, steps
+    )
     ends = [(e["lam_metrics"], e["_lam_metrics"]) for e in expected if "lam_metrics" in e]
     assert len(ends) == len([g for g in got if "lam_metrics" in g]) > 0
     for (metrics, mask), step in zip(ends, [g for g in got if "lam_metrics" in g]):
@@ -495,8 +518,14 @@ def test_sampled_deferred_scoring_reports_an_interval_around_the_full_figure():
         assert low <= full[name] <= high, (name, low, full[name], high)
 
 
-@pytest.mark.parametrize("options, problem", [({"batch_steps": 0}, "batch_steps"), ({"sample_fraction": 0.0}, "sample_fraction"),
-                                              ({"per_step": True, "sample_fraction": 0.5}, "deferred scoring")])
+@pytest.mark.parametrize(
+    "options, problem",
+    [
+        ({"batch_steps": 0}, "batch_steps"),
+        ({"sample_fraction": 0.0}, "sample_fraction"),
+        ({"per_step": True, "sample_fraction": 0.5}, "deferred scoring"),
+    ],
+)
 def test_bad_scoring_modes_are_named(options, problem):
     with pytest.raises(ValueError, match=problem):
         ScoreLatentActions(PatchEnv(), FakeLAM(), **options)

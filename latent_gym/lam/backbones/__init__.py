@@ -12,5 +12,12 @@ Each registers itself in :data:`latent_gym.lam.registries.BACKBONES`.
 from latent_gym.lam.backbones.conv import ConvBackbone, ConvEncoder, ConvFDM, LatentToMapDecoder
 from latent_gym.lam.backbones.st_transformer import SpatioTemporalBackbone, SpatioTemporalEncoder, SpatioTemporalFDM
 
-__all__ = ["ConvBackbone", "ConvEncoder", "ConvFDM", "LatentToMapDecoder", "SpatioTemporalBackbone",
-           "SpatioTemporalEncoder", "SpatioTemporalFDM"]
+__all__ = [
+    "ConvBackbone",
+    "ConvEncoder",
+    "ConvFDM",
+    "LatentToMapDecoder",
+    "SpatioTemporalBackbone",
+    "SpatioTemporalEncoder",
+    "SpatioTemporalFDM",
+]

@@ -28,7 +28,7 @@ def init_prediction_head(head: nn.Module) -> None:
     nn.init.zeros_(head.weight)
     with torch.no_grad():
         head.bias.zero_()
-        head.bias[PREDICTION_CHANNELS - 1::PREDICTION_CHANNELS] = _GATE_BIAS
+        head.bias[PREDICTION_CHANNELS - 1 :: PREDICTION_CHANNELS] = _GATE_BIAS
 
 
 def blend_prediction(obs: torch.Tensor, head_output: torch.Tensor) -> torch.Tensor:
@@ -132,8 +132,7 @@ class LatentToMapDecoder(nn.Module):
         for stage in reversed(range(stages)):
             out = _channels(width, stage)
             # Convolve at the coarse level, then upsample: 4x cheaper than the other way round.
-            layers += [nn.Conv2d(channels, out, 3, padding=1), _norm(out), nn.SiLU(),
-                       nn.Upsample(scale_factor=2, mode="nearest")]
+            layers += [nn.Conv2d(channels, out, 3, padding=1), _norm(out), nn.SiLU(), nn.Upsample(scale_factor=2, mode="nearest")]
             channels = out
         self.body = nn.Sequential(*layers)
         self.out = nn.Conv2d(channels, out_channels, 3, padding=1)
@@ -154,8 +153,7 @@ class ConvBackbone:
 
     @staticmethod
     def encoder(config, frame_channels: list[int], out_dim: int) -> nn.Module:
-        return ConvEncoder(sum(frame_channels), out_dim, config.image_size, config.effective_width,
-                           config.effective_depth)
+        return ConvEncoder(sum(frame_channels), out_dim, config.image_size, config.effective_width, config.effective_depth)
 
     @staticmethod
     def fdm(config) -> nn.Module:
@@ -163,5 +161,5 @@ class ConvBackbone:
 
     @staticmethod
     def check(config) -> None:
-        if 2 ** config.effective_depth > config.image_size:
+        if 2**config.effective_depth > config.image_size:
             raise ValueError(f"depth={config.effective_depth!r} halves image_size={config.image_size!r} below one pixel")

@@ -55,8 +55,16 @@ class SpatioTemporalEncoder(nn.Module):
     """Frames with their own channel counts (e.g. [3, 3] for (o_t, o_t+1), [3, C] for
     (o_t, Delta_t), [C] for Delta_t) -> tokens (B, T, N, D) -> pooled last frame -> ``out_dim``."""
 
-    def __init__(self, frame_channels: list[int], out_dim: int, image_size: int, patch_size: int = 8,
-                 width: int = 256, depth: int = 8, num_heads: int = 4) -> None:
+    def __init__(
+        self,
+        frame_channels: list[int],
+        out_dim: int,
+        image_size: int,
+        patch_size: int = 8,
+        width: int = 256,
+        depth: int = 8,
+        num_heads: int = 4,
+    ) -> None:
         super().__init__()
         self.frame_channels = list(frame_channels)
         self.embed = nn.ModuleList(nn.Conv2d(c, width, patch_size, stride=patch_size) for c in frame_channels)
@@ -83,8 +91,9 @@ class SpatioTemporalFDM(nn.Module):
     conditioning); a linear head predicts each patch's content and copy-gate logits, blended
     with o_t as in the conv FDM."""
 
-    def __init__(self, latent_dim: int, image_size: int, patch_size: int = 8, width: int = 256, depth: int = 8,
-                 num_heads: int = 4) -> None:
+    def __init__(
+        self, latent_dim: int, image_size: int, patch_size: int = 8, width: int = 256, depth: int = 8, num_heads: int = 4
+    ) -> None:
         super().__init__()
         self.patch_size, self.grid = patch_size, image_size // patch_size
         self.embed = nn.Conv2d(3, width, patch_size, stride=patch_size)
@@ -112,13 +121,26 @@ class SpatioTemporalBackbone:
 
     @staticmethod
     def encoder(config, frame_channels: list[int], out_dim: int) -> nn.Module:
-        return SpatioTemporalEncoder(frame_channels, out_dim, config.image_size, config.patch_size,
-                                     config.effective_width, config.effective_depth, config.num_heads)
+        return SpatioTemporalEncoder(
+            frame_channels,
+            out_dim,
+            config.image_size,
+            config.patch_size,
+            config.effective_width,
+            config.effective_depth,
+            config.num_heads,
+        )
 
     @staticmethod
     def fdm(config) -> nn.Module:
-        return SpatioTemporalFDM(config.latent_dim, config.image_size, config.patch_size, config.effective_width,
-                                 config.effective_depth, config.num_heads)
+        return SpatioTemporalFDM(
+            config.latent_dim,
+            config.image_size,
+            config.patch_size,
+            config.effective_width,
+            config.effective_depth,
+            config.num_heads,
+        )
 
     @staticmethod
     def check(config) -> None:

@@ -10,8 +10,16 @@ from latent_gym.lam.deltas.flow import FlowEstimator
 from latent_gym.lam.deltas.stand_ins import StandInWarning
 from latent_gym.lam.registries import DELTAS
 
-__all__ = ["FeatureDelta", "FlowDelta", "FlowEstimator", "RGBDelta", "RandomConvFeatures", "StandInWarning",
-           "build_delta", "build_feature_encoder"]
+__all__ = [
+    "FeatureDelta",
+    "FlowDelta",
+    "FlowEstimator",
+    "RGBDelta",
+    "RandomConvFeatures",
+    "StandInWarning",
+    "build_delta",
+    "build_feature_encoder",
+]
 
 
 @DELTAS.register("rgb")
@@ -61,8 +69,9 @@ def build_delta(name: str, config) -> nn.Module:
     return DELTAS[name].target(config)
 
 
-def flow_target(estimator: FlowEstimator, obs: torch.Tensor, next_obs: torch.Tensor,
-                flow: torch.Tensor | None = None) -> torch.Tensor:
+def flow_target(
+    estimator: FlowEstimator, obs: torch.Tensor, next_obs: torch.Tensor, flow: torch.Tensor | None = None
+) -> torch.Tensor:
     """Flow in units of the image side; ``flow`` (B, 2, H, W, pixels) skips the estimator
     (precomputed by a data loader)."""
     side = obs.shape[-1]

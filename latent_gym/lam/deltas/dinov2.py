@@ -68,13 +68,20 @@ class DinoV2ViT(nn.Module):
             tokens = torch.cat([tokens[:, :1], self.register_tokens.expand(len(tokens), -1, -1), tokens[:, 1:]], 1)
         for block in self.blocks:
             tokens = block(tokens)
-        patches = self.norm(tokens)[:, 1 + self.num_registers:]
+        patches = self.norm(tokens)[:, 1 + self.num_registers :]
         return patches.transpose(1, 2).reshape(len(images), self.dim, grid, grid)
 
 
 # official key -> key of the compact ViT above
-_RENAMES = (("attn.qkv.", "qkv."), ("attn.proj.", "proj."), ("mlp.fc1.", "fc1."), ("mlp.fc2.", "fc2."),
-            ("ls1.gamma", "ls1"), ("ls2.gamma", "ls2"), ("patch_embed.proj.", "patch_embed."))
+_RENAMES = (
+    ("attn.qkv.", "qkv."),
+    ("attn.proj.", "proj."),
+    ("mlp.fc1.", "fc1."),
+    ("mlp.fc2.", "fc2."),
+    ("ls1.gamma", "ls1"),
+    ("ls2.gamma", "ls2"),
+    ("patch_embed.proj.", "patch_embed."),
+)
 
 
 def load_dinov2_state_dict_file(path: Path) -> DinoV2ViT:
@@ -120,8 +127,10 @@ class DinoV2Features(nn.Module):
     def __init__(self, weights: str, model_name: str = "dinov2_vits14", input_size: int = 224) -> None:
         super().__init__()
         if not weights:
-            raise ValueError("DINOv2 features need a local weights path (state-dict file or torch.hub repo "
-                             "directory); nothing is downloaded. Use feature_encoder='random_conv' to run without.")
+            raise ValueError(
+                "DINOv2 features need a local weights path (state-dict file or torch.hub repo "
+                "directory); nothing is downloaded. Use feature_encoder='random_conv' to run without."
+            )
         path = Path(weights)
         if not path.exists():
             raise FileNotFoundError(f"DINOv2 weights not found: {path}")
@@ -153,12 +162,16 @@ class DinoV2Features(nn.Module):
 
 def _load_from_hub_dir(directory: Path, model_name: str) -> nn.Module:
     if not (directory / "hubconf.py").is_file():
-        raise ValueError(f"{directory} is a directory but has no hubconf.py (expected a local clone of "
-                         "facebookresearch/dinov2); or pass a state-dict file instead")
+        raise ValueError(
+            f"{directory} is a directory but has no hubconf.py (expected a local clone of "
+            "facebookresearch/dinov2); or pass a state-dict file instead"
+        )
     weights = directory / f"{model_name}_pretrain.pth"
     if not weights.is_file():
-        raise FileNotFoundError(f"torch.hub repo {directory} has no weights file {weights.name}; put the "
-                                "official checkpoint there, or pass the weights file itself")
+        raise FileNotFoundError(
+            f"torch.hub repo {directory} has no weights file {weights.name}; put the "
+            "official checkpoint there, or pass the weights file itself"
+        )
     model = torch.hub.load(str(directory), model_name, source="local", pretrained=False)
     model.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
     return model

@@ -41,8 +41,10 @@ class _OpenCVFlow:
     def __call__(self, obs, next_obs) -> torch.Tensor:
         device = obs.device if isinstance(obs, torch.Tensor) else torch.device("cpu")
         first, second = (_as_uint8(x) for x in (obs, next_obs))
-        flows = [self.pair_flow(cv2.cvtColor(a, cv2.COLOR_RGB2GRAY), cv2.cvtColor(b, cv2.COLOR_RGB2GRAY))
-                 for a, b in zip(first, second)]
+        flows = [
+            self.pair_flow(cv2.cvtColor(a, cv2.COLOR_RGB2GRAY), cv2.cvtColor(b, cv2.COLOR_RGB2GRAY))
+            for a, b in zip(first, second)
+        ]
         return torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).contiguous().to(device)
 
     def pair_flow(self, gray_first: np.ndarray, gray_second: np.ndarray) -> np.ndarray:
@@ -102,8 +104,7 @@ def _as_uint8(images) -> np.ndarray:
         return tensor_to_frames(images)
     images = np.asarray(images)
     if images.dtype != np.uint8 or images.ndim != 4 or images.shape[-1] != 3:
-        raise ValueError(f"flow input must be uint8 (B, H, W, 3) or float torch (B, 3, H, W), got "
-                         f"{images.dtype} {images.shape}")
+        raise ValueError(f"flow input must be uint8 (B, H, W, 3) or float torch (B, 3, H, W), got {images.dtype} {images.shape}")
     return images
 
 
@@ -115,18 +116,22 @@ def _as_float_tensor(images, device) -> torch.Tensor:
 
 def _load_raft(weights: str | None, model_name: str):
     if not weights:
-        raise ValueError("flow backend 'raft' needs raft_weights: a local torchvision RAFT state-dict file "
-                         "(e.g. raft_small_C_T_V2-01064c6d.pth); nothing is downloaded. The default 'dis' "
-                         "backend needs no weights.")
+        raise ValueError(
+            "flow backend 'raft' needs raft_weights: a local torchvision RAFT state-dict file "
+            "(e.g. raft_small_C_T_V2-01064c6d.pth); nothing is downloaded. The default 'dis' "
+            "backend needs no weights."
+        )
     path = Path(weights)
     if not path.is_file():
         raise FileNotFoundError(f"RAFT weights file not found: {path}")
     try:
         from torchvision.models import optical_flow
     except Exception as error:  # torchvision missing, or built for another torch
-        raise ImportError("flow backend 'raft' needs torchvision built for the installed torch "
-                          f"({torch.__version__}); install the matching torchvision, or use flow_backend='dis'. "
-                          f"Import failed with: {error}") from error
+        raise ImportError(
+            "flow backend 'raft' needs torchvision built for the installed torch "
+            f"({torch.__version__}); install the matching torchvision, or use flow_backend='dis'. "
+            f"Import failed with: {error}"
+        ) from error
     if model_name not in ("raft_small", "raft_large"):
         raise ValueError(f"raft_model must be 'raft_small' or 'raft_large', got {model_name!r}")
     model = getattr(optical_flow, model_name)(weights=None)

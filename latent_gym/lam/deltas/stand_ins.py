@@ -19,9 +19,9 @@ class StandInWarning(UserWarning):
 
 _HOW_TO_GET_THE_REAL_ONE = {
     "random_conv": "pass dinov2_weights=<a local DINOv2 state-dict file or torch.hub repo directory> "
-                   "(latent-gym train-lam: --lam.dinov2-weights PATH)",
+    "(latent-gym train-lam: --lam.dinov2-weights PATH)",
     "dis": "pass flow_backend='raft' and raft_weights=<a local torchvision RAFT state-dict file> "
-           "(latent-gym train-lam: --lam.flow-backend raft --lam.raft-weights PATH)",
+    "(latent-gym train-lam: --lam.flow-backend raft --lam.raft-weights PATH)",
 }
 _HOW_TO_GET_THE_REAL_ONE["farneback"] = _HOW_TO_GET_THE_REAL_ONE["dis"]
 

@@ -29,9 +29,22 @@ from latent_gym.lam.regularizers.continuous import (
 )
 from latent_gym.lam.regularizers.vq import VQConfig, VQRegularizer
 
-__all__ = ["REGULARIZERS", "AERegularizer", "NoOptions", "Regularizer", "SIGRegConfig",
-           "SIGRegRegularizer", "SparsityConfig", "SparsityRegularizer", "VAERegularizer", "VQConfig",
-           "VQRegularizer", "build", "epps_pulley", "options_of"]
+__all__ = [
+    "REGULARIZERS",
+    "AERegularizer",
+    "NoOptions",
+    "Regularizer",
+    "SIGRegConfig",
+    "SIGRegRegularizer",
+    "SparsityConfig",
+    "SparsityRegularizer",
+    "VAERegularizer",
+    "VQConfig",
+    "VQRegularizer",
+    "build",
+    "epps_pulley",
+    "options_of",
+]
 
 
 def options_of(name: str, options: dict[str, Any] | None = None):

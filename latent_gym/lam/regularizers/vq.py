@@ -35,8 +35,9 @@ class VQConfig:
     def __post_init__(self) -> None:
         check_int("codebook_size", self.codebook_size, minimum=2)
         check_number("beta", self.beta, minimum=0.0)
-        if self.ema_decay is not None and (isinstance(self.ema_decay, bool) or not isinstance(self.ema_decay, (int, float))
-                                           or not 0.0 < self.ema_decay < 1.0):
+        if self.ema_decay is not None and (
+            isinstance(self.ema_decay, bool) or not isinstance(self.ema_decay, (int, float)) or not 0.0 < self.ema_decay < 1.0
+        ):
             raise ValueError(f"ema_decay must be None or in (0, 1), got {self.ema_decay!r}")
         check_number("dead_code_threshold", self.dead_code_threshold, minimum=0.0)
 

@@ -30,8 +30,9 @@ class AnnotateLatentActions(VectorWrapper):
         check_lam(lam, needs_fdm=False, wrapper="vector.AnnotateLatentActions")
         self.lam = lam
         self.frame_source = FrameSource(env, pixels_key, camera, vector=True)
-        self._tracker = TransitionTracker(self.frame_source, lam.image_size, self.num_envs, autoreset_mode(env),
-                                          wrapper="vector.AnnotateLatentActions")
+        self._tracker = TransitionTracker(
+            self.frame_source, lam.image_size, self.num_envs, autoreset_mode(env), wrapper="vector.AnnotateLatentActions"
+        )
 
     def reset(self, *, seed=None, options: dict | None = None):
         mask = reset_mask(options, self.num_envs)

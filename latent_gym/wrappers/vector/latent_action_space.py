@@ -23,7 +23,9 @@ class LatentActionSpace(VectorWrapper):
     and ignored by the vector env, as any physical action would be.
     """
 
-    def __init__(self, env: gym.vector.VectorEnv, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+    def __init__(
+        self, env: gym.vector.VectorEnv, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None
+    ):
         super().__init__(env)
         self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True)
         self.decoder = self._decoding.decoder

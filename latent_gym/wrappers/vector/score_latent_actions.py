@@ -43,7 +43,9 @@ class ScoreLatentActions(_Scoring, VectorWrapper):
         infos = dict(infos)
         latent_dim = int(self.lam.latent_dim)
         given = np.asarray(infos["latent_action"], dtype=np.float32)[valid] if self._reuse_latents and valid.any() else None
-        batch_actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
+        batch_actions = (
+            np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)[valid] if self._collects_actions else None
+        )
         if not self.per_step:
             self._defer(valid, obs_frames, next_frames, given, batch_actions)
             if done.any():
@@ -52,7 +54,9 @@ class ScoreLatentActions(_Scoring, VectorWrapper):
         if valid.any():
             transitions = score_transitions(self.lam, obs_frames, next_frames, latents=given)
             self._book.count(valid)
-            self._book.record(np.flatnonzero(valid), self._book.episode_ids[valid], transitions.gains, transitions.latents, batch_actions)
+            self._book.record(
+                np.flatnonzero(valid), self._book.episode_ids[valid], transitions.gains, transitions.latents, batch_actions
+            )
             latents, gains = transitions.latents, transitions.gains
         else:
             latents, gains = np.zeros((0, latent_dim), np.float32), PairGains(*(np.zeros(0) for _ in PairGains._fields))

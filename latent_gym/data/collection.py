@@ -105,15 +105,13 @@ def collect(config: CollectConfig) -> CollectResult:
     checked before anything is written; ``collection.json`` is written once the first episode is
     on disk. A run that fails before that leaves ``--out`` as it found it.
     """
-    from latent_gym.wrappers.record_frame_pairs import RecordFramePairs
-
     out = Path(config.out)
     family = env_family(config.env_id, config.task, config.image_size, config.camera)
     resuming = _check_output(out, config)
     env = family.make(config.seed)
     existed = out.exists()
     try:
-        result = _record(config, family, env, out, RecordFramePairs, resuming)
+        result = _record(config, family, env, out, resuming)
     except BaseException:
         if not resuming and read_collection(out) is None:
             _remove_new_output(out, existed)
@@ -121,7 +119,9 @@ def collect(config: CollectConfig) -> CollectResult:
     return result
 
 
-def _record(config: CollectConfig, family, env: gym.Env, out: Path, recorder, resuming: bool) -> CollectResult:
+def _record(config: CollectConfig, family, env: gym.Env, out: Path, resuming: bool) -> CollectResult:
+    from latent_gym.wrappers.record_frame_pairs import RecordFramePairs
+
     if resuming:
         clear_partial(out)
     done = recorded_seeds(out)
@@ -129,7 +129,7 @@ def _record(config: CollectConfig, family, env: gym.Env, out: Path, recorder, re
     todo = [i for i in indices if config.seed + i not in done]
     if config.max_steps is not None:
         env = gym.wrappers.TimeLimit(env, config.max_steps)
-    env = recorder(
+    env = RecordFramePairs(
         env,
         out,
         camera=family.camera,

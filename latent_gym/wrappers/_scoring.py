@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -292,7 +293,7 @@ class DeferredTransitions:
         """Record the finished batches into ``book`` (all of them, waiting, with ``wait``)."""
         while self._running:
             result, env_indices, episode_ids, actions = self._running[0]
-            if hasattr(result, "done"):
+            if isinstance(result, Future):  # a background batch
                 if not (wait or result.done()):
                     return
                 result = result.result()

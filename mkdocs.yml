@@ -52,6 +52,7 @@ nav:
   - Training: training.md
   - Scoring and metrics: scoring.md
   - Latent action spaces: latent-action-spaces.md
+  - Policies from latent actions: policies.md
   - Benchmarks: benchmarks.md
   - What you can rely on: reliability.md
   - Development:
@@ -65,4 +66,5 @@ nav:
       - Training: api/training.md
       - Metrics and scoring: api/metrics.md
       - Decoders: api/decoders.md
+      - Evaluation: api/evaluation.md
       - Frames, checkpoints, pipeline: api/frames.md

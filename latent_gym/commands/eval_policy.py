@@ -1,0 +1,104 @@
+"""``latent-gym eval-policy``: a learned policy's closed-loop success on the fixed evaluation seeds.
+
+    latent-gym eval-policy --policy runs/policy --env latent_gym/FrankaLiftCube-v0 --episodes 50 --out runs/eval
+    latent-gym eval-policy --policy runs/policy --suite franka-10 --episodes 10 --out runs/eval-suite --videos 1
+
+Episode ``i`` of a task is reset with seed ``--seed-start + i`` (for a suite, the entry's own seeds,
+the same numbers), so every policy meets the same initial states. Writes ``eval_info.json``
+(LeRobot's shape: per-episode results, success rate with a 95 % Wilson interval, rewards, env
+steps per second), ``report.md`` and the first ``--videos`` episodes as MP4 to ``--out`` (a suite:
+one folder per task setting plus the overall pair), and prints the report.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, UnknownSuiteError, get_suite
+
+
+@dataclass(frozen=True)
+class Config:
+    """Evaluate a learned policy in closed loop on fixed seeds: success rate, eval_info.json, report.md, videos."""
+
+    policy: str
+    """Policy checkpoint folder (config.json + model.safetensors), loaded with ``latent_gym.policies.load_policy``."""
+    out: str
+    """Folder for eval_info.json, report.md and videos/."""
+    env: str | None = None
+    """Gymnasium id to evaluate on (or --suite)."""
+    suite: str | None = None
+    """Evaluation suite (``latent_gym.suites``: franka-10, aloha-8-easy, ...) instead of --env."""
+    episodes: int | None = None
+    """Episodes per task: 50 by default with --env; with --suite, the first N seeds of each entry (default: all)."""
+    num_envs: int = 4
+    """Sub-envs stepped together (batched predict)."""
+    videos: int = 0
+    """Write MP4s of the first K episodes of each task."""
+    sync: bool = False
+    """Step the sub-envs in this process (SyncVectorEnv) instead of spawned workers."""
+    seed_start: int = EVAL_SEED_START
+    """First reset seed with --env (episode i uses seed_start + i)."""
+    env_kwargs: str | None = None
+    """JSON object of extra gym.make kwargs, e.g. '{"image_size": 64}' (overrides the policy's own)."""
+    progress: bool = True
+    """Show the progress bar."""
+
+    def __post_init__(self) -> None:
+        if (self.env is None) == (self.suite is None):
+            raise ValueError(f"pass exactly one of --env and --suite, got env={self.env!r}, suite={self.suite!r}")
+        if self.suite is not None:
+            try:
+                get_suite(self.suite)
+            except UnknownSuiteError as error:
+                raise ValueError(str(error)) from None
+        for name in ("episodes", "num_envs"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or value < 1):
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.videos < 0:
+            raise ValueError(f"videos must be an integer >= 0, got {self.videos!r}")
+        if self.seed_start < 0:
+            raise ValueError(f"seed_start must be an integer >= 0, got {self.seed_start!r}")
+        self.parsed_env_kwargs()
+
+    def parsed_env_kwargs(self) -> dict:
+        """``env_kwargs`` as a dict (empty when not given)."""
+        if self.env_kwargs is None:
+            return {}
+        try:
+            kwargs = json.loads(self.env_kwargs)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"env_kwargs must be a JSON object, got {self.env_kwargs!r} ({error})") from None
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"env_kwargs must be a JSON object, got {self.env_kwargs!r}")
+        return kwargs
+
+
+def run(config: Config) -> int:
+    from latent_gym.evaluation import evaluate, evaluate_many
+
+    if not Path(config.policy).is_dir():
+        raise FileNotFoundError(f"policy folder not found: {config.policy}")
+    from latent_gym.policies import load_policy
+
+    agent = load_policy(config.policy)
+    common = dict(
+        num_envs=config.num_envs,
+        vectorization_mode="sync" if config.sync else "async",
+        env_kwargs=config.parsed_env_kwargs(),
+        video_episodes=config.videos,
+        out=config.out,
+        show_progress=config.progress,
+        seed_start=config.seed_start,
+        agent_info={"policy": str(Path(config.policy).resolve())},
+    )
+    if config.env is not None:
+        result = evaluate(agent, config.env, episodes=EPISODES_PER_TASK if config.episodes is None else config.episodes, **common)
+    else:
+        result = evaluate_many(agent, config.suite, episodes=config.episodes, **common)
+    print(result.report())
+    print(f"wrote {Path(config.out) / 'eval_info.json'}")
+    return 0

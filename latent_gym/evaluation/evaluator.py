@@ -1,0 +1,223 @@
+"""``evaluate`` and ``evaluate_many``: an agent's closed-loop success on fixed seeds, written as LeRobot does.
+
+    from latent_gym.evaluation import evaluate, evaluate_many
+
+    result = evaluate(agent, "latent_gym/FrankaLiftCube-v0", episodes=50, num_envs=4, out="runs/eval")
+    result.pc_success, result.aggregated["pc_success_ci95"]     # percent, Wilson 95 % interval
+    suite = evaluate_many(agent, "franka-10", episodes=10, out="runs/eval-suite")
+
+Each task's sub-envs are made with ``gym.make_vec`` (async workers are spawned, not forked: a
+worker forked after the parent rendered hangs) with autoreset off; :mod:`~latent_gym.evaluation.rollout`
+says how the seeds reach them. The env kwargs are, by increasing precedence, ``agent.env_kwargs()``,
+the task setting's (a suite entry's perturbation levels) and the caller's ``env_kwargs``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+from gymnasium.vector import AutoresetMode
+
+from latent_gym.evaluation.results import EvalResult, MultiEvalResult, task_folder
+from latent_gym.evaluation.rollout import Agent, agent_description, run_episodes
+from latent_gym.evaluation.seeds import EvalTask, eval_seeds, eval_tasks
+from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, Suite, SuiteEntry
+
+VECTORIZATION_MODES = ("async", "sync")
+Wrappers = Sequence[Callable[[gym.Env], gym.Env]]
+
+
+def make_eval_envs(
+    env_id: str,
+    num_envs: int,
+    vectorization_mode: str = "async",
+    env_kwargs: Mapping[str, Any] | None = None,
+    wrappers: Wrappers | None = None,
+) -> gym.vector.VectorEnv:
+    """``gym.make_vec`` with autoreset off (the evaluator resets each sub-env with its seed), async workers spawned.
+
+    ``wrappers`` wrap each sub-env (e.g. a ``LatentActionSpace``), as ``gym.make_vec``'s.
+    """
+    import latent_gym  # noqa: F401  (registers the latent_gym ids)
+    from latent_gym.envs.rendering import fork_safe_vector_kwargs
+
+    if vectorization_mode not in VECTORIZATION_MODES:
+        raise ValueError(f"vectorization_mode must be one of {VECTORIZATION_MODES}, got {vectorization_mode!r}")
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    vector_kwargs: dict[str, Any] = {"autoreset_mode": AutoresetMode.DISABLED}
+    if vectorization_mode == "async":
+        vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
+    return gym.make_vec(
+        env_id,
+        num_envs=num_envs,
+        vectorization_mode=vectorization_mode,
+        vector_kwargs=vector_kwargs,
+        wrappers=list(wrappers) if wrappers else None,
+        **dict(env_kwargs or {}),
+    )
+
+
+def _env_kwargs(agent: Any, task: EvalTask, env_kwargs: Mapping[str, Any] | None, videos: bool) -> dict[str, Any]:
+    needed = getattr(agent, "env_kwargs", None)
+    kwargs = {**(dict(needed()) if callable(needed) else {}), **task.kwargs, **dict(env_kwargs or {})}
+    if videos:
+        kwargs.setdefault("render_mode", "rgb_array")  # used only if the observations have no pixels
+    return kwargs
+
+
+def _check_agent(agent: Any) -> None:
+    if not callable(getattr(agent, "predict", None)):
+        raise TypeError(
+            f"the agent must have stable-baselines3's predict(obs, state, episode_start, deterministic); {agent!r} has none"
+        )
+
+
+def _evaluate_task(
+    agent: Any,
+    task: EvalTask,
+    num_envs: int,
+    vectorization_mode: str,
+    env_kwargs: Mapping[str, Any] | None,
+    video_episodes: int,
+    out: str | Path | None,
+    show_progress: bool,
+    wrappers: Wrappers | None,
+    agent_info: Mapping[str, Any] | None,
+) -> EvalResult:
+    from tqdm import tqdm
+
+    from latent_gym.evaluation.video import EpisodeVideos
+
+    if isinstance(video_episodes, bool) or not isinstance(video_episodes, int) or video_episodes < 0:
+        raise ValueError(f"video_episodes must be an integer >= 0, got {video_episodes!r}")
+    if video_episodes and out is None:
+        raise ValueError(f"video_episodes={video_episodes} needs an output folder (out=...)")
+    kwargs = _env_kwargs(agent, task, env_kwargs, video_episodes > 0)
+    num_envs = min(num_envs, len(task.seeds))  # a sub-env beyond the episode count would run nothing
+    envs = make_eval_envs(task.env_id, num_envs, vectorization_mode, kwargs, wrappers)
+    try:
+        videos = EpisodeVideos(envs, Path(out) / "videos", video_episodes) if video_episodes else None
+        reset = getattr(agent, "reset", None)
+        if callable(reset):
+            reset()
+        with tqdm(total=len(task.seeds), desc=task.name, unit="episode", disable=not show_progress, file=sys.stderr) as bar:
+            done = {"episodes": 0, "successes": 0}
+
+            def on_episode(episode) -> None:
+                done["episodes"] += 1
+                done["successes"] += episode.success
+                bar.update()
+                bar.set_postfix(success=f"{100 * done['successes'] / done['episodes']:.0f}%")
+
+            episodes, eval_s = run_episodes(agent, envs, task.seeds, videos=videos, on_episode=on_episode)
+    finally:
+        envs.close()
+    result = EvalResult(
+        env_id=task.env_id,
+        env_kwargs=kwargs,
+        episodes=tuple(episodes),
+        eval_s=eval_s,
+        agent={**agent_description(agent), **dict(agent_info or {})},
+        label=task.label,
+        num_envs=num_envs,
+        vectorization_mode=vectorization_mode,
+        video_paths=tuple(str(path) for path in videos.paths) if videos is not None else (),
+    )
+    if out is not None:
+        result.write(out)
+    return result
+
+
+def evaluate(
+    agent: Agent,
+    env_id: str,
+    episodes: int = EPISODES_PER_TASK,
+    num_envs: int = 4,
+    vectorization_mode: str = "async",
+    env_kwargs: Mapping[str, Any] | None = None,
+    video_episodes: int = 0,
+    out: str | Path | None = None,
+    show_progress: bool = True,
+    seed_start: int = EVAL_SEED_START,
+    *,
+    seeds: Sequence[int] | None = None,
+    wrappers: Wrappers | None = None,
+    agent_info: Mapping[str, Any] | None = None,
+) -> EvalResult:
+    """Evaluate ``agent`` on ``episodes`` episodes of ``env_id``: episode ``i`` is reset with seed ``seed_start + i``.
+
+    Args:
+        agent: anything with stable-baselines3's ``predict`` (see :class:`~latent_gym.evaluation.Agent`),
+            called on observations batched over the sub-envs.
+        env_id: registered Gymnasium id.
+        episodes: episodes to run (each seed exactly once).
+        num_envs: sub-envs stepped together (at most ``episodes`` are made).
+        vectorization_mode: ``"async"`` (one spawned process per sub-env) or ``"sync"``.
+        env_kwargs: ``gym.make`` kwargs; they override ``agent.env_kwargs()``.
+        video_episodes: film the first this many episodes as MP4 under ``out/videos``.
+        out: folder for ``eval_info.json``, ``report.md`` and the videos (nothing written if None).
+        show_progress: a tqdm bar over episodes (on stderr).
+        seed_start: first seed (:data:`~latent_gym.suites.EVAL_SEED_START` by default, like every suite).
+        seeds: explicit reset seeds instead of ``episodes`` and ``seed_start``.
+        wrappers: wrappers applied to each sub-env (``gym.make_vec``'s ``wrappers``).
+        agent_info: extra entries for the result's ``agent`` description (e.g. the policy folder).
+    """
+    _check_agent(agent)
+    task = EvalTask(env_id, {}, tuple(seeds) if seeds is not None else eval_seeds(episodes, seed_start))
+    return _evaluate_task(
+        agent, task, num_envs, vectorization_mode, env_kwargs, video_episodes, out, show_progress, wrappers, agent_info
+    )
+
+
+def evaluate_many(
+    agent: Agent,
+    tasks: str | Suite | Sequence[str | SuiteEntry | EvalTask],
+    episodes: int | None = None,
+    num_envs: int = 4,
+    vectorization_mode: str = "async",
+    env_kwargs: Mapping[str, Any] | None = None,
+    video_episodes: int = 0,
+    out: str | Path | None = None,
+    show_progress: bool = True,
+    seed_start: int = EVAL_SEED_START,
+    *,
+    wrappers: Wrappers | None = None,
+    agent_info: Mapping[str, Any] | None = None,
+) -> MultiEvalResult:
+    """Evaluate ``agent`` on every task of a suite (its name or :class:`~latent_gym.suites.Suite`) or a list.
+
+    A suite entry runs its own seeds (the first ``episodes`` of them when given) with its kwargs;
+    an env id runs ``episodes`` (default 50) seeds from ``seed_start``. Each task's files go to
+    ``out/<task folder>/`` as it finishes (:func:`~latent_gym.evaluation.results.task_folder`), the
+    overall ``eval_info.json`` (``per_task``, ``overall``) and ``report.md`` to ``out``. Other
+    arguments as :func:`evaluate`.
+    """
+    _check_agent(agent)
+    suite = tasks if isinstance(tasks, Suite) else None
+    suite_name = tasks if isinstance(tasks, str) else (suite.name if suite else None)
+    results = []
+    for task in eval_tasks(tasks, episodes, seed_start):
+        task_out = None if out is None else Path(out) / task_folder(task.env_id, task.label)
+        results.append(
+            _evaluate_task(
+                agent,
+                task,
+                num_envs,
+                vectorization_mode,
+                env_kwargs,
+                video_episodes,
+                task_out,
+                show_progress,
+                wrappers,
+                agent_info,
+            )
+        )
+    multi = MultiEvalResult(tuple(results), suite=suite_name)
+    if out is not None:
+        multi.write_overall(out)
+    return multi

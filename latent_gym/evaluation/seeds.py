@@ -1,0 +1,97 @@
+"""Which seeds an evaluation resets with: fixed lists, the same for every policy, so results compare.
+
+Episode ``i`` of a task is ``env.reset(seed=EVAL_SEED_START + i)`` (:data:`latent_gym.suites.EVAL_SEED_START`,
+one million, far from the seeds ``latent-gym collect`` trains on). A suite's entries carry their own
+seed lists (the same numbers: :func:`latent_gym.suites.get_suite` builds them from ``EVAL_SEED_START``),
+and ``episodes=N`` evaluates the first ``N`` of them. A seed fixes the whole initial state (robot
+noise, object poses, perturbations), so two policies evaluated on the same list start from the same
+states, episode by episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, Suite, SuiteEntry, get_suite
+
+
+def eval_seeds(episodes: int, seed_start: int = EVAL_SEED_START) -> tuple[int, ...]:
+    """The reset seeds of ``episodes`` evaluation episodes: ``seed_start, seed_start + 1, ...``."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if isinstance(seed_start, bool) or not isinstance(seed_start, int) or seed_start < 0:
+        raise ValueError(f"seed_start must be an integer >= 0, got {seed_start!r}")
+    return tuple(range(seed_start, seed_start + episodes))
+
+
+@dataclass(frozen=True)
+class EvalTask:
+    """One task setting to evaluate: what to make and which seeds to run, one episode each, in order.
+
+    Like :class:`latent_gym.suites.SuiteEntry`, but for any registered id (not only ``latent_gym/``).
+    """
+
+    env_id: str
+    """Registered Gymnasium id."""
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    """The setting's ``gym.make`` kwargs (a suite entry's perturbation levels); read-only."""
+    seeds: tuple[int, ...] = ()
+    """Reset seeds, one episode each: episode ``i`` uses ``seeds[i]``."""
+    label: str = "default"
+    """Short description of the setting (a suite entry's label)."""
+
+    def __post_init__(self):
+        if not isinstance(self.env_id, str) or not self.env_id:
+            raise ValueError(f"env_id must be a registered Gymnasium id, got {self.env_id!r}")
+        seeds = tuple(self.seeds)
+        if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+            raise ValueError(f"seeds must be a non-empty sequence of integers >= 0, got {self.seeds!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"seeds must not repeat (each seed is one episode), got {self.seeds!r}")
+        object.__setattr__(self, "seeds", seeds)
+        object.__setattr__(self, "kwargs", MappingProxyType(dict(self.kwargs)))
+
+    @classmethod
+    def from_entry(cls, entry: SuiteEntry, episodes: int | None = None) -> EvalTask:
+        """The suite entry's setting with its seeds (the first ``episodes`` of them when given)."""
+        if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+            raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        return cls(entry.env_id, entry.kwargs, entry.seeds[:episodes], entry.label)
+
+    @property
+    def name(self) -> str:
+        """``env_id`` without its namespace, plus the label unless it is the default setting."""
+        base = self.env_id.rsplit("/", 1)[-1].split(":")[-1]
+        return base if self.label == "default" else f"{base} [{self.label}]"
+
+
+def eval_tasks(
+    tasks: str | Suite | Sequence[str | SuiteEntry | EvalTask],
+    episodes: int | None = None,
+    seed_start: int = EVAL_SEED_START,
+) -> list[EvalTask]:
+    """The tasks of a suite name, a :class:`~latent_gym.suites.Suite`, or a list of env ids, entries and tasks.
+
+    An env id gets :func:`eval_seeds` (``episodes``, default :data:`~latent_gym.suites.EPISODES_PER_TASK` = 50, from ``seed_start``); a suite entry
+    keeps its own seeds, cut to the first ``episodes`` when given; an :class:`EvalTask` is kept as is.
+    """
+    if isinstance(tasks, str):
+        tasks = get_suite(tasks)
+    if isinstance(tasks, Suite):
+        tasks = tasks.entries
+    if not tasks:
+        raise ValueError("tasks must name at least one env id, suite entry or suite")
+    result = []
+    for task in tasks:
+        if isinstance(task, EvalTask):
+            result.append(task)
+        elif isinstance(task, SuiteEntry):
+            result.append(EvalTask.from_entry(task, episodes))
+        elif isinstance(task, str):
+            result.append(EvalTask(task, {}, eval_seeds(EPISODES_PER_TASK if episodes is None else episodes, seed_start)))
+        else:
+            raise TypeError(f"a task is an env id, a SuiteEntry or an EvalTask, got {task!r}")
+    return result

@@ -1,0 +1,70 @@
+"""`latent-gym eval-policy` end to end with a stand-in ``latent_gym.policies`` module (a random agent)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import types
+
+import pytest
+
+from fakes.agents import PRESS, RandomAgent
+from latent_gym.cli import main
+
+TINY = '{"image_size": 16, "max_episode_steps": 4}'
+
+
+@pytest.fixture
+def loaded(monkeypatch, tmp_path):
+    """``load_policy`` answers a RandomAgent and records the folder it was given."""
+    folders = []
+    module = types.ModuleType("latent_gym.policies")
+    module.load_policy = lambda folder: folders.append(folder) or RandomAgent(action_dim=7)
+    monkeypatch.setitem(sys.modules, "latent_gym.policies", module)
+    (tmp_path / "policy").mkdir()
+    return folders
+
+
+def test_evaluates_one_env_and_writes_eval_info(loaded, tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["eval-policy", "--policy", str(tmp_path / "policy"), "--env", PRESS, "--episodes", "3", "--out", str(out)]
+    assert main([*argv, "--num-envs", "4", "--sync", "--env-kwargs", TINY, "--videos", "1", "--no-progress"]) == 0
+    info = json.loads((out / "eval_info.json").read_text())
+    assert [e["seed"] for e in info["per_episode"]] == [1_000_000, 1_000_001, 1_000_002] and info["num_envs"] == 3
+    assert info["agent"]["policy"].endswith("policy") and loaded == [str(tmp_path / "policy")]
+    assert len(info["video_paths"]) == 1 and "| latent_gym/FrankaPressButton-v0 | default | 3 |" in capsys.readouterr().out
+
+
+def test_evaluates_a_suite_with_the_first_seeds_of_each_entry(loaded, tmp_path, monkeypatch):
+    from latent_gym import suites
+    from latent_gym.evaluation import seeds
+
+    two = suites.Suite("franka-10", "two of its tasks", suites.get_suite("franka-10").entries[-2:], 2)
+    monkeypatch.setattr(seeds, "get_suite", lambda name: two)
+    out = tmp_path / "eval"
+    argv = ["eval-policy", "--policy", str(tmp_path / "policy"), "--suite", "franka-10", "--episodes", "1", "--out", str(out)]
+    assert main([*argv, "--sync", "--env-kwargs", TINY, "--no-progress"]) == 0
+    info = json.loads((out / "eval_info.json").read_text())
+    assert info["suite"] == "franka-10" and info["overall"]["n_episodes"] == 2
+    assert [t["task_group"] for t in info["per_task"]] == [entry.env_id for entry in two.entries]
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--out", "o"], "exactly one of --env and --suite"),
+        (["--env", PRESS, "--suite", "franka-10", "--out", "o"], "exactly one of --env and --suite"),
+        (["--suite", "nope", "--out", "o"], "unknown suite 'nope'"),
+        (["--env", PRESS, "--out", "o", "--env-kwargs", "[1]"], "JSON object"),
+        (["--env", PRESS, "--out", "o", "--episodes", "0"], "episodes must be a positive integer"),
+    ],
+)
+def test_bad_flags_exit_2_with_one_line(flags, message, capsys):
+    assert main(["eval-policy", "--policy", "p", *flags]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("latent-gym eval-policy: error:") and message in error and "\n" not in error
+
+
+def test_a_missing_policy_folder_is_named(tmp_path, capsys):
+    assert main(["eval-policy", "--policy", str(tmp_path / "none"), "--env", PRESS, "--out", str(tmp_path)]) == 2
+    assert "policy folder not found" in capsys.readouterr().err

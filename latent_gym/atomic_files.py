@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -49,3 +50,16 @@ def check_writable(path: str | os.PathLike, name: str) -> None:
         raise NotADirectoryError(f"{name} {str(path)!r} cannot be written: {str(ancestor)!r} is a file, not a folder")
     if not os.access(ancestor, os.W_OK):
         raise PermissionError(f"{name} {str(path)!r} cannot be written: {str(ancestor)!r} is not writable")
+
+
+def undo_new_output(path: str | os.PathLike, existed: bool) -> None:
+    """Undo a run that failed before its first result: ``path`` was missing (``existed`` False,
+    removed now) or an empty folder (emptied again, the folder kept)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    if existed:
+        for child in path.iterdir():
+            shutil.rmtree(child) if child.is_dir() else child.unlink()
+    else:
+        shutil.rmtree(path)

@@ -65,7 +65,8 @@ def _subset(transitions, max_pairs: int | None, seed: int):
     import numpy as np
 
     keep = np.sort(np.random.default_rng(seed).choice(len(transitions.obs), max_pairs, replace=False))
-    return Transitions(transitions.obs[keep], transitions.actions[keep], transitions.next_obs[keep], transitions.episode[keep])
+    actions = None if transitions.actions is None else transitions.actions[keep]
+    return Transitions(transitions.obs[keep], actions, transitions.next_obs[keep], transitions.episode[keep])
 
 
 def _fingerprint(checkpoint: Path) -> dict:
@@ -109,8 +110,10 @@ def score_checkpoints(config: Config) -> dict[str, dict]:
 
     from latent_gym import lam as lam_module
     from latent_gym.data import load_transitions
+    from latent_gym.data.action_labels import require_labelled
     from latent_gym.metrics import proxy_metrics
 
+    require_labelled(config.data, "--data", reason="the probes regress the recorded actions from the latents")
     settings = {
         "data": str(Path(config.data).resolve()),
         "val_fraction": config.val_fraction,

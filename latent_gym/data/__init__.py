@@ -20,6 +20,15 @@ _EXPORTS = {
     "collect": "collection",
     "Shard": "sharding",
     "merge_recordings": "sharding",
+    "has_actions": "action_labels",
+    "require_action_free": "action_labels",
+    "require_labelled": "action_labels",
+    "AnnotateConfig": "annotation",
+    "AnnotateResult": "annotation",
+    "AnnotatedEpisode": "annotation",
+    "annotate": "annotation",
+    "load_annotated_episodes": "annotation",
+    "read_annotation": "annotation",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
 from tqdm import tqdm
 
+from latent_gym.atomic_files import undo_new_output
 from latent_gym.data.minari_io import clear_partial, recorded_episode_dirs, recorded_seeds
 from latent_gym.data.policies import POLICIES, env_family
 from latent_gym.data.sharding import COMPATIBLE_SETTINGS, Shard, differing_settings, read_collection, write_collection
@@ -54,6 +54,9 @@ class CollectConfig:
     """Continue a recording at ``out``, skipping episodes it already holds."""
     max_steps: int | None = None
     """Truncate episodes after this many steps (default: the env's own time limit)."""
+    strip_actions: bool = False
+    """Record an action-free recording: frames, rewards, success flags, instruction and seed,
+    no action values (the paper's action-free videos; ``latent-gym annotate`` labels them)."""
     show_progress: bool = True
     """Show a tqdm progress bar."""
 
@@ -76,6 +79,8 @@ class CollectConfig:
             raise ValueError(f"image_size must be an integer >= 8, got {self.image_size!r}")
         if self.max_steps is not None and (not isinstance(self.max_steps, int) or self.max_steps < 1):
             raise ValueError(f"max_steps must be a positive integer or None, got {self.max_steps!r}")
+        if not isinstance(self.strip_actions, bool):
+            raise ValueError(f"strip_actions must be True or False, got {self.strip_actions!r}")
         if isinstance(self.shard, str):
             self.shard = Shard.parse(self.shard)
 
@@ -114,7 +119,7 @@ def collect(config: CollectConfig) -> CollectResult:
         result = _record(config, family, env, out, resuming)
     except BaseException:
         if not resuming and read_collection(out) is None:
-            _remove_new_output(out, existed)
+            undo_new_output(out, existed)
         raise
     return result
 
@@ -136,6 +141,7 @@ def _record(config: CollectConfig, family, env: gym.Env, out: Path, resuming: bo
         task_id=family.task_id,
         image_size=config.image_size,
         success_key=family.success_key,
+        strip_actions=config.strip_actions,
     )
     bar = tqdm(
         total=len(indices), initial=len(indices) - len(todo), desc="collect", unit="episode", disable=not config.show_progress
@@ -179,14 +185,3 @@ def _check_output(out: Path, config: CollectConfig) -> bool:
     if differences := differing_settings(existing, config.settings(), keys=(*COMPATIBLE_SETTINGS, "shard")):
         raise ValueError(f"cannot resume {out}: it was collected with other settings ({'; '.join(differences)})")
     return True
-
-
-def _remove_new_output(out: Path, existed: bool) -> None:
-    """Undo a run that failed before its first episode: ``out`` was missing or empty before it."""
-    if not out.exists():
-        return
-    if existed:  # it was an empty folder: keep the folder, drop what this run put in it
-        for child in out.iterdir():
-            shutil.rmtree(child) if child.is_dir() else child.unlink()
-    else:
-        shutil.rmtree(out)

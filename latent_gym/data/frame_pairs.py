@@ -3,7 +3,8 @@
 A sample is (o_t, o_t+k, a_t..a_t+k-1) with k from a set of offsets (the paper draws the
 temporal stride from {1, 2, 3, 4, 5}). Every valid (episode, t, k) triple is one index, so any
 sampler (shuffling, ``DistributedSampler``) draws k uniformly among the pairs that fit inside
-their episode; pairs whose t+k would leave the episode do not exist.
+their episode; pairs whose t+k would leave the episode do not exist. An action-free recording
+(``collect --strip-actions``) gives frame pairs only: its items and transitions carry no actions.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from latent_gym.data.action_labels import sources_have_actions
 from latent_gym.data.minari_io import EpisodeSource, episode_info, episode_sources, read_episodes
 
 SPLITS = ("train", "val", "all")
@@ -43,8 +45,8 @@ class Transitions:
 
     obs: np.ndarray
     """(N, H, W, 3) uint8 frames o_t."""
-    actions: np.ndarray
-    """(N, d_a) float32 actions a_t."""
+    actions: np.ndarray | None
+    """(N, d_a) float32 actions a_t; None for an action-free recording."""
     next_obs: np.ndarray
     """(N, H, W, 3) uint8 frames o_t+1."""
     episode: np.ndarray
@@ -56,7 +58,8 @@ class FramePairDataset(Dataset):
 
     Items are dicts of tensors: ``obs`` (H, W, 3) uint8 o_t, ``next_obs`` (H, W, 3) uint8
     o_t+k, ``actions`` (max(offsets), d_a) float32 a_t..a_t+k-1 zero-padded, ``offset`` int64 k,
-    ``action`` (d_a,) float32 a_t. Splits are by episode (seeded, see :func:`split_episodes`).
+    ``action`` (d_a,) float32 a_t; items of an action-free recording (:attr:`has_actions` False)
+    have no ``actions`` and ``action``. Splits are by episode (seeded, see :func:`split_episodes`).
     """
 
     def __init__(
@@ -82,6 +85,8 @@ class FramePairDataset(Dataset):
             )
         self.sources: list[EpisodeSource] = [all_sources[i] for i in chosen]
         self.image_shape, self.action_dim = _common_shapes(self.sources)
+        self.has_actions = sources_have_actions(self.sources, self.path)
+        """Whether the episodes carry actions (False for an action-free recording)."""
         self.image_size = self.image_shape[0]
         self._load()
         self._index_pairs()
@@ -97,26 +102,29 @@ class FramePairDataset(Dataset):
         self.frames = np.empty((total_frames, *self.image_shape), dtype=np.uint8)
         """Every frame of the split, episodes back to back."""
         # Actions aligned with frames: row g is the action taken at frame g (zero at episode ends),
-        # so a window of k actions starting at frame g is a plain slice.
-        self.frame_actions = np.zeros((total_frames, self.action_dim), dtype=np.float32)
+        # so a window of k actions starting at frame g is a plain slice. None when action-free.
+        self.frame_actions = np.zeros((total_frames, self.action_dim), dtype=np.float32) if self.has_actions else None
         self.episode_seeds = [s.seed for s in self.sources]
         for i, (source, episode) in enumerate(read_episodes(self.sources)):
-            pixels, actions = episode["pixels"], episode["actions"]
+            pixels, actions = episode["pixels"], episode["actions"] if self.has_actions else None
             if pixels.shape[1:] != self.image_shape:
                 raise ValueError(
                     f"image shape mismatch: episode {source.index} of {source.path} has frames "
                     f"{pixels.shape[1:]}, others {self.image_shape}"
                 )
-            if len(pixels) != source.num_steps + 1 or actions.shape != (source.num_steps, self.action_dim):
+            action_shape = None if actions is None else actions.shape
+            if len(pixels) != source.num_steps + 1 or action_shape not in (None, (source.num_steps, self.action_dim)):
                 raise ValueError(
                     f"episode {source.index} of {source.path} is inconsistent: {len(pixels)} frames and actions "
-                    f"{actions.shape} for {source.num_steps} steps of {self.action_dim}-d actions"
+                    f"{action_shape} for {source.num_steps} steps of {self.action_dim}-d actions"
                 )
             start = self.episode_starts[i]
             self.frames[start : start + len(pixels)] = pixels
-            self.frame_actions[start : start + source.num_steps] = actions
+            if actions is not None:
+                self.frame_actions[start : start + source.num_steps] = actions
         self.frames.setflags(write=False)
-        self.frame_actions.setflags(write=False)
+        if self.has_actions:
+            self.frame_actions.setflags(write=False)
 
     def _index_pairs(self) -> None:
         starts, offsets = [], []
@@ -145,15 +153,16 @@ class FramePairDataset(Dataset):
             raise IndexError(f"pair index {index} out of range for {len(self)} pairs")
         start = int(self.pair_starts[index])
         k = int(self.pair_offsets[index])
-        window = np.zeros((self.offsets[-1], self.action_dim), dtype=np.float32)
-        window[:k] = self.frame_actions[start : start + k]
-        return {
+        item = {
             "obs": torch.from_numpy(self.frames[start].copy()),
             "next_obs": torch.from_numpy(self.frames[start + k].copy()),
-            "actions": torch.from_numpy(window),
             "offset": torch.tensor(k, dtype=torch.int64),
-            "action": torch.from_numpy(self.frame_actions[start].copy()),
         }
+        if self.has_actions:
+            window = np.zeros((self.offsets[-1], self.action_dim), dtype=np.float32)
+            window[:k] = self.frame_actions[start : start + k]
+            item.update(actions=torch.from_numpy(window), action=torch.from_numpy(self.frame_actions[start].copy()))
+        return item
 
     @property
     def num_episodes(self) -> int:
@@ -163,7 +172,8 @@ class FramePairDataset(Dataset):
         """Every consecutive (o_t, a_t, o_t+1) of this split's episodes, for probes and decoders."""
         episode = np.repeat(np.arange(self.num_episodes, dtype=np.int64), self.episode_lengths)
         starts = np.concatenate([first + np.arange(n) for first, n in zip(self.episode_starts, self.episode_lengths)])
-        return Transitions(self.frames[starts], self.frame_actions[starts], self.frames[starts + 1], episode)
+        actions = self.frame_actions[starts] if self.has_actions else None
+        return Transitions(self.frames[starts], actions, self.frames[starts + 1], episode)
 
 
 def collate_frame_pairs(items: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:

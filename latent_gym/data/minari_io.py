@@ -8,7 +8,7 @@ On-disk layout of a latent_gym recording (``PATH``)::
         seed_000000000042/         one complete Minari dataset per finished episode
           metadata.json            Minari metadata + a "latent_gym" entry (task id, camera, ...)
           main_data.hdf5           frames stored raw (jpeg_encoding=False), not JPEG
-          latent_gym.json          the "latent_gym" entry again, plus steps and action space
+          latent_gym.json          the "latent_gym" entry again, plus steps, action space and has_actions
       .partial/                    episodes being written; renamed into episodes/ when complete
 
 Each episode directory opens with ``minari.MinariDataset(PATH/episodes/<name>)``. Our readers
@@ -17,6 +17,11 @@ bound of the image space (about 460 kB at 128x128), which costs more to parse th
 
 Writing an episode into ``.partial`` and renaming it when complete makes every finished episode
 durable: an interrupted run never leaves a half-written episode among the finished ones.
+
+An action-free episode (``write_episode(actions=None)``, ``latent-gym collect --strip-actions``)
+stores NaN actions, since Minari's storage needs an action array, and ``"has_actions": false`` in
+its latent_gym.json (episodes written before the key existed have actions); the readers then
+return no "actions" at all.
 
 Readers also accept a plain Minari dataset directory (one holding ``metadata.json``, or
 ``data/metadata.json`` as Minari's own cache lays it out) whose observations hold images.
@@ -108,7 +113,7 @@ def write_episode(
     root: str | os.PathLike,
     *,
     pixels: np.ndarray,
-    actions: np.ndarray,
+    actions: np.ndarray | None,
     rewards: np.ndarray,
     terminations: np.ndarray,
     truncations: np.ndarray,
@@ -124,7 +129,9 @@ def write_episode(
     """Write one finished episode as its own Minari dataset under ``root/episodes``.
 
     ``pixels`` is (T+1, H, W, 3) uint8, ``actions`` (T, d_a), the per-step arrays (T,) except
-    ``is_success`` (T+1,: the reset info first). Returns the episode directory.
+    ``is_success`` (T+1,: the reset info first). ``actions=None`` writes an action-free episode:
+    NaN actions of ``info.action_dim`` values (Minari needs some) and ``"has_actions": false``.
+    Returns the episode directory.
     """
     from minari import __version__ as minari_version
     from minari.data_collector.episode_buffer import EpisodeBuffer
@@ -133,7 +140,10 @@ def write_episode(
 
     # Absolute: Minari's size bookkeeping breaks on relative paths.
     root = Path(root).resolve()
-    num_steps = len(actions)
+    has_actions = actions is not None
+    num_steps = len(actions) if has_actions else len(rewards)
+    if not has_actions:  # NaN, so that any use of these placeholders is loud
+        actions = np.full((num_steps, info.action_dim), np.nan, dtype=np.float32)
     if pixels.shape[0] != num_steps + 1:
         raise ValueError(f"an episode of {num_steps} steps needs {num_steps + 1} frames, got {pixels.shape[0]}")
     if num_steps == 0:
@@ -181,7 +191,13 @@ def write_episode(
         "instruction": info.instruction,
     }
     storage.update_metadata({"dataset_id": f"latent_gym/{safe_name}-v0", "minari_version": minari_version, "latent_gym": own})
-    sidecar = dict(own, num_steps=num_steps, action_space=serialize_space(action_space), has_state=state is not None)
+    sidecar = dict(
+        own,
+        num_steps=num_steps,
+        action_space=serialize_space(action_space),
+        has_state=state is not None,
+        has_actions=has_actions,
+    )
     (staging / EPISODE_FILE).write_text(json.dumps(sidecar, indent=1))
     name = episode_dir_name(seed, writer_token, counter)
     target = episodes_dir / name
@@ -328,14 +344,21 @@ def _pixel_space(space: gym.Space, where: Path) -> tuple[str, gym.spaces.Box]:
     )
 
 
+def record_has_actions(record: dict | None) -> bool:
+    """Whether an episode with this latent_gym.json (None: a plain Minari dataset) carries actions."""
+    return record is None or bool(record.get("has_actions", True))
+
+
 def read_episodes(sources: list[EpisodeSource]) -> Iterator[tuple[EpisodeSource, dict]]:
-    """Yield each source with its episode as arrays: pixels, actions, rewards, ... ."""
+    """Yield each source with its episode as arrays: pixels, actions, rewards, ... (no "actions"
+    for an action-free episode)."""
     by_dir: dict[Path, list[EpisodeSource]] = {}
     for source in sources:
         by_dir.setdefault(source.path, []).append(source)
     for dataset_dir, wanted in by_dir.items():
         if (dataset_dir / EPISODE_FILE).is_file():
-            yield wanted[0], _read_own_episode(dataset_dir)
+            record = wanted[0].record if wanted[0].record is not None else read_episode_record(dataset_dir)
+            yield wanted[0], _read_own_episode(dataset_dir, record_has_actions(record))
             continue
         storage = _open_storage(dataset_dir)
         if storage.jpeg_encoding:
@@ -347,7 +370,7 @@ def read_episodes(sources: list[EpisodeSource]) -> Iterator[tuple[EpisodeSource,
             yield source, _episode_arrays(raw, dataset_dir)
 
 
-def _read_own_episode(episode_dir: Path) -> dict:
+def _read_own_episode(episode_dir: Path, has_actions: bool = True) -> dict:
     """One of our episodes straight from its HDF5 file (layout written by Minari's HDF5 storage)."""
     import h5py
 
@@ -358,7 +381,7 @@ def _read_own_episode(episode_dir: Path) -> dict:
             observations = group["observations"]
             raw = {
                 "observations": {key: observations[key][()] for key in observations},
-                "actions": group["actions"][()],
+                "actions": group["actions"][()] if has_actions else None,  # action-free: NaN placeholders
                 "rewards": group["rewards"][()],
                 "terminations": group["terminations"][()],
                 "truncations": group["truncations"][()],
@@ -366,10 +389,10 @@ def _read_own_episode(episode_dir: Path) -> dict:
             }
     except (OSError, KeyError) as error:
         raise ValueError(f"cannot read the episode file {path}: {error}") from error
-    return _episode_arrays(raw, episode_dir)
+    return _episode_arrays(raw, episode_dir, has_actions)
 
 
-def _episode_arrays(raw: dict, where: Path) -> dict:
+def _episode_arrays(raw: dict, where: Path, has_actions: bool = True) -> dict:
     observations = raw["observations"]
     state = None
     if isinstance(observations, dict):
@@ -381,19 +404,21 @@ def _episode_arrays(raw: dict, where: Path) -> dict:
         pixels = observations
     if not isinstance(pixels, np.ndarray) or pixels.dtype != np.uint8 or pixels.ndim != 4 or pixels.shape[-1] != 3:
         raise ValueError(f"the dataset at {where} has no pixel observations (HxWx3 uint8 frames)")
-    actions = np.asarray(raw["actions"], dtype=np.float32)
-    actions = actions.reshape(len(actions), -1)
+    rewards = np.asarray(raw["rewards"], dtype=np.float64)
+    num_steps = len(rewards)
     infos = raw.get("infos") or {}
-    success = np.asarray(infos.get("is_success", np.zeros(len(actions) + 1, bool)), dtype=bool)
-    arrays = {
-        "pixels": pixels,
-        "actions": actions,
-        "rewards": np.asarray(raw["rewards"], dtype=np.float64),
-        "terminations": np.asarray(raw["terminations"], dtype=bool),
-        "truncations": np.asarray(raw["truncations"], dtype=bool),
+    success = np.asarray(infos.get("is_success", np.zeros(num_steps + 1, bool)), dtype=bool)
+    arrays: dict = {"pixels": pixels}
+    if has_actions:
+        actions = np.asarray(raw["actions"], dtype=np.float32)
+        arrays["actions"] = actions.reshape(len(actions), -1)
+    arrays.update(
+        rewards=rewards,
+        terminations=np.asarray(raw["terminations"], dtype=bool),
+        truncations=np.asarray(raw["truncations"], dtype=bool),
         # Stored with the reset info first; callers get one flag per step, like rewards.
-        "is_success": success[1:] if len(success) == len(actions) + 1 else success,
-    }
+        is_success=success[1:] if len(success) == num_steps + 1 else success,
+    )
     if state is not None:
         arrays["state"] = np.asarray(state)
     return arrays

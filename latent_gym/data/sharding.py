@@ -10,6 +10,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from latent_gym.data.action_labels import one_kind
 from latent_gym.data.minari_io import EPISODES_DIR, read_episode_record, recorded_episode_dirs
 
 COLLECTION_FILE = "collection.json"
@@ -25,7 +26,10 @@ COMPATIBLE_SETTINGS = (
     "image_size",
     "camera",
     "max_steps",
+    "strip_actions",
 )
+# The value of a setting that older collection.json files lack (they predate it).
+SETTING_DEFAULTS = {"strip_actions": False}
 
 
 @dataclass(frozen=True)
@@ -74,20 +78,25 @@ def write_collection(path: str | os.PathLike, settings: dict) -> None:
 
 def differing_settings(first: dict, second: dict, keys: tuple[str, ...] = COMPATIBLE_SETTINGS) -> list[str]:
     """``"key: first vs second"`` for each of ``keys`` whose values differ, in the order of ``keys``."""
-    return [f"{key}: {first.get(key)!r} vs {second.get(key)!r}" for key in keys if first.get(key) != second.get(key)]
+    differences = []
+    for key in keys:
+        a, b = first.get(key, SETTING_DEFAULTS.get(key)), second.get(key, SETTING_DEFAULTS.get(key))
+        if a != b:
+            differences.append(f"{key}: {a!r} vs {b!r}")
+    return differences
 
 
-def _episode_signature(episode_dir: Path) -> tuple:
-    """What must match across shards: env, task, camera, frame shape and action space."""
-    record = read_episode_record(episode_dir)
+def _episode_signature(record: dict) -> tuple:
+    """What must match across shards (from an episode's latent_gym.json): env, task, camera, frame shape and action space."""
     return (record["env_id"], record["task_id"], record["camera"], tuple(record["image_shape"]), record["action_space"])
 
 
 def merge_recordings(shards: list[str | os.PathLike], out: str | os.PathLike, show_progress: bool = True) -> int:
     """Copy the episodes of ``shards`` into a new recording at ``out``; returns the episode count.
 
-    Shards must agree on env, task, camera, image shape and action space (and, where they come
-    from ``latent-gym collect``, on its settings). An episode present in two shards (the same
+    Shards must agree on env, task, camera, image shape and action space, and be all
+    action-labelled or all action-free (and, where they come from ``latent-gym collect``, on its
+    settings, ``strip_actions`` among them). An episode present in two shards (the same
     seed) must be byte-identical; it is kept once.
     """
     out = Path(out)
@@ -97,20 +106,31 @@ def merge_recordings(shards: list[str | os.PathLike], out: str | os.PathLike, sh
         raise ValueError("merge needs at least one shard")
     reference_signature, reference_dir, reference_settings = None, None, None
     plan: dict[str, Path] = {}
+    reference_kind = None  # (shard, whether its episodes carry actions)
     for shard in map(Path, shards):
         if not shard.is_dir():
             raise FileNotFoundError(f"shard {shard} does not exist")
         episode_dirs = recorded_episode_dirs(shard)
         if not episode_dirs:
             raise ValueError(f"shard {shard} holds no finished episodes (no {EPISODES_DIR}/ folder with episodes)")
+        records = {episode_dir: read_episode_record(episode_dir) for episode_dir in episode_dirs}
+        kind = one_kind(records.items(), f"shard {shard}")
+        if reference_kind is None:
+            reference_kind = (shard, kind)
+        elif kind != reference_kind[1]:
+            labelled, action_free = (shard, reference_kind[0]) if kind else (reference_kind[0], shard)
+            raise ValueError(
+                f"cannot merge action-labelled and action-free shards: {labelled} has actions, {action_free} was "
+                "collected with --strip-actions; merge shards of one kind"
+            )
         settings = read_collection(shard)
         if settings is not None:
             if reference_settings is None:
                 reference_settings = settings
             elif differences := differing_settings(reference_settings, settings):
                 raise ValueError(f"shard {shard} was collected with other settings than the first: {'; '.join(differences)}")
-        for episode_dir in episode_dirs:
-            signature = _episode_signature(episode_dir)
+        for episode_dir, record in records.items():
+            signature = _episode_signature(record)
             if reference_signature is None:
                 reference_signature, reference_dir = signature, episode_dir
             elif signature != reference_signature:

@@ -70,6 +70,12 @@ def encode_episode_pairs(
     if not episodes:
         raise ValueError("no episodes to encode: the dataset is empty")
     latents, actions, episode_ids, frames = [], [], [], []
+    for index, episode in enumerate(episodes):
+        if "actions" not in episode:
+            raise ValueError(
+                f"episode {index} has no actions (an action-free recording, collected with --strip-actions): "
+                "a decoder learns the recorded actions from the latents"
+            )
     total = sum(len(episode["actions"]) for episode in episodes)
     with tqdm(total=total, desc="encoding pairs", unit="pair", disable=not progress) as bar:
         for index, episode in enumerate(episodes):
@@ -216,7 +222,9 @@ def fit_decoder_on_dataset(
     from pathlib import Path
 
     from latent_gym.data import load_episodes
+    from latent_gym.data.action_labels import require_labelled
 
+    require_labelled(data, "--data", reason="a decoder learns the recorded actions from the latents")
     if isinstance(lam, (str, Path)):
         from latent_gym.lam import load
 

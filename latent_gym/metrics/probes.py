@@ -31,6 +31,11 @@ PROBE_LR = 1e-3
 
 
 def _as_matrix(values, name: str) -> torch.Tensor:
+    if values is None:
+        raise ValueError(
+            f"{name} is missing: probes regress physical actions, and an action-free recording "
+            "(collected with --strip-actions) has none"
+        )
     tensor = values.detach().cpu() if isinstance(values, torch.Tensor) else torch.from_numpy(np.asarray(values))
     tensor = tensor.to(torch.float32)
     if tensor.ndim == 1:
@@ -38,7 +43,8 @@ def _as_matrix(values, name: str) -> torch.Tensor:
     if tensor.ndim != 2 or tensor.shape[0] == 0:
         raise ValueError(f"{name} must be a non-empty (N, dim) array, got shape {tuple(tensor.shape)}")
     if not torch.isfinite(tensor).all():
-        raise ValueError(f"{name} contains NaN or infinite values")
+        hint = " (NaN actions are the placeholders of an action-free recording)" if name.startswith("a_") else ""
+        raise ValueError(f"{name} contains NaN or infinite values{hint}")
     return tensor
 
 

@@ -49,6 +49,11 @@ def proxy_metrics(lam, train, val, batch_size: int = 64, seed: int = 0, progress
     for name, part in (("train", train), ("val", val)):
         if len(part.obs) < 1:
             raise ValueError(f"the {name} transitions are empty: record more episodes")
+        if part.actions is None:
+            raise ValueError(
+                f"the {name} transitions have no actions (an action-free recording, collected with --strip-actions): "
+                "the probes need them"
+            )
     from latent_gym.scoring import score_transitions
 
     train_latents = score_transitions(

@@ -11,7 +11,6 @@ No pickle is ever written: the checkpoint holds data, never code.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import random
@@ -23,6 +22,8 @@ import numpy as np
 import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
+
+from latent_gym.checkpoints import file_sha256
 
 STATE_JSON = "trainer_state.json"
 STATE_TENSORS = "trainer_state.safetensors"
@@ -94,14 +95,6 @@ def optimizer_state_join(tensors: dict[str, torch.Tensor], meta: dict) -> dict:
     return {"state": state, "param_groups": groups}
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def save_checkpoint(
     out_dir: Path,
     save_model: Callable[[Path], None],
@@ -132,7 +125,7 @@ def save_checkpoint(
         format_version=FORMAT_VERSION,
         optimizer=optimizer_meta,
         rng=rng_meta,
-        sha256={name: _sha256(staging / name) for name in (MODEL_WEIGHTS, STATE_TENSORS)},
+        sha256={name: file_sha256(staging / name) for name in (MODEL_WEIGHTS, STATE_TENSORS)},
     )
     (staging / STATE_JSON).write_text(json.dumps(payload, indent=1))
     # The JSON goes last: until it is replaced, the old JSON's checksums reject the new files.
@@ -177,7 +170,7 @@ def read_checkpoint(out_dir: Path) -> tuple[dict, dict[str, torch.Tensor]]:
         path = out_dir / name
         if not path.is_file():
             raise CheckpointError(f"corrupt checkpoint: {path} is missing")
-        if _sha256(path) != expected:
+        if file_sha256(path) != expected:
             raise CheckpointError(
                 f"corrupt checkpoint: {path} does not match the SHA-256 recorded in {json_path} "
                 "(truncated, edited, or left over from another run)"

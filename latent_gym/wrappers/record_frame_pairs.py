@@ -26,7 +26,8 @@ class RecordFramePairs(gym.Wrapper):
     finished episodes survive an interruption. An episode cut short by ``reset()`` is saved as
     truncated; one still running at ``close()`` is dropped. A constant frame (every pixel equal)
     after frames that were not is warned about once (``ConstantFrameWarning``, naming the env):
-    black frames are never data.
+    black frames are never data. With ``strip_actions=True`` the episodes are action-free: the
+    actions drive the env but their values are never stored (the readers return none).
 
     Under a vector env, wrap each sub-env (``SyncVectorEnv([lambda: RecordFramePairs(...)])``):
     the autoreset step of ``AutoresetMode.NEXT_STEP`` reaches the sub-env as ``reset()``, so it
@@ -44,6 +45,7 @@ class RecordFramePairs(gym.Wrapper):
         image_size: int | None = None,
         pixel_source: str = "auto",
         success_key: str = "is_success",
+        strip_actions: bool = False,
     ):
         """
         Args:
@@ -56,6 +58,8 @@ class RecordFramePairs(gym.Wrapper):
                 (area interpolation); recorded frames are then the resized ones.
             pixel_source: "observation", "render", or "auto" (observation if it has pixels).
             success_key: info key holding the success flag (Meta-World uses "success").
+            strip_actions: record action-free episodes (frames, rewards, success flags,
+                instruction and seed; NaN placeholder actions and ``"has_actions": false`` on disk).
         """
         if isinstance(env, gym.vector.VectorEnv):
             raise TypeError(
@@ -70,6 +74,7 @@ class RecordFramePairs(gym.Wrapper):
         self.path = os.fspath(path)
         self.image_size = None if image_size is None else int(image_size)
         self.success_key = success_key
+        self.strip_actions = bool(strip_actions)
         self.pixel_source, self._pixel_key, self.camera = _choose_pixels(env, pixel_source, camera)
         spec = getattr(env, "spec", None)
         self.env_id = spec.id if spec is not None else type(env.unwrapped).__name__
@@ -113,7 +118,8 @@ class RecordFramePairs(gym.Wrapper):
         episode["pixels"].append(self._frame(obs))
         if episode["state"] is not None:
             episode["state"].append(obs["state"])
-        episode["actions"].append(self._executed_action(action))
+        # Action-free: only the count of steps is kept, never the values.
+        episode["actions"].append(None if self.strip_actions else self._executed_action(action))
         episode["rewards"].append(float(reward))
         episode["terminations"].append(bool(terminated))
         episode["truncations"].append(bool(truncated))
@@ -160,10 +166,11 @@ class RecordFramePairs(gym.Wrapper):
     def _write(self) -> None:
         episode, self._episode = self._episode, None
         pixels = np.stack(episode["pixels"])
-        actions = np.stack(episode["actions"])
+        actions = None if self.strip_actions else np.stack(episode["actions"])
         action_space = self.env.action_space
+        action_dim = int(np.prod(action_space.shape or (1,))) if actions is None else int(actions.shape[1])
         if not isinstance(action_space, gym.spaces.Box):
-            action_space = gym.spaces.Box(-np.inf, np.inf, actions.shape[1:], np.float32)
+            action_space = gym.spaces.Box(-np.inf, np.inf, (action_dim,), np.float32)
         written = write_episode(
             self.path,
             pixels=pixels,
@@ -174,9 +181,7 @@ class RecordFramePairs(gym.Wrapper):
             is_success=np.asarray(episode["is_success"]),
             state=None if episode["state"] is None else np.stack(episode["state"]),
             seed=self._seed,
-            info=EpisodeInfo(
-                self.env_id, self.task_id, self.camera, tuple(pixels.shape[1:]), int(actions.shape[1]), self._instruction
-            ),
+            info=EpisodeInfo(self.env_id, self.task_id, self.camera, tuple(pixels.shape[1:]), action_dim, self._instruction),
             action_space=action_space,
             env_spec=getattr(self.env, "spec", None),
             writer_token=self._writer_token,

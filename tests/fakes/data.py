@@ -12,12 +12,12 @@ SQUARE_EPISODES = 6
 SQUARE_STEPS = 10
 
 
-def record_fake_episodes(path, seeds, **env_kwargs):
+def record_fake_episodes(path, seeds, strip_actions=False, **env_kwargs):
     """Record one :class:`FakePixelEnv` episode per seed with seeded random actions through
-    ``RecordFramePairs``; returns ``path``."""
+    ``RecordFramePairs`` (action-free with ``strip_actions``); returns ``path``."""
     from latent_gym.wrappers import RecordFramePairs
 
-    env = RecordFramePairs(FakePixelEnv(**env_kwargs), path)
+    env = RecordFramePairs(FakePixelEnv(**env_kwargs), path, strip_actions=strip_actions)
     for seed in seeds:
         env.reset(seed=seed)
         rng = np.random.default_rng(seed)

@@ -36,8 +36,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "train-lam": ("train_lam", "train a latent action model on a frame-pair dataset"),
     "score": ("score", "proxy metrics of one or several LAM checkpoints on a dataset"),
     "fit-decoder": ("fit_decoder", "fit a latent-to-physical action decoder"),
-    "annotate": ("annotate", "label action-free episodes with a LAM's latent actions (Stage II)"),
     "eval-policy": ("eval_policy", "closed-loop success of a learned policy on the fixed evaluation seeds"),
+    "annotate": ("annotate", "label action-free episodes with a LAM's latent actions (Stage II)"),
+    "train-policy": ("train_policy", "train a policy with an integration strategy (Stages II/III)"),
 }
 
 ConfigT = TypeVar("ConfigT")

@@ -41,6 +41,12 @@ class Registry(Generic[Entry]):
 
         return decorate
 
+    def add(self, name: str, entry: Entry) -> None:
+        """Register an entry that is data rather than code (a named recipe, not a class)."""
+        if name in self._entries:
+            raise ValueError(f"{self.field} {name!r} is already registered")
+        self._entries[name] = entry
+
     def unregister(self, name: str) -> None:
         """Remove an entry (for tests that register a temporary one)."""
         self._entries.pop(name, None)

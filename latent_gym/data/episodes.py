@@ -13,7 +13,7 @@ def load_episodes(path: str | os.PathLike) -> list[dict]:
     Each is a dict: ``pixels`` uint8 (T+1, H, W, 3), ``actions`` float32 (T, d_a), ``rewards``
     float64 (T,), ``is_success`` bool (T,) (after each step), ``terminations`` and ``truncations``
     bool (T,), ``state`` (T+1, d_s) where recorded, ``seed`` (int or None), ``task_id``,
-    ``camera`` and ``env_id`` strings.
+    ``camera``, ``env_id`` and ``instruction`` strings.
     """
     episodes = []
     infos: dict = {}
@@ -21,6 +21,8 @@ def load_episodes(path: str | os.PathLike) -> list[dict]:
         if source.path not in infos:
             infos[source.path] = episode_info(source.path, source)
         info = infos[source.path]
-        arrays.update(seed=source.seed, task_id=info.task_id, camera=info.camera, env_id=info.env_id)
+        arrays.update(
+            seed=source.seed, task_id=info.task_id, camera=info.camera, env_id=info.env_id, instruction=info.instruction
+        )
         episodes.append(arrays)
     return episodes

@@ -106,13 +106,18 @@ class TrainResult:
 
 def learning_rate(config: TrainConfig, step: int) -> float:
     """Warmup then constant or cosine decay; a pure function of the step, so resume is exact."""
-    if step < config.warmup_steps:
-        return config.lr * (step + 1) / config.warmup_steps
-    if config.lr_schedule == "constant":
+    if config.lr_schedule == "constant" and step >= config.warmup_steps:
         return config.lr
-    span = max(config.steps - config.warmup_steps, 1)
-    progress = min((step - config.warmup_steps) / span, 1.0)
-    return config.lr * (config.min_lr_ratio + (1 - config.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress)))
+    return cosine_lr(config.lr, step, config.steps, config.warmup_steps, config.min_lr_ratio)
+
+
+def cosine_lr(peak: float, step: int, steps: int, warmup_steps: int, min_lr_ratio: float) -> float:
+    """Linear warm-up to ``peak``, then cosine decay to ``min_lr_ratio * peak`` at ``steps``."""
+    if step < warmup_steps:
+        return peak * (step + 1) / warmup_steps
+    span = max(steps - warmup_steps, 1)
+    progress = min((step - warmup_steps) / span, 1.0)
+    return peak * (min_lr_ratio + (1 - min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress)))
 
 
 def optimizer_parameters(optimizer: torch.optim.Optimizer) -> list[torch.Tensor]:
@@ -123,17 +128,20 @@ def optimizer_parameters(optimizer: torch.optim.Optimizer) -> list[torch.Tensor]
 def optimizer_step(
     forward: nn.Module,
     optimizer: torch.optim.Optimizer,
-    lr: float,
+    lr: float | list[float],
     grad_clip: float,
     batch: dict,
     clip_params: list[torch.Tensor] | None = None,
 ) -> dict[str, torch.Tensor]:
     """One AdamW step on the objective; returns the detached loss and its statistics.
 
+    ``lr``: one learning rate for every parameter group, or one per group.
+
     ``clip_params``: optimizer_parameters(optimizer), built once by the caller; None builds it.
     """
-    for group in optimizer.param_groups:
-        group["lr"] = lr
+    rates = lr if isinstance(lr, (list, tuple)) else [lr] * len(optimizer.param_groups)
+    for group, rate in zip(optimizer.param_groups, rates):
+        group["lr"] = rate
     loss, stats = forward(batch)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()

@@ -1,0 +1,129 @@
+"""Training samples of a policy, held in memory at the policy's image size.
+
+- :func:`load_video_samples`: an annotated action-free set (``latent-gym annotate``): (o_t, z_t, l).
+  It never reads actions; the annotation's source recording must be action-free.
+- :func:`load_demo_samples`: an action-labelled recording: (o_t, a_t:t+k, l), chunks past an
+  episode's end padded with its last action and masked out of L_act.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from latent_gym.frames import frames_to_tensor, resize_frames
+
+
+@dataclass
+class Samples:
+    """Frames o_t with their instruction, plus what a loss needs (latents or action chunks)."""
+
+    frames: torch.Tensor
+    """uint8 (N, S, S, 3) at the policy's image size."""
+    instruction_ids: torch.Tensor
+    """long (N,): index into ``instructions``."""
+    instructions: list[str]
+    latents: torch.Tensor | None = None
+    """float (N, d_z) in the LAM's units (video samples)."""
+    codes: torch.Tensor | None = None
+    """long (N,): nearest VQ code of each latent (video samples of a VQ LAM)."""
+    actions: torch.Tensor | None = None
+    """float (N, chunk, d_a) (demo samples)."""
+    mask: torch.Tensor | None = None
+    """float (N, chunk): 1 where the chunk step exists in the demo."""
+    task_ids: tuple[str, ...] = ()
+    """Tasks the samples come from."""
+    data_image_size: int = 0
+    """Side of the recorded frames."""
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+def _instruction_table(texts: list[str]) -> tuple[list[str], dict[str, int]]:
+    instructions = sorted(set(texts))
+    return instructions, {text: i for i, text in enumerate(instructions)}
+
+
+def load_video_samples(path, image_size: int, lam=None) -> Samples:
+    """(o_t, z_t, l) of every annotated step; ``lam`` (a loaded VQ LAM) adds code indices."""
+    from latent_gym.data.annotation import load_annotated_episodes
+
+    episodes = load_annotated_episodes(path)
+    if not episodes:
+        raise ValueError(f"--videos {path} holds no annotated episodes")
+    instructions, index = _instruction_table([episode.instruction for episode in episodes])
+    frames = np.concatenate([resize_frames(e.pixels[:-1], image_size) for e in episodes])
+    latents = torch.from_numpy(np.concatenate([e.latents for e in episodes]).astype(np.float32))
+    ids = np.concatenate([np.full(len(e.latents), index[e.instruction]) for e in episodes])
+    codes = None
+    regularizer = getattr(lam, "regularizer", None)
+    if regularizer is not None and hasattr(regularizer, "nearest_codes"):
+        codes = regularizer.nearest_codes(latents).long()
+    return Samples(
+        frames=torch.from_numpy(frames),
+        instruction_ids=torch.from_numpy(ids).long(),
+        instructions=instructions,
+        latents=latents,
+        codes=codes,
+        task_ids=tuple(sorted({e.task_id for e in episodes})),
+        data_image_size=int(episodes[0].pixels.shape[1]),
+    )
+
+
+def action_chunks(actions: np.ndarray, chunk_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each step t of an episode's actions (T, d_a): a[t:t+k] (T, k, d_a), padded with the
+    last action, and the mask (T, k) of the steps that exist."""
+    steps = len(actions)
+    index = np.arange(steps)[:, None] + np.arange(chunk_size)[None, :]
+    mask = (index < steps).astype(np.float32)
+    return actions[np.minimum(index, steps - 1)], mask
+
+
+def load_demo_samples(path, image_size: int, chunk_size: int) -> Samples:
+    """(o_t, a_t:t+k, l) of every step of an action-labelled recording."""
+    from latent_gym.data.action_labels import require_labelled
+    from latent_gym.data.episodes import load_episodes
+
+    require_labelled(path, "--demos")
+    episodes = load_episodes(path)
+    if not episodes:
+        raise ValueError(f"--demos {path} holds no episodes")
+    texts = [episode.get("instruction", "") for episode in episodes]
+    instructions, index = _instruction_table(texts)
+    frames, chunks, masks, ids = [], [], [], []
+    for episode, text in zip(episodes, texts):
+        actions = np.asarray(episode["actions"], dtype=np.float32)
+        chunk, mask = action_chunks(actions, chunk_size)
+        frames.append(resize_frames(episode["pixels"][:-1], image_size))
+        chunks.append(chunk)
+        masks.append(mask)
+        ids.append(np.full(len(actions), index[text]))
+    return Samples(
+        frames=torch.from_numpy(np.concatenate(frames)),
+        instruction_ids=torch.from_numpy(np.concatenate(ids)).long(),
+        instructions=instructions,
+        actions=torch.from_numpy(np.concatenate(chunks)),
+        mask=torch.from_numpy(np.concatenate(masks)),
+        task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
+        data_image_size=int(episodes[0]["pixels"].shape[1]),
+    )
+
+
+def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:
+    """Random-shift augmentation (replicate-pad by ``pad`` pixels, crop back at a random offset
+    per image) of float images (B, 3, S, S); draws from torch's global generator."""
+    if pad <= 0:
+        return images
+    size = images.shape[-1]
+    padded = F.pad(images, (pad, pad, pad, pad), mode="replicate")
+    offsets = torch.randint(0, 2 * pad + 1, (len(images), 2))
+    return torch.stack([padded[i, :, y : y + size, x : x + size] for i, (y, x) in enumerate(offsets.tolist())])
+
+
+def batch_images(samples: Samples, index: torch.Tensor, shift: int, device) -> torch.Tensor:
+    """Float images (B, 3, S, S) of the samples at ``index``, augmented by ``shift``."""
+    return random_shift(frames_to_tensor(samples.frames[index], device), shift)

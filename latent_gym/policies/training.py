@@ -1,0 +1,268 @@
+"""One training stage of a policy: AdamW with separate backbone / head learning rates on a cosine
+schedule with a floor, L_latent on video samples and/or L_act on demo samples, resumable.
+
+The output folder is the policy's checkpoint directory (``config.json`` + ``model.safetensors``,
+loadable with :func:`~latent_gym.policies.load_policy`) plus the trainer state of
+:mod:`latent_gym.training.checkpointing`, ``metrics.jsonl`` and ``training_curve.png``. Rerunning
+a stage resumes from its last checkpoint; a finished stage is returned as it is. Under
+``torchrun`` every rank trains on its own random batches (DDP averages the gradients) and rank 0
+writes the checkpoints.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file
+from torch import nn
+from tqdm import tqdm
+
+from latent_gym.policies.config import StageConfig
+from latent_gym.policies.data import Samples, batch_images
+from latent_gym.policies.modeling import Policy
+from latent_gym.training.checkpointing import (
+    capture_rng_state,
+    has_checkpoint,
+    optimizer_state_join,
+    read_checkpoint,
+    restore_rng_state,
+    rng_state_of_rank,
+    save_checkpoint,
+)
+from latent_gym.training.trainer import StopRequests, cosine_lr, optimizer_parameters, optimizer_step
+
+LOSSES = ("latent", "act")
+
+
+@dataclass
+class StageResult:
+    """What a finished (or interrupted) stage reports."""
+
+    out: Path
+    steps: int
+    """Steps done."""
+    finished: bool
+    """False when a signal stopped it (a checkpoint was saved; rerun to resume)."""
+    seconds: float
+    """Training seconds over all runs of the stage."""
+    samples_per_s: float
+    """Training samples per second (all losses' samples) over the stage."""
+    final: dict[str, float]
+    """Mean of the last logged window's statistics."""
+    history: list[dict]
+
+
+class _Objective(nn.Module):
+    """The stage's loss as a module (so DistributedDataParallel can wrap it)."""
+
+    def __init__(self, policy: Policy, losses: tuple[str, ...], latent_weight: float):
+        super().__init__()
+        self.policy, self.losses, self.latent_weight = policy, losses, latent_weight
+
+    def forward(self, batch: dict[str, Any]):
+        policy = self.policy
+        images = torch.cat([batch[f"{name}_images"] for name in self.losses])
+        out = policy(images, _pad_tokens([batch[f"{name}_tokens"] for name in self.losses]))
+        total, stats, start = 0.0, {}, 0
+        for name in self.losses:
+            count = len(batch[f"{name}_images"])
+            part = {key: value[start : start + count] for key, value in out.items()}
+            start += count
+            if name == "latent":
+                loss, terms = policy.latent_loss(part, batch["latents"], batch.get("codes"))
+                loss = self.latent_weight * loss
+            else:
+                loss, terms = policy.action_loss(part, batch["actions"], batch["mask"])
+            total = total + loss
+            stats.update(terms)
+        return total, stats
+
+
+def _pad_tokens(rows: list[torch.Tensor]) -> torch.Tensor:
+    length = max(row.shape[1] for row in rows)
+    return torch.cat([torch.nn.functional.pad(row, (0, length - row.shape[1])) for row in rows])
+
+
+def _sampler(samples: Samples, policy: Policy, batch_size: int, shift: int, device, name: str):
+    """A function drawing one random batch of ``samples`` for the loss ``name``."""
+    table = policy.tokenize(samples.instructions)
+
+    def draw() -> dict[str, torch.Tensor]:
+        index = torch.randint(0, len(samples), (batch_size,))
+        batch = {
+            f"{name}_images": batch_images(samples, index, shift, device),
+            f"{name}_tokens": table[samples.instruction_ids[index]],
+        }
+        if name == "latent":
+            batch["latents"] = policy.to_target_latents(samples.latents[index].to(device))
+            if samples.codes is not None:
+                batch["codes"] = samples.codes[index].to(device)
+        else:
+            batch["actions"] = samples.actions[index].to(device)
+            batch["mask"] = samples.mask[index].to(device)
+        return batch
+
+    return draw
+
+
+def _parameter_groups(policy: Policy, stage: StageConfig) -> list[dict]:
+    backbone = list(policy.backbone.parameters())
+    known = {id(p) for p in backbone}
+    heads = [p for p in policy.parameters() if id(p) not in known]
+    return [
+        {"params": backbone, "lr": stage.backbone_lr, "weight_decay": stage.weight_decay, "name": "backbone"},
+        {"params": heads, "lr": stage.head_lr, "weight_decay": stage.weight_decay, "name": "heads"},
+    ]
+
+
+def _learning_rates(stage: StageConfig, step: int) -> list[float]:
+    return [
+        cosine_lr(peak, step, stage.steps, stage.warmup_steps, stage.min_lr_ratio) for peak in (stage.backbone_lr, stage.head_lr)
+    ]
+
+
+def _identity(policy: Policy, stage: StageConfig, losses: tuple[str, ...]) -> dict:
+    """What a resumed run must agree on (steps and logging may change)."""
+    stage_fields = {
+        k: v
+        for k, v in stage.to_dict().items()
+        if k not in ("steps", "log_every", "save_every", "show_progress", "num_threads", "device")
+    }
+    identity = {"policy_config": policy.config.to_dict(), "stage": stage_fields, "losses": list(losses)}
+    return json.loads(json.dumps(identity))  # as the checkpoint stores it (tuples become lists)
+
+
+def train_stage(
+    policy: Policy,
+    stage: StageConfig,
+    out: str | Path,
+    losses: tuple[str, ...],
+    videos: Samples | None = None,
+    demos: Samples | None = None,
+    extra: dict[str, Any] | None = None,
+    title: str = "",
+) -> StageResult:
+    """Train ``policy`` in place on ``losses`` (``"latent"`` on ``videos``, ``"act"`` on ``demos``)
+    into ``out``; resumes a checkpoint there, returns a finished one unchanged (loaded into ``policy``)."""
+    from latent_gym.training.distributed import setup_distributed, teardown_distributed
+
+    unknown = [name for name in losses if name not in LOSSES]
+    if unknown or not losses:
+        raise ValueError(f"losses must be a non-empty subset of {LOSSES}, got {losses!r}")
+    if "latent" in losses and videos is None:
+        raise ValueError("L_latent needs video samples (an annotated action-free set)")
+    if "act" in losses and demos is None:
+        raise ValueError("L_act needs demo samples (an action-labelled set)")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"--out {out} is a file; name a folder")
+    if stage.num_threads:
+        torch.set_num_threads(stage.num_threads)
+    context = setup_distributed(stage.device)
+    try:
+        return _train(policy, stage, out, losses, videos, demos, dict(extra or {}), title, context)
+    finally:
+        teardown_distributed(context)
+
+
+def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> StageResult:
+    device = context.device
+    identity = _identity(policy, stage, losses)
+    torch.manual_seed(stage.seed + context.rank)
+    np.random.seed((stage.seed + context.rank) % 2**32)
+    random.seed(stage.seed + context.rank)
+    policy.to(device).train()
+    optimizer = torch.optim.AdamW(_parameter_groups(policy, stage))
+    step, history, seconds_before = 0, [], 0.0
+    if has_checkpoint(out):
+        state, tensors = read_checkpoint(out)
+        if state.get("identity") != identity:
+            raise ValueError(
+                f"--out {out} holds a training run with other settings; choose a new folder or remove it "
+                f"(saved: {json.dumps(state.get('identity'), sort_keys=True)[:300]})"
+            )
+        policy.load_state_dict(load_file(str(out / "model.safetensors")))
+        optimizer.load_state_dict(optimizer_state_join(tensors, state["optimizer"]))
+        rng = rng_state_of_rank(state, tensors, context.rank)
+        if rng is not None:
+            restore_rng_state(*rng)
+        step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
+    objective = _Objective(policy, losses, stage.latent_weight)
+    forward: nn.Module = objective
+    if context.is_distributed:
+        forward = nn.parallel.DistributedDataParallel(objective, device_ids=[device.index] if device.type == "cuda" else None)
+    draws = []
+    if "latent" in losses:
+        draws.append(_sampler(videos, policy, stage.batch_size, stage.random_shift, device, "latent"))
+    if "act" in losses:
+        draws.append(_sampler(demos, policy, stage.batch_size, stage.random_shift, device, "act"))
+    clip_params = optimizer_parameters(optimizer)
+    samples_per_step = stage.batch_size * len(draws)
+    window: dict[str, list[float]] = {}
+    started, first_step = time.perf_counter(), step
+    stopped = False
+
+    def save(now_step: int) -> None:
+        if not context.is_main:
+            return
+        seconds = seconds_before + time.perf_counter() - started
+        payload = {"step": now_step, "identity": identity, "history": history, "seconds": seconds, "steps": stage.steps}
+        save_checkpoint(out, lambda folder: policy.save(folder, extra), optimizer, [capture_rng_state()], payload)
+        _write_metrics(out, history, title)
+
+    bar = tqdm(
+        total=stage.steps,
+        initial=step,
+        desc=title or "train-policy",
+        unit="step",
+        disable=not (stage.show_progress and context.is_main),
+    )
+    with StopRequests() as stops:
+        while step < stage.steps:
+            batch = {}
+            for draw in draws:
+                batch.update(draw())
+            stats = optimizer_step(forward, optimizer, _learning_rates(stage, step), stage.grad_clip, batch, clip_params)
+            step += 1
+            for key, value in stats.items():
+                window.setdefault(key, []).append(float(value))
+            bar.update(1)
+            if step % stage.log_every == 0 or step == stage.steps:
+                record = {"split": "train", "step": step, **{k: float(np.mean(v)) for k, v in window.items()}}
+                record["lr_backbone"], record["lr_heads"] = _learning_rates(stage, step - 1)
+                record["samples_per_s"] = (step - first_step) * samples_per_step / max(time.perf_counter() - started, 1e-9)
+                history.append(record)
+                bar.set_postfix(loss=f"{record['loss']:.4f}")
+                window = {}
+            if stops.signal_name is not None:
+                stopped = True
+                break
+            if step % stage.save_every == 0 and step < stage.steps:
+                save(step)
+    bar.close()
+    seconds = seconds_before + time.perf_counter() - started
+    rate = step * samples_per_step / max(seconds, 1e-9)
+    extra = {**extra, "training": {"steps": step, "seconds": round(seconds, 2), "samples_per_s": round(rate, 1)}}
+    save(step)
+    policy.eval()
+    final = {k: v for k, v in history[-1].items() if k not in ("split", "step")} if history else {}
+    return StageResult(
+        out, step, finished=not stopped and step >= stage.steps, seconds=seconds, samples_per_s=rate, final=final, history=history
+    )
+
+
+def _write_metrics(out: Path, history: list[dict], title: str) -> None:
+    from latent_gym.atomic_files import write_files_together
+    from latent_gym.training.plots import plot_training_curve
+
+    lines = "".join(json.dumps(record) + "\n" for record in history)
+    write_files_together({out / "metrics.jsonl": lambda path: path.write_text(lines)})
+    if history:
+        plot_training_curve(history, out / "training_curve.png", title)

@@ -77,6 +77,17 @@ def _check_agent(agent: Any) -> None:
         )
 
 
+def _check_action_size(agent: Any, envs, env_id: str) -> None:
+    """An agent that declares ``action_dim`` must match the env's 1-D Box action space."""
+    action_dim = getattr(agent, "action_dim", None)
+    space = envs.single_action_space
+    if isinstance(action_dim, int) and getattr(space, "shape", None) and tuple(space.shape) != (action_dim,):
+        raise ValueError(
+            f"the agent outputs {action_dim}-dim actions but {env_id}'s action space is {space}: "
+            "evaluate it on a task of the robot it was trained for"
+        )
+
+
 def _evaluate_task(
     agent: Any,
     task: EvalTask,
@@ -101,6 +112,7 @@ def _evaluate_task(
     num_envs = min(num_envs, len(task.seeds))  # a sub-env beyond the episode count would run nothing
     envs = make_eval_envs(task.env_id, num_envs, vectorization_mode, kwargs, wrappers)
     try:
+        _check_action_size(agent, envs, task.env_id)
         videos = EpisodeVideos(envs, Path(out) / "videos", video_episodes) if video_episodes else None
         reset = getattr(agent, "reset", None)
         if callable(reset):

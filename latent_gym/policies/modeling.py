@@ -65,6 +65,11 @@ class Policy(CheckpointMixin, nn.Module):
         self._executor = ChunkExecutor(config.execution, config.executed_steps, config.ensemble_decay)
         self._instructions: list[str] | None = None
 
+    @property
+    def action_dim(self) -> int:
+        """d_a of the actions ``predict`` returns (evaluators check it against the env)."""
+        return self.config.action_dim
+
     # ------------------------------------------------------------------ statistics
     @torch.no_grad()
     def set_latent_statistics(self, latents: np.ndarray) -> None:
@@ -276,6 +281,8 @@ class LatentAgent:
 
     def __init__(self, policy: Policy):
         self.policy = policy
+        self.action_dim = policy.config.latent_dim
+        """Its actions are latent actions: the size of ``Latent-<Task>``'s action space."""
 
     def set_instructions(self, instructions) -> None:
         self.policy.set_instructions(instructions)

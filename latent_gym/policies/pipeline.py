@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from latent_gym.policies.config import PolicyConfig, StageConfig
 from latent_gym.policies.data import Samples, load_demo_samples, load_video_samples
 from latent_gym.policies.modeling import Policy, load_policy
@@ -158,6 +160,7 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
     pretraining = None
     if strategy.pretraining is not None and pretrained is None:
         head = "latent" if strategy.pretraining == "latent" else "joint"
+        torch.manual_seed(config.pretrain.seed)  # the initial weights follow the stage's seed
         pretrained = Policy(dataclasses.replace(architecture, head=head))
         pretrained.set_latent_statistics(videos.latents.numpy())
         losses = ("latent",) if head == "latent" else ("latent", "act")
@@ -178,6 +181,7 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
     elif pretrained is not None:
         provenance["pretrained"] = str(Path(config.pretrained).resolve())
 
+    torch.manual_seed(config.stage.seed)
     policy = Policy(dataclasses.replace(architecture, head=strategy.head))
     policy.set_action_statistics(demos.actions[:, 0].numpy())
     if videos is not None:

@@ -1,0 +1,161 @@
+"""train_policy: every strategy trains from tiny data (loss falls), stages resume exactly, and
+bad inputs get errors that name them."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import tiny_policy, tiny_stage
+
+from fakes import record_fake_episodes, tiny_config
+from fakes.envs import ENV_ID
+from latent_gym.policies import STRATEGIES, TrainPolicyConfig, load_policy, train_policy
+
+
+def _config(strategy, out, demos, videos=None, lam=None, **overrides):
+    settings = dict(
+        strategy=strategy, demos=str(demos), out=str(out), videos=None if videos is None else str(videos),
+        lam=None if lam is None else str(lam), policy=tiny_policy(), stage=tiny_stage(), pretrain=tiny_stage(),
+    )  # fmt: skip
+    settings.update(overrides)
+    return TrainPolicyConfig(**settings)
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES.names())
+def test_every_strategy_trains_and_its_loss_falls(tmp_path, strategy, demos, videos, lam_dir):
+    uses = strategy != "scratch"
+    result = train_policy(_config(strategy, tmp_path / strategy, demos, videos if uses else None, lam_dir if uses else None))
+    losses = [record["loss"] for record in result.final.history]
+    assert result.final.finished and losses[-1] < losses[0]
+    policy = load_policy(tmp_path / strategy)
+    assert policy.config.head == STRATEGIES[strategy].head
+    assert policy.checkpoint_extra["strategy"] == strategy
+    assert policy.checkpoint_extra["training"]["steps"] == 20
+    assert (result.pretraining is not None) == (STRATEGIES[strategy].pretraining is not None)
+    if uses:
+        assert policy.checkpoint_extra["lam"]["latent_dim"] == 4
+    frames = np.zeros((2, 16, 16, 3), np.uint8)
+    assert policy.predict({"pixels": frames})[0].shape == (2, 2)
+
+
+def test_lap_inherits_the_stage_two_latent_head_and_dap_does_not(tmp_path, demos, videos, lam_dir):
+    train_policy(_config("dap", tmp_path / "dap", demos, videos, lam_dir))
+    stage_two = load_policy(tmp_path / "dap" / "pretrain")
+    lap = _config(
+        "lap",
+        tmp_path / "lap",
+        demos,
+        videos,
+        lam_dir,
+        pretrained=str(tmp_path / "dap" / "pretrain"),
+        stage=tiny_stage(steps=1, head_lr=0.0, backbone_lr=0.0),
+    )
+    train_policy(lap)
+    policy = load_policy(tmp_path / "lap")
+    for name, value in stage_two.latent_head.state_dict().items():
+        np.testing.assert_array_equal(policy.latent_head.state_dict()[name], value)
+    assert not (tmp_path / "lap" / "pretrain").exists()  # reused, not retrained
+
+
+def test_an_interrupted_stage_resumes_to_the_same_weights(tmp_path, demos, monkeypatch):
+    import latent_gym.policies.training as training
+
+    stage = tiny_stage(steps=12, save_every=5)
+    whole = train_policy(_config("scratch", tmp_path / "whole", demos, stage=stage))
+    real_step, calls = training.optimizer_step, []
+
+    def crash_at_step_eight(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 8:
+            raise KeyboardInterrupt  # killed after the checkpoint at step 5
+        return real_step(*args, **kwargs)
+
+    monkeypatch.setattr(training, "optimizer_step", crash_at_step_eight)
+    with pytest.raises(KeyboardInterrupt):
+        train_policy(_config("scratch", tmp_path / "parts", demos, stage=stage))
+    monkeypatch.setattr(training, "optimizer_step", real_step)
+    assert json.loads((tmp_path / "parts" / "trainer_state.json").read_text())["step"] == 5
+    resumed = train_policy(_config("scratch", tmp_path / "parts", demos, stage=stage))
+    assert resumed.final.steps == whole.final.steps == 12
+    a, b = load_policy(tmp_path / "whole"), load_policy(tmp_path / "parts")
+    for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
+        np.testing.assert_allclose(x, y, atol=1e-6, err_msg=name)
+
+
+def test_resuming_with_other_settings_is_refused(tmp_path, demos):
+    train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=2)))
+    with pytest.raises(ValueError, match="other settings"):
+        train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=4, random_shift=0)))
+
+
+def test_latent_strategies_need_videos_and_a_lam(tmp_path, demos):
+    with pytest.raises(ValueError, match="pass --videos"):
+        _config("lap", tmp_path / "p", demos)
+    with pytest.raises(ValueError, match="has no pretraining"):
+        _config("scratch", tmp_path / "p", demos, pretrained=str(tmp_path))
+
+
+def test_action_free_demos_are_refused(tmp_path, raw_videos):
+    with pytest.raises(ValueError, match="is action-free"):
+        train_policy(_config("scratch", tmp_path / "p", raw_videos))
+
+
+def test_videos_with_actions_are_refused(tmp_path, demos, lam_dir):
+    from latent_gym.data import AnnotateConfig, annotate
+    from latent_gym.data.annotation import lam_fingerprint
+
+    with pytest.raises(ValueError, match="holds action-labelled episodes"):
+        annotate(AnnotateConfig(lam=str(lam_dir), data=str(demos), out=str(tmp_path / "ann"), show_progress=False))
+    # An annotation whose source recording carries actions (written by hand) is refused by train-policy too.
+    forged = tmp_path / "forged"
+    forged.mkdir()
+    header = {
+        "format": "latent_gym.annotation",
+        "version": 1,
+        "source": str(demos),
+        "lam": lam_fingerprint(lam_dir),
+        "episodes": 0,
+    }
+    (forged / "annotation.json").write_text(json.dumps(header))
+    with pytest.raises(ValueError, match="holds action-labelled episodes"):
+        train_policy(_config("dap", tmp_path / "p", demos, forged, lam_dir))
+
+
+def test_a_lam_whose_latent_size_differs_is_refused(tmp_path, demos, videos):
+    from latent_gym.lam import build, save
+
+    other = save(build(tiny_config(latent_dim=6)), tmp_path / "lam6")
+    with pytest.raises(ValueError, match="latent_dim 6 but --videos .* holds 4-dim latents"):
+        train_policy(_config("dap", tmp_path / "p", demos, videos, other))
+
+
+def test_pretrained_of_the_wrong_kind_is_refused(tmp_path, demos, videos, lam_dir):
+    train_policy(_config("scratch", tmp_path / "scratch", demos, stage=tiny_stage(steps=1)))
+    with pytest.raises(ValueError, match="starts from a Stage II model"):
+        train_policy(_config("lap", tmp_path / "lap", demos, videos, lam_dir, pretrained=str(tmp_path / "scratch")))
+
+
+def test_a_policy_for_another_action_size_is_refused_by_evaluation(tmp_path, demos):
+    from latent_gym.evaluation import evaluate
+
+    train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=1)))
+    with pytest.raises(ValueError, match="outputs 2-dim actions but latent_gym/FrankaLiftCube-v0"):
+        evaluate(
+            load_policy(tmp_path / "p"),
+            "latent_gym/FrankaLiftCube-v0",
+            episodes=1,
+            num_envs=1,
+            vectorization_mode="sync",
+            show_progress=False,
+        )
+
+
+def test_evaluation_of_a_policy_reproduces_with_its_seeds(tmp_path):
+    from latent_gym.evaluation import evaluate
+
+    demos = record_fake_episodes(tmp_path / "pixel-demos", range(3), image_size=16)
+    train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=2)))
+    policy = load_policy(tmp_path / "p")
+    runs = [evaluate(policy, ENV_ID, episodes=3, num_envs=2, vectorization_mode="sync", show_progress=False) for _ in range(2)]
+    assert [e.seed for e in runs[0].episodes] == [1_000_000, 1_000_001, 1_000_002]
+    assert runs[0].eval_info()["per_episode"] == runs[1].eval_info()["per_episode"]

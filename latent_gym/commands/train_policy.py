@@ -19,7 +19,9 @@ FLAGS = {
         "strategy": tyro.conf.arg(aliases=("-s",)),
     },
     # Filled in from the strategy, the LAM and the data: not flags.
-    PolicyConfig: {name: tyro.conf.Suppress for name in ("head", "action_dim", "latent_dim", "codebook_size", "instructions")},
+    PolicyConfig: {
+        name: tyro.conf.Suppress for name in ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim")
+    },
 }
 
 

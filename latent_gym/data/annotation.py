@@ -96,6 +96,8 @@ class AnnotatedEpisode:
     """Task the episode comes from."""
     seed: int | None
     """Reset seed of the episode, where it was seeded."""
+    state: np.ndarray | None = None
+    """(T+1, d_s) state vectors, where the recording has them (``collect --record-state``)."""
 
 
 def lam_fingerprint(directory: str | os.PathLike) -> dict[str, Any]:
@@ -290,6 +292,7 @@ def load_annotated_episodes(path: str | os.PathLike) -> list[AnnotatedEpisode]:
                 instruction=str(record.get("instruction", "")),
                 task_id=str(record.get("task_id", "")),
                 seed=source.seed,
+                state=arrays.get("state"),
             )
         )
     return episodes

@@ -57,6 +57,9 @@ class CollectConfig:
     strip_actions: bool = False
     """Record an action-free recording: frames, rewards, success flags, instruction and seed,
     no action values (the paper's action-free videos; ``latent-gym annotate`` labels them)."""
+    record_state: bool = False
+    """Also record the state vector (latent_gym tasks made with ``obs_type="pixels_state"``),
+    which policies that read proprioception train on."""
     show_progress: bool = True
     """Show a tqdm progress bar."""
 
@@ -112,6 +115,7 @@ def collect(config: CollectConfig) -> CollectResult:
     """
     out = Path(config.out)
     family = env_family(config.env_id, config.task, config.image_size, config.camera)
+    family.record_state = config.record_state
     resuming = _check_output(out, config)
     env = family.make(config.seed)
     existed = out.exists()

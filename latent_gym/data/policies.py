@@ -72,6 +72,9 @@ class EnvFamily:
 
     success_key = "is_success"
 
+    record_state: bool = False
+    """Make the env with ``obs_type="pixels_state"`` so the recording holds the state vector."""
+
     def __init__(self, env_id: str, task: str | None, image_size: int, camera: str | None):
         self.env_id, self.task, self.image_size, self.camera = env_id, task, image_size, camera
 
@@ -84,11 +87,17 @@ class EnvFamily:
         kwargs = {"image_size": self.image_size}
         if self.camera is not None:
             kwargs["cameras"] = self.camera
+        if self.record_state:
+            kwargs["obs_type"] = "pixels_state"
         try:
             return gym.make(self.env_id, **kwargs)
         except TypeError as error:
             if "unexpected keyword" not in str(error):
                 raise
+            if self.record_state:
+                raise ValueError(
+                    f"record_state needs an env with obs_type='pixels_state' (latent_gym tasks); {self.env_id} has none"
+                ) from error
         # Envs that know no image_size/cameras arguments: render, and let the recorder resize.
         return gym.make(self.env_id, render_mode="rgb_array")
 

@@ -34,6 +34,8 @@ class Samples:
     """float (N, chunk, d_a) (demo samples)."""
     mask: torch.Tensor | None = None
     """float (N, chunk): 1 where the chunk step exists in the demo."""
+    states: torch.Tensor | None = None
+    """float (N, d_s) state vectors (with ``proprio``)."""
     task_ids: tuple[str, ...] = ()
     """Tasks the samples come from."""
     data_image_size: int = 0
@@ -48,8 +50,21 @@ def _instruction_table(texts: list[str]) -> tuple[list[str], dict[str, int]]:
     return instructions, {text: i for i, text in enumerate(instructions)}
 
 
-def load_video_samples(path, image_size: int, lam=None) -> Samples:
-    """(o_t, z_t, l) of every annotated step; ``lam`` (a loaded VQ LAM) adds code indices."""
+def _states(episodes: list, proprio: bool, what: str, path) -> torch.Tensor | None:
+    """The state s_t of every step (T of each episode's T+1), when the policy reads proprioception."""
+    if not proprio:
+        return None
+    missing = [i for i, state in enumerate(episodes) if state is None]
+    if missing:
+        raise ValueError(
+            f"{what} {path} has no state vectors (episode {missing[0]}): record it with `latent-gym collect --record-state`"
+        )
+    return torch.from_numpy(np.concatenate([state[:-1] for state in episodes]).astype(np.float32))
+
+
+def load_video_samples(path, image_size: int, lam=None, proprio: bool = False) -> Samples:
+    """(o_t, z_t, l) of every annotated step; ``lam`` (a loaded VQ LAM) adds code indices,
+    ``proprio`` the state vectors."""
     from latent_gym.data.annotation import load_annotated_episodes
 
     episodes = load_annotated_episodes(path)
@@ -69,6 +84,7 @@ def load_video_samples(path, image_size: int, lam=None) -> Samples:
         instructions=instructions,
         latents=latents,
         codes=codes,
+        states=_states([e.state for e in episodes], proprio, "--videos", path),
         task_ids=tuple(sorted({e.task_id for e in episodes})),
         data_image_size=int(episodes[0].pixels.shape[1]),
     )
@@ -83,8 +99,8 @@ def action_chunks(actions: np.ndarray, chunk_size: int) -> tuple[np.ndarray, np.
     return actions[np.minimum(index, steps - 1)], mask
 
 
-def load_demo_samples(path, image_size: int, chunk_size: int) -> Samples:
-    """(o_t, a_t:t+k, l) of every step of an action-labelled recording."""
+def load_demo_samples(path, image_size: int, chunk_size: int, proprio: bool = False) -> Samples:
+    """(o_t, a_t:t+k, l) of every step of an action-labelled recording (and s_t with ``proprio``)."""
     from latent_gym.data.action_labels import require_labelled
     from latent_gym.data.episodes import load_episodes
 
@@ -108,6 +124,7 @@ def load_demo_samples(path, image_size: int, chunk_size: int) -> Samples:
         instructions=instructions,
         actions=torch.from_numpy(np.concatenate(chunks)),
         mask=torch.from_numpy(np.concatenate(masks)),
+        states=_states([episode.get("state") for episode in episodes], proprio, "--demos", path),
         task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
         data_image_size=int(episodes[0]["pixels"].shape[1]),
     )

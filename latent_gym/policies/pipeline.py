@@ -47,6 +47,9 @@ class TrainPolicyConfig:
     """The final stage (Stage III; JAP's one stage)."""
     pretrain: StageConfig = field(default_factory=StageConfig)
     """Pretraining (Stage II, or the JAP model of JAP-DAP/JAP-LAP)."""
+    proprio: bool = False
+    """Also read the state vector s_t (h_t = Backbone(o_t, l, s_t)); off, as in the paper (front view
+    only). Every recording it reads needs states (``latent-gym collect --record-state``)."""
 
     def __post_init__(self) -> None:
         STRATEGIES.check(self.strategy)
@@ -113,6 +116,7 @@ def _architecture(
         if lam is not None and videos is not None and videos.codes is not None
         else 0,
         instructions=tuple(sorted(texts)),
+        proprio_dim=int(demos.states.shape[1]) if demos.states is not None else 0,
     )
     if pretrained is None:
         return base
@@ -144,9 +148,10 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
         _check_pretrained(pretrained, strategy, config.pretrained, None if lam is None else lam.latent_dim)
     image_size = pretrained.config.image_size if pretrained is not None else config.policy.image_size
     chunk = config.policy.chunk_size
-    demos = load_demo_samples(config.demos, image_size, chunk)
+    proprio = config.proprio or (pretrained is not None and pretrained.config.proprio_dim > 0)
+    demos = load_demo_samples(config.demos, image_size, chunk, proprio)
     needs_videos = "latent" in strategy.losses or (strategy.pretraining is not None and pretrained is None)
-    videos = load_video_samples(config.videos, image_size, lam) if needs_videos else None
+    videos = load_video_samples(config.videos, image_size, lam, proprio) if needs_videos else None
     architecture = _architecture(config, demos, videos, lam, pretrained)
     provenance = {
         "strategy": strategy.name,
@@ -157,12 +162,17 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
         "data_image_size": demos.data_image_size,
     }
 
+    def set_statistics(model: Policy) -> None:
+        if demos.states is not None:
+            model.set_state_statistics(demos.states.numpy())
+
     pretraining = None
     if strategy.pretraining is not None and pretrained is None:
         head = "latent" if strategy.pretraining == "latent" else "joint"
         torch.manual_seed(config.pretrain.seed)  # the initial weights follow the stage's seed
         pretrained = Policy(dataclasses.replace(architecture, head=head))
         pretrained.set_latent_statistics(videos.latents.numpy())
+        set_statistics(pretrained)
         losses = ("latent",) if head == "latent" else ("latent", "act")
         if head == "joint":
             pretrained.set_action_statistics(demos.actions[:, 0].numpy())
@@ -184,11 +194,12 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
     torch.manual_seed(config.stage.seed)
     policy = Policy(dataclasses.replace(architecture, head=strategy.head))
     policy.set_action_statistics(demos.actions[:, 0].numpy())
+    set_statistics(policy)
     if videos is not None:
         policy.set_latent_statistics(videos.latents.numpy())
     if pretrained is not None:
         # One target space for inherited latent heads: the pretrained model's statistics.
-        for name in ("latent_mean", "latent_std", "latent_low", "latent_high"):
+        for name in ("latent_mean", "latent_std", "latent_low", "latent_high", "state_mean", "state_std"):
             getattr(policy, name).copy_(getattr(pretrained, name))
         for name in strategy.inherit:
             getattr(policy, name).load_state_dict(getattr(pretrained, name).state_dict())

@@ -69,7 +69,12 @@ class _Objective(nn.Module):
     def forward(self, batch: dict[str, Any]):
         policy = self.policy
         images = torch.cat([batch[f"{name}_images"] for name in self.losses])
-        out = policy(images, _pad_tokens([batch[f"{name}_tokens"] for name in self.losses]))
+        states = (
+            torch.cat([batch[f"{name}_states"] for name in self.losses])
+            if "act_states" in batch or "latent_states" in batch
+            else None
+        )
+        out = policy(images, _pad_tokens([batch[f"{name}_tokens"] for name in self.losses]), states)
         total, stats, start = 0.0, {}, 0
         for name in self.losses:
             count = len(batch[f"{name}_images"])
@@ -100,6 +105,8 @@ def _sampler(samples: Samples, policy: Policy, batch_size: int, shift: int, devi
             f"{name}_images": batch_images(samples, index, shift, device),
             f"{name}_tokens": table[samples.instruction_ids[index]],
         }
+        if samples.states is not None:
+            batch[f"{name}_states"] = samples.states[index].to(device)
         if name == "latent":
             batch["latents"] = policy.to_target_latents(samples.latents[index].to(device))
             if samples.codes is not None:

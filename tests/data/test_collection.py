@@ -105,3 +105,11 @@ def test_config_errors_quote_the_value(tmp_path):
         Shard.parse("3/3")
     with pytest.raises(ValueError, match="--task is only for Meta-World/MT1"):
         collect(config(tmp_path / "rec", task="pick-place-v3"))
+
+
+def test_record_state_keeps_the_state_vector(tmp_path):
+    collect(config(tmp_path / "rec", episodes=2, record_state=True))
+    episodes = load_episodes(tmp_path / "rec")
+    assert all(e["state"].shape == (len(e["pixels"]), 2) for e in episodes)
+    collect(config(tmp_path / "plain", episodes=1))
+    assert "state" not in load_episodes(tmp_path / "plain")[0]

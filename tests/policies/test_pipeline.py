@@ -159,3 +159,22 @@ def test_evaluation_of_a_policy_reproduces_with_its_seeds(tmp_path):
     runs = [evaluate(policy, ENV_ID, episodes=3, num_envs=2, vectorization_mode="sync", show_progress=False) for _ in range(2)]
     assert [e.seed for e in runs[0].episodes] == [1_000_000, 1_000_001, 1_000_002]
     assert runs[0].eval_info()["per_episode"] == runs[1].eval_info()["per_episode"]
+
+
+def test_proprio_policies_read_the_recorded_state(tmp_path, lam_dir, demos):
+    from latent_gym.data import AnnotateConfig, annotate
+
+    videos = record_fake_episodes(tmp_path / "videos", range(3), strip_actions=True, image_size=16, obs_type="pixels_state")
+    labelled = record_fake_episodes(tmp_path / "demos", range(100, 103), image_size=16, obs_type="pixels_state")
+    annotate(AnnotateConfig(lam=str(lam_dir), data=str(videos), out=str(tmp_path / "ann"), show_progress=False))
+    train_policy(_config("jap", tmp_path / "p", labelled, tmp_path / "ann", lam_dir, proprio=True))
+    policy = load_policy(tmp_path / "p")
+    assert policy.config.proprio_dim == 2 and policy.env_kwargs()["obs_type"] == "pixels_state"
+    frames = np.zeros((1, 16, 16, 3), np.uint8)
+    near, _ = policy.predict({"pixels": frames, "state": np.zeros((1, 2))}, episode_start=np.ones(1, bool))
+    far, _ = policy.predict({"pixels": frames, "state": np.full((1, 2), 50.0)}, episode_start=np.ones(1, bool))
+    assert not np.allclose(near, far)
+    with pytest.raises(ValueError, match="obs_type='pixels_state'"):
+        policy.predict({"pixels": frames})
+    with pytest.raises(ValueError, match="has no state vectors"):
+        train_policy(_config("scratch", tmp_path / "q", demos, proprio=True))

@@ -66,5 +66,6 @@ nav:
       - Training: api/training.md
       - Metrics and scoring: api/metrics.md
       - Decoders: api/decoders.md
+      - Policies: api/policies.md
       - Evaluation: api/evaluation.md
       - Frames, checkpoints, pipeline: api/frames.md

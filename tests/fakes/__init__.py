@@ -11,6 +11,7 @@ ini option). Subprocess tests reach the registered ids as ``fakes.envs:FakePixel
 - :mod:`fakes.lam`: ``FakeLAM`` (deterministic IDM/FDM in numpy) and ``tiny_config`` (a real LAM
   small enough to train in a test).
 - :mod:`fakes.data`: recorded or in-memory datasets of moving squares.
+- :mod:`fakes.policies`: ``tiny_policy`` and ``tiny_stage`` (a real policy small enough to train in a test).
 """
 
 from fakes.data import (

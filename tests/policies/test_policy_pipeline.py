@@ -5,10 +5,10 @@ import json
 
 import numpy as np
 import pytest
-from conftest import tiny_policy, tiny_stage
 
 from fakes import record_fake_episodes, tiny_config
 from fakes.envs import ENV_ID
+from fakes.policies import tiny_policy, tiny_stage
 from latent_gym.policies import STRATEGIES, TrainPolicyConfig, load_policy, train_policy
 
 

@@ -4,8 +4,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from conftest import tiny_policy
 
+from fakes.policies import tiny_policy
 from latent_gym.policies import Policy, load_policy
 
 INSTRUCTION = "lift the red cube"

@@ -31,7 +31,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
-STRATEGY_ORDER = ("scratch", "dap", "lap", "jap", "jap-dap", "jap-lap", "upper")
+STRATEGY_ORDER = ("scratch", "dap", "lap", "jap", "jap-dap", "jap-lap", "upper", "scratch-noshift", "upper-noshift")
+NO_SHIFT_SUFFIX = "-noshift"
+"""Cells trained without the random-shift augmentation (the paper's setting)."""
 PAPER_RANKING = "JAP family (JAP, JAP-DAP, JAP-LAP) > LAP > DAP (the paper's Fig. on action heads)"
 
 
@@ -148,9 +150,9 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
 
     runs = root / family.name / f"seed{seed}"
     out = runs / name
-    stage = StageConfig(
-        steps=args.steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
-    )
+    shift = 0 if name.endswith(NO_SHIFT_SUFFIX) else args.random_shift
+    name = name.removesuffix(NO_SHIFT_SUFFIX)
+    stage = StageConfig(steps=args.steps, seed=seed, random_shift=shift, num_threads=args.threads, show_progress=False)
     pretrain = StageConfig(
         steps=args.pretrain_steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
     )
@@ -323,13 +325,13 @@ def main(argv=None) -> None:
     torch.set_num_threads(args.threads)
     root = Path(args.work_dir)
     cells, speeds = {}, {}
-    prepared = {name: prepare_family(FAMILIES[name], args, root) for name in args.families}
-    for seed in args.seeds:
-        for name in args.families:
-            family = FAMILIES[name]
+    for name in args.families:  # one family at a time: its table fills before the next one starts
+        family = FAMILIES[name]
+        paths = prepare_family(family, args, root)
+        for seed in args.seeds:
             # upper first: it says early whether the policy stack is competent at all.
-            for strategy in sorted(args.strategies, key=lambda name: name != "upper"):
-                out = train_strategy(strategy, family, prepared[name], seed, args, root)
+            for strategy in sorted(args.strategies, key=lambda cell: cell != "upper"):
+                out = train_strategy(strategy, family, paths, seed, args, root)
                 info = json.loads((out / "config.json").read_text())["extra"]
                 cells[(name, seed, strategy)] = {
                     "eval": evaluate_policy(out, family, args),

@@ -13,6 +13,10 @@ from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, FLOW_
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
+FDM_HEADS = ("gated", "plain")
+"""``LAMConfig.fdm_head`` choices (see ``latent_gym.lam.backbones.conv.FDM_HEADS``)."""
+RECON_REDUCTIONS = ("mean", "sum")
+"""``LAMConfig.recon_reduction`` choices."""
 
 
 @dataclass
@@ -34,6 +38,12 @@ class LAMConfig:
     reg_weight: float | None = None
     """lambda_reg in L = L_method + lambda_reg * L_reg; None takes the regularizer's registered
     recommended value (the paper's: VAE 1e-7, Sparsity 1e-5, SIGReg 1e-3, VQ 1, AE 0)."""
+    recon_reduction: str = "mean"
+    """How the squared errors of L_method (L_recon, L_flow, L_delta) are reduced over one sample's
+    elements before the batch mean: "mean" (over pixels x channels; independent of the image
+    size) or "sum" (the paper's ||.||_2^2 read literally). L_reg's terms are sums over d_z either
+    way, so under "mean" lambda_reg weighs as lambda_reg * (elements per sample) against a summed
+    reconstruction: see ``LatentActionModelModule.effective_reg_strength`` and docs/lam.md."""
     latent_dim: int = 32
     """d_z, the size of one latent action (the paper recommends 32)."""
     image_size: int = 64
@@ -41,6 +51,10 @@ class LAMConfig:
     backbone: str = "conv"
     """"conv" (small CNN IDM + FiLM-conditioned CNN FDM, trains on a CPU) or "st_transformer"
     (Genie-style spatiotemporal transformer for GPU-scale runs)."""
+    fdm_head: str = "gated"
+    """Output head of the FDM: "gated" (o_hat = o_t + alpha (c - o_t), a per-pixel copy gate; raises
+    SSIM gain on mostly static frames) or "plain" (o_hat = sigmoid(c): the frame predicted outright,
+    as the paper's Genie-style decoder does; gains comparable to the paper's)."""
     width: int | None = None
     """Base channel count (conv, default 32) or token width (st_transformer, default 256)."""
     depth: int | None = None
@@ -143,6 +157,8 @@ class LAMConfig:
             raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
         BACKBONES.check(self.backbone)
         FLOW_BACKENDS.check(self.flow_backend)
+        _choice("fdm_head", self.fdm_head, FDM_HEADS)
+        _choice("recon_reduction", self.recon_reduction, RECON_REDUCTIONS)
         _choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
         _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
         if self.reg_weight is not None:

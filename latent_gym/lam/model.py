@@ -38,6 +38,29 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
         self.reg_weight = config.effective_reg_weight
         self.regularizer = regularizers.build(config.regularizer, config.latent_dim, config.seed, **config.regularizer_options)
 
+    def squared_error(self, prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """||target - prediction||^2 per sample, reduced as ``config.recon_reduction`` says ("mean"
+        or "sum" over the sample's elements), averaged over the batch."""
+        if self.config.recon_reduction == "mean":
+            return F.mse_loss(prediction, target)
+        return (prediction - target).square().flatten(1).sum(dim=1).mean()
+
+    @property
+    def reconstruction_elements(self) -> int:
+        """Elements per sample of the main reconstruction target (3 H W for a frame, channels x
+        side^2 for a Delta_t)."""
+        raise NotImplementedError
+
+    @property
+    def effective_reg_strength(self) -> float:
+        """lambda_reg as it weighs against a per-sample summed reconstruction error (the paper's
+        ||.||_2^2): ``reg_weight`` under ``recon_reduction="sum"``, ``reg_weight`` times
+        :attr:`reconstruction_elements` under "mean" (dividing L by the element count leaves the
+        optimum unchanged)."""
+        if self.config.recon_reduction == "sum":
+            return float(self.reg_weight)
+        return float(self.reg_weight) * self.reconstruction_elements
+
     # -- subclass hooks -----------------------------------------------------------------------
     def encoder_input(self, obs, next_obs, flow=None) -> torch.Tensor:
         """What the IDM / encoder reads, channel-stacked at image resolution."""
@@ -122,9 +145,17 @@ class LatentActionModelModule(CheckpointMixin, nn.Module):
             state = {key: value for key, value in state.items() if not key.startswith("delta.features.")}
         return state
 
-    def checkpoint_fields(self) -> dict[str, dict[str, str]]:
-        # What "auto" became (e.g. a random-conv stand-in for DINOv2), for readers.
-        return {"resolved_components": self.resolved_components}
+    def checkpoint_fields(self) -> dict[str, dict]:
+        # What "auto" became (e.g. a random-conv stand-in for DINOv2), and how strong lambda_reg
+        # really is, for readers.
+        return {
+            "resolved_components": self.resolved_components,
+            "loss_scale": {
+                "recon_reduction": self.config.recon_reduction,
+                "reconstruction_elements": self.reconstruction_elements,
+                "effective_reg_strength": self.effective_reg_strength,
+            },
+        }
 
     @classmethod
     def upgrade_document(cls, document, path):
@@ -159,7 +190,7 @@ def _map_decoder(config: LAMConfig, channels: int, size: int) -> LatentToMapDeco
 
 class IDMFDMModel(LatentActionModelModule):
     """z = IDM(o_t, o_t+1) (LAPO, LAOF) or IDM(o_t, Delta_t) (CoMo); o_hat = FDM(o_t, z);
-    L_recon = ||o_t+1 - o_hat||^2 (mean over pixels). LAOF adds L_flow = ||f - FlowDecoder(z)||^2
+    L_recon = ||o_t+1 - o_hat||^2 (mean or sum over pixels, ``recon_reduction``). LAOF adds L_flow = ||f - FlowDecoder(z)||^2
     with f the estimated optical flow (units of the image side)."""
 
     can_predict = True
@@ -174,6 +205,10 @@ class IDMFDMModel(LatentActionModelModule):
         self.flow_decoder = _map_decoder(config, 2, config.image_size) if targets_flow else None
         self.flow_estimator = FlowEstimator(config.flow_backend, config.raft_weights, config.raft_model) if targets_flow else None
 
+    @property
+    def reconstruction_elements(self) -> int:
+        return 3 * self.image_size**2
+
     def encoder_input(self, obs, next_obs, flow=None):
         if self.delta is None:
             return torch.cat([obs, next_obs], dim=1)
@@ -181,12 +216,12 @@ class IDMFDMModel(LatentActionModelModule):
 
     def loss_terms(self, obs, next_obs, flow=None):
         z, reg_info = self.infer_latent(obs, next_obs)
-        recon = F.mse_loss(self.fdm(obs, z), next_obs)
+        recon = self.squared_error(self.fdm(obs, z), next_obs)
         terms = {"recon_loss": recon}
         if self.flow_decoder is None:
             return recon, terms, reg_info
         target = _flow_target(self.flow_estimator, obs, next_obs, flow)
-        terms["flow_loss"] = F.mse_loss(self.flow_decoder(z), target)
+        terms["flow_loss"] = self.squared_error(self.flow_decoder(z), target)
         return recon + terms["flow_loss"], terms, reg_info
 
     def predict(self, obs, z):
@@ -213,7 +248,7 @@ PARADIGMS.register("como", deltas=("dino", "rgb"), default_delta="dino")(IDMFDMM
 @PARADIGMS.register("cfd_ae", deltas=None, default_delta="rgb")
 class CFDAEModel(LatentActionModelModule):
     """CFD-AE: z = Encoder(Delta_t), Delta_hat = Decoder(z), L_delta = ||Delta_t - Delta_hat||^2
-    (mean over elements), Delta in {rgb, dino, flow}. It has no FDM: ``predict`` raises."""
+    (reduced as ``recon_reduction``), Delta in {rgb, dino, flow}. It has no FDM: ``predict`` raises."""
 
     can_predict = False
 
@@ -223,13 +258,17 @@ class CFDAEModel(LatentActionModelModule):
         self.encoder = _make_encoder(config, [self.delta.channels], self.regularizer.input_dim)
         self.decoder = _map_decoder(config, self.delta.channels, self.delta.size)
 
+    @property
+    def reconstruction_elements(self) -> int:
+        return self.delta.channels * self.delta.size**2
+
     def encoder_input(self, obs, next_obs, flow=None):
         return _at_frame_size(self.delta(obs, next_obs, flow), self.image_size)
 
     def loss_terms(self, obs, next_obs, flow=None):
         target = self.delta(obs, next_obs, flow)
         z, reg_info = self.regularizer(self.encoder(_at_frame_size(target, self.image_size)))
-        delta_loss = F.mse_loss(self.decoder(z), target)
+        delta_loss = self.squared_error(self.decoder(z), target)
         return delta_loss, {"delta_loss": delta_loss}, reg_info
 
 

@@ -18,17 +18,28 @@ def _norm(channels: int) -> nn.GroupNorm:
     return nn.GroupNorm(min(8, channels), channels)
 
 
+FDM_HEADS = ("gated", "plain")
+"""FDM output heads (``LAMConfig.fdm_head``): ``gated`` blends predicted content with o_t through a
+per-pixel copy gate (``blend_prediction``); ``plain`` predicts the frame itself, ô = sigmoid(c), as
+a Genie-style decoder does (the paper's setting: o_t enters only as an input)."""
 PREDICTION_CHANNELS = 4
-"""FDM heads output RGB content logits plus one copy-gate logit per pixel."""
+"""Gated FDM heads output RGB content logits plus one copy-gate logit per pixel."""
 _GATE_BIAS = -3.0  # sigmoid(-3) ~ 0.05: an untrained FDM nearly copies o_t
 
 
-def init_prediction_head(head: nn.Module) -> None:
-    """Zero weights; the gate bias starts nearly closed (see ``blend_prediction``)."""
+def head_channels(head: str = "gated") -> int:
+    """Output channels per pixel of an FDM head: content and gate (gated) or content only (plain)."""
+    return PREDICTION_CHANNELS if head == "gated" else 3
+
+
+def init_prediction_head(head: nn.Module, fdm_head: str = "gated") -> None:
+    """Zero weights; a gated head's gate bias starts nearly closed (see ``blend_prediction``), a
+    plain head starts at mid-grey."""
     nn.init.zeros_(head.weight)
     with torch.no_grad():
         head.bias.zero_()
-        head.bias[PREDICTION_CHANNELS - 1 :: PREDICTION_CHANNELS] = _GATE_BIAS
+        if fdm_head == "gated":
+            head.bias[PREDICTION_CHANNELS - 1 :: PREDICTION_CHANNELS] = _GATE_BIAS
 
 
 def blend_prediction(obs: torch.Tensor, head_output: torch.Tensor) -> torch.Tensor:
@@ -40,6 +51,14 @@ def blend_prediction(obs: torch.Tensor, head_output: torch.Tensor) -> torch.Tens
     content = torch.sigmoid(head_output[:, :3])
     gate = torch.sigmoid(head_output[:, 3:4])
     return obs + gate * (content - obs)
+
+
+def head_prediction(obs: torch.Tensor, head_output: torch.Tensor, fdm_head: str = "gated") -> torch.Tensor:
+    """The predicted frame in [0, 1] from a head's per-pixel output: ``blend_prediction`` (gated)
+    or sigmoid(content) (plain)."""
+    if fdm_head == "gated":
+        return blend_prediction(obs, head_output)
+    return torch.sigmoid(head_output)
 
 
 class ConvEncoder(nn.Module):
@@ -90,11 +109,13 @@ class _UpStage(nn.Module):
 
 class ConvFDM(nn.Module):
     """U-Net over o_t whose bottleneck and decoder stages are FiLM-modulated by z; a gated head
-    repaints moving pixels (``blend_prediction``). Full-resolution work is one output conv over
-    (bilinearly upsampled features, o_t), which keeps it CPU-cheap."""
+    repaints moving pixels (``blend_prediction``), a plain one predicts the frame
+    (``head_prediction``). Full-resolution work is one output conv over (bilinearly upsampled
+    features, o_t), which keeps it CPU-cheap."""
 
-    def __init__(self, latent_dim: int, image_size: int, width: int = 32, depth: int = 4) -> None:
+    def __init__(self, latent_dim: int, image_size: int, width: int = 32, depth: int = 4, head: str = "gated") -> None:
         super().__init__()
+        self.fdm_head = head
         self.down = nn.ModuleList()
         channels = [3]
         for stage in range(depth):
@@ -103,8 +124,8 @@ class ConvFDM(nn.Module):
             channels.append(out)
         self.bottleneck_film = FiLM(latent_dim, channels[-1])
         self.up = nn.ModuleList(_UpStage(channels[i + 1], channels[i], latent_dim) for i in reversed(range(1, depth)))
-        self.out = nn.Conv2d(channels[1] + 3, PREDICTION_CHANNELS, 3, padding=1)
-        init_prediction_head(self.out)
+        self.out = nn.Conv2d(channels[1] + 3, head_channels(head), 3, padding=1)
+        init_prediction_head(self.out, head)
 
     def forward(self, obs: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         skips = [obs * 2 - 1]
@@ -114,7 +135,7 @@ class ConvFDM(nn.Module):
         for stage in self.up:
             x = stage(x, skips.pop(), z)
         x = F.interpolate(x, size=obs.shape[-2:], mode="bilinear", align_corners=False)
-        return blend_prediction(obs, self.out(torch.cat([x, obs], dim=1)))
+        return head_prediction(obs, self.out(torch.cat([x, obs], dim=1)), self.fdm_head)
 
 
 class LatentToMapDecoder(nn.Module):
@@ -157,7 +178,7 @@ class ConvBackbone:
 
     @staticmethod
     def fdm(config) -> nn.Module:
-        return ConvFDM(config.latent_dim, config.image_size, config.effective_width, config.effective_depth)
+        return ConvFDM(config.latent_dim, config.image_size, config.effective_width, config.effective_depth, config.fdm_head)
 
     @staticmethod
     def check(config) -> None:

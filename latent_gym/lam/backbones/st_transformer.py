@@ -7,7 +7,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from latent_gym.lam.backbones.conv import PREDICTION_CHANNELS, blend_prediction, init_prediction_head
+from latent_gym.lam.backbones.conv import head_channels, head_prediction, init_prediction_head
 from latent_gym.lam.registries import BACKBONES
 
 
@@ -89,30 +89,38 @@ class SpatioTemporalEncoder(nn.Module):
 class SpatioTemporalFDM(nn.Module):
     """Patch tokens of o_t, each block's input shifted by a projection of z (additive
     conditioning); a linear head predicts each patch's content and copy-gate logits, blended
-    with o_t as in the conv FDM."""
+    with o_t as in the conv FDM (``head="gated"``), or its content alone (``head="plain"``)."""
 
     def __init__(
-        self, latent_dim: int, image_size: int, patch_size: int = 8, width: int = 256, depth: int = 8, num_heads: int = 4
+        self,
+        latent_dim: int,
+        image_size: int,
+        patch_size: int = 8,
+        width: int = 256,
+        depth: int = 8,
+        num_heads: int = 4,
+        head: str = "gated",
     ) -> None:
         super().__init__()
+        self.fdm_head = head
         self.patch_size, self.grid = patch_size, image_size // patch_size
         self.embed = nn.Conv2d(3, width, patch_size, stride=patch_size)
         self.position = nn.Parameter(torch.randn(1, 1, self.grid**2, width) * 0.02)
         self.condition = nn.ModuleList(nn.Linear(latent_dim, width) for _ in range(depth))
         self.blocks = nn.ModuleList(STBlock(width, num_heads, temporal=False) for _ in range(depth))
         self.norm = nn.LayerNorm(width)
-        # Output features are ordered (pixel, channel), so every 4th bias is a gate bias.
-        self.head = nn.Linear(width, patch_size**2 * PREDICTION_CHANNELS)
-        init_prediction_head(self.head)
+        # Output features are ordered (pixel, channel), so in a gated head every 4th bias is a gate bias.
+        self.head = nn.Linear(width, patch_size**2 * head_channels(head))
+        init_prediction_head(self.head, head)
 
     def forward(self, obs: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         tokens = self.embed(obs * 2 - 1).flatten(2).transpose(1, 2).unsqueeze(1) + self.position
         for condition, block in zip(self.condition, self.blocks):
             tokens = block(tokens + condition(z)[:, None, None, :])
         patches = self.head(self.norm(tokens[:, 0]))  # (B, N, p p 4)
-        batch, p, g, c = obs.shape[0], self.patch_size, self.grid, PREDICTION_CHANNELS
+        batch, p, g, c = obs.shape[0], self.patch_size, self.grid, head_channels(self.fdm_head)
         logits = patches.view(batch, g, g, p, p, c).permute(0, 5, 1, 3, 2, 4).reshape(batch, c, g * p, g * p)
-        return blend_prediction(obs, logits)
+        return head_prediction(obs, logits, self.fdm_head)
 
 
 @BACKBONES.register("st_transformer", default_width=256, default_depth=8)
@@ -140,6 +148,7 @@ class SpatioTemporalBackbone:
             config.effective_width,
             config.effective_depth,
             config.num_heads,
+            config.fdm_head,
         )
 
     @staticmethod

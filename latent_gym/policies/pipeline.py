@@ -69,7 +69,8 @@ class TrainPolicyResult:
     out: Path
     strategy: str
     pretraining: StageResult | None
-    final: StageResult
+    final: StageResult | None
+    """None after ``train_policy(..., pretrain_only=True)``."""
 
 
 def _check_videos(videos: str, lam_dir: str) -> dict[str, Any]:
@@ -130,11 +131,17 @@ def _architecture(
     )
 
 
-def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
-    """Train ``config.strategy``'s stages; returns their results (the policy is at ``config.out``)."""
+def train_policy(config: TrainPolicyConfig, pretrain_only: bool = False) -> TrainPolicyResult:
+    """Train ``config.strategy``'s stages; returns their results (the policy is at ``config.out``).
+
+    ``pretrain_only`` trains the pretraining alone (into ``OUT/pretrain``) and stops there, so one
+    pretrained model can be shared: ``latent_gym.study`` gives it to DAP and LAP as ``pretrained``.
+    """
     from latent_gym.data.action_labels import require_labelled
 
     strategy = STRATEGIES[config.strategy]
+    if pretrain_only and (strategy.pretraining is None or config.pretrained is not None):
+        raise ValueError(f"pretrain_only needs a strategy with pretraining and no --pretrained, got {config.strategy!r}")
     out = Path(config.out)
     require_labelled(config.demos, "--demos")
     lam = fingerprint = None
@@ -188,6 +195,8 @@ def train_policy(config: TrainPolicyConfig) -> TrainPolicyResult:
             f"{strategy.name}: pretraining",
         )
         provenance["pretrained"] = str((out / PRETRAIN_DIR).resolve())
+        if pretrain_only:
+            return TrainPolicyResult(out, strategy.name, pretraining, None)
     elif pretrained is not None:
         provenance["pretrained"] = str(Path(config.pretrained).resolve())
 

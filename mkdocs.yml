@@ -53,6 +53,7 @@ nav:
   - Scoring and metrics: scoring.md
   - Latent action spaces: latent-action-spaces.md
   - Policies from latent actions: policies.md
+  - The design study: study.md
   - Benchmarks: benchmarks.md
   - What you can rely on: reliability.md
   - Development:
@@ -68,4 +69,5 @@ nav:
       - Decoders: api/decoders.md
       - Policies: api/policies.md
       - Evaluation: api/evaluation.md
+      - Study: api/study.md
       - Frames, checkpoints, pipeline: api/frames.md

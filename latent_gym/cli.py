@@ -39,6 +39,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "eval-policy": ("eval_policy", "closed-loop success of a learned policy on the fixed evaluation seeds"),
     "annotate": ("annotate", "label action-free episodes with a LAM's latent actions (Stage II)"),
     "train-policy": ("train_policy", "train a policy with an integration strategy (Stages II/III)"),
+    "study": ("study", "the paper's design study: run a spec (cached, resumable, local or Ray), status, report"),
 }
 
 ConfigT = TypeVar("ConfigT")

@@ -1,0 +1,65 @@
+"""The paper's numbers the report sets beside ours ("What Matters for Latent Actions in Robot
+Learning": Table main_results, the Q1-Q5 findings), with where each comes from."""
+
+from __future__ import annotations
+
+STRATEGIES = ("dap", "lap", "jap", "jap-dap", "jap-lap")
+BENCHMARKS = ("LIBERO", "LIBERO-Plus", "RoboTwin2.0")
+
+# Table main_results: success per benchmark, per strategy in STRATEGIES order.
+DESIGN_I = {
+    "RAFT": ((0.676, 0.714, 0.838, 0.836, 0.837), (0.310, 0.359, 0.340, 0.346, 0.356), (0.785, 0.773, 0.825, 0.831, 0.815)),
+    "SEA-RAFT": ((0.673, 0.764, 0.847, 0.868, 0.858), (0.289, 0.339, 0.336, 0.315, 0.351), (0.787, 0.804, 0.769, 0.820, 0.833)),
+    "dRGB": ((0.853, 0.860, 0.899, 0.894, 0.896), (0.352, 0.382, 0.397, 0.388, 0.413), (0.795, 0.809, 0.834, 0.856, 0.830)),
+    "dDINO": ((0.933, 0.923, 0.913, 0.920, 0.918), (0.458, 0.488, 0.396, 0.408, 0.402), (0.855, 0.846, 0.817, 0.813, 0.837)),
+    "CoMo": ((0.907, 0.912, 0.910, 0.903, 0.908), (0.372, 0.399, 0.405, 0.414, 0.396), (0.811, 0.862, 0.858, 0.838, 0.858)),
+    "LAOF": ((0.889, 0.874, 0.895, 0.889, 0.892), (0.325, 0.285, 0.387, 0.377, 0.395), (0.848, 0.810, 0.812, 0.843, 0.836)),
+    "LAPO": ((0.928, 0.919, 0.907, 0.898, 0.900), (0.397, 0.430, 0.449, 0.452, 0.455), (0.862, 0.845, 0.830, 0.862, 0.856)),
+}
+"""Design I (paradigms; d_z = 64, lambda_reg = 1e-6)."""
+DESIGN_II = {
+    "vae": ((0.921, 0.913, 0.905, 0.904, 0.906), (0.452, 0.463, 0.400, 0.424, 0.425), (0.838, 0.875, 0.860, 0.870, 0.852)),
+    "sparsity": ((0.920, 0.915, 0.913, 0.915, 0.916), (0.471, 0.501, 0.459, 0.451, 0.461), (0.822, 0.844, 0.795, 0.848, 0.846)),
+    "sigreg": ((0.910, 0.909, 0.902, 0.909, 0.913), (0.481, 0.478, 0.462, 0.442, 0.469), (0.817, 0.847, 0.829, 0.865, 0.849)),
+    "ae": ((0.928, 0.925, 0.901, 0.906, 0.904), (0.440, 0.455, 0.436, 0.449, 0.447), (0.828, 0.844, 0.859, 0.873, 0.856)),
+    "vq": ((0.920, 0.910, 0.905, 0.907, 0.909), (0.537, 0.534, 0.494, 0.498, 0.522), (0.811, 0.799, 0.830, 0.821, 0.845)),
+}
+"""Design II (LAPO, d_z = 64, each regularizer at its recommended strength)."""
+
+PARADIGM_RANKING = {
+    "LAPO": 0.7327,
+    "dDINO": 0.7280,
+    "CoMo": 0.7167,
+    "dRGB": 0.6973,
+    "LAOF": 0.6907,
+    "SEA-RAFT": 0.6433,
+    "RAFT": 0.6427,
+}
+"""The paradigm ranking as the paper's text quotes it (mean over benchmarks and strategies)."""
+RECOMMENDED_STRENGTHS = {"vae": 1e-7, "sparsity": 1e-5, "sigreg": 1e-3, "vq": 1.0}
+"""The strengths the paper selects with the composite SSIM gain + MSE gain - MLP - Linear."""
+SWEEP_STRENGTHS = (1e-2, 1e-4, 1e-6, 1e-8)
+"""The strengths of the correlation grid (with AE and the four recommended: 21 configurations)."""
+DZ_SWEEP = (8, 16, 32, 64, 128, 256, 512, 1024)
+"""The d_z sweep (8 more configurations: 29 in all)."""
+DZ_OPTIMUM = 32
+NORMALIZATION = {"better_unnormalized": 28, "cases": 33, "mean_gain": 0.0115}
+"""Unnormalized minus normalized success, averaged over DAP and LAP, per method and benchmark."""
+STRATEGY_FINDING = "the JAP family (JAP, JAP-DAP, JAP-LAP) is best, and LAP beats DAP"
+PROXY_FINDING = "Pearson r is consistently high while Spearman rho is noticeably lower (coarse screening, not fine ranking)"
+
+
+def mean(values) -> float:
+    values = list(values)
+    return sum(values) / len(values)
+
+
+def paradigm_strategy_means() -> dict[str, dict[str, float]]:
+    """Paradigm -> strategy -> the mean over the three benchmarks (the paper's action-head heatmap)."""
+    return {name: {s: mean(row[i] for row in rows) for i, s in enumerate(STRATEGIES)} for name, rows in DESIGN_I.items()}
+
+
+def strategy_means() -> dict[str, float]:
+    """Strategy -> mean success over every Design I and II row and benchmark."""
+    rows = [row for table in (DESIGN_I, DESIGN_II) for benchmark_rows in table.values() for row in benchmark_rows]
+    return {s: mean(row[i] for row in rows) for i, s in enumerate(STRATEGIES)}

@@ -1,0 +1,343 @@
+"""A spec's cells and the graph of stages that computes them, with shared stages computed once.
+
+A cell is one point of a grid: a LAM design (paradigm, regularizer and strength, d_z, FDM head,
+reduction), a latent normalization, an integration strategy and a training seed. Its result
+comes from a chain of stages:
+
+    collect (per task: videos, demos, probe) -> dataset (the tasks' episodes joined)
+      -> lam (Stage I) -> score (proxy metrics)      -> annotate (Stage II labels)
+      -> pretrain (Stage II: DAP, LAP) or the JAP model (JAP, JAP-DAP, JAP-LAP)
+      -> policy (Stage III) -> eval (closed-loop success)
+
+Every stage has a key: the hash of its kind, its full config and its inputs' keys. Cells that
+need the same computation get the same key, so one collection serves every LAM, one LAM every
+strategy and seed, one Stage II model DAP and LAP, one JAP model JAP-DAP and JAP-LAP; a change
+of one axis changes the keys of the stages that depend on it and of no others.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from latent_gym.study.spec import ParadigmChoice, RegularizerChoice, StudySpec
+
+CACHE_VERSION = 1
+"""Part of every key: bumped when a stage's meaning changes, so old results are not reused."""
+DEMO_SEED_OFFSET = 10_000
+PROBE_SEED_OFFSET = 20_000
+TASK_SEED_STRIDE = 100_000
+DATASET_KINDS = ("videos", "demos", "probe")
+_STAGE_TRANSIENT = ("device", "num_threads", "show_progress")
+_TRAIN_TRANSIENT = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
+
+
+def stage_key(kind: str, config: dict, inputs: dict[str, str]) -> str:
+    """The cache key of a stage: sha256 of its kind, config and inputs' keys (16 hex digits)."""
+    payload = json.dumps({"v": CACHE_VERSION, "kind": kind, "config": config, "inputs": inputs}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One computation of the study, stored under ``DIR/stages/<kind>/<key>/``."""
+
+    kind: str
+    key: str
+    name: str
+    """Readable description (``lam lapo vae(1e-07) d32 gated``)."""
+    config: dict
+    """What the stage function needs besides its inputs (JSON; part of the key)."""
+    inputs: dict[str, str] = field(default_factory=dict)
+    """Role -> key of the stage whose output it reads."""
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Stage:
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One point of the study; LAM fields are None for ``scratch`` (no latent actions)."""
+
+    id: str
+    strategy: str
+    seed: int
+    paradigm: ParadigmChoice | None
+    regularizer: RegularizerChoice | None
+    latent_dim: int | None
+    fdm_head: str | None
+    recon_reduction: str | None
+    normalize_latents: bool | None
+    grids: tuple[str, ...]
+    correlation: bool
+    """In a grid marked ``correlation = true``."""
+    stages: dict[str, str]
+    """Role -> stage key (``lam``, ``score``, ``annotate``, ``pretrain``, ``policy``, ``eval``, ...)."""
+
+    @property
+    def uses_lam(self) -> bool:
+        return self.paradigm is not None
+
+    @property
+    def lam_id(self) -> str | None:
+        """The LAM design part of the id (equal for cells that share their LAM)."""
+        if self.paradigm is None:
+            return None
+        reduction = "" if self.recon_reduction == "mean" else f".{self.recon_reduction}"
+        return f"{self.paradigm.text}.{self.regularizer.name}({self.regularizer.weight!r}).d{self.latent_dim}.{self.fdm_head}{reduction}"
+
+    def match_values(self) -> dict[str, Any]:
+        """What ``[[exclude]]`` entries match against."""
+        values: dict[str, Any] = {"strategy": self.strategy, "seed": self.seed, "grid": self.grids}
+        if self.paradigm is not None:
+            values.update(
+                paradigm=(self.paradigm.label, self.paradigm.text, self.paradigm.paradigm),
+                regularizer=self.regularizer.name,
+                reg_weight=(self.regularizer.weight, "recommended") if self.regularizer.recommended else self.regularizer.weight,
+                latent_dim=self.latent_dim,
+                fdm_head=self.fdm_head,
+                recon_reduction=self.recon_reduction,
+                normalize_latents=self.normalize_latents,
+            )
+        return values
+
+
+def _cell_id(strategy: str, seed: int, lam_id: str | None, normalize: bool | None) -> str:
+    if lam_id is None:
+        return f"{strategy}.s{seed}"
+    return f"{lam_id}.{'norm' if normalize else 'raw'}.{strategy}.s{seed}"
+
+
+def stage_closure(stages: dict, keys) -> list[str]:
+    """``keys`` and every stage they read from, each once (``stages``: key -> a Stage or its dict)."""
+    seen: dict[str, None] = {}
+    todo = list(keys)
+    while todo:
+        key = todo.pop()
+        if key not in seen:
+            seen[key] = None
+            stage = stages[key]
+            todo.extend((stage.inputs if isinstance(stage, Stage) else stage["inputs"]).values())
+    return list(seen)
+
+
+@dataclass
+class Plan:
+    """Cells in spec order and the stages they need, dependencies first."""
+
+    spec: StudySpec
+    cells: list[Cell]
+    stages: dict[str, Stage]
+
+    def needed(self, cells: list[Cell] | None = None) -> list[Stage]:
+        """The stages ``cells`` (default: all) depend on, each once, dependencies first."""
+        wanted = set(
+            stage_closure(self.stages, [key for cell in (self.cells if cells is None else cells) for key in cell.stages.values()])
+        )
+        return [stage for key, stage in self.stages.items() if key in wanted]
+
+    def shard(self, index: int, count: int) -> list[Cell]:
+        """Shard ``index`` of ``count``: cells that share a LAM stay together (their LAM, scores,
+        annotations and Stage II models are computed once), groups dealt out round-robin in key
+        order. Deterministic: the shards of a spec partition its cells."""
+        if count < 1 or not 0 <= index < count:
+            raise ValueError(f"shard must be I/N with 0 <= I < N, got {index}/{count}")
+        groups: dict[str, list[Cell]] = {}
+        for cell in self.cells:
+            groups.setdefault(cell.stages.get("lam") or cell.stages["policy"], []).append(cell)
+        chosen = {key for i, key in enumerate(sorted(groups)) if i % count == index}
+        return [cell for cell in self.cells if (cell.stages.get("lam") or cell.stages["policy"]) in chosen]
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    """``"I/N"`` -> (I, N); None -> (0, 1)."""
+    if text is None:
+        return 0, 1
+    match = re.fullmatch(r"\s*(\d+)\s*/\s*(\d+)\s*", str(text))
+    if not match or not 0 <= int(match.group(1)) < int(match.group(2)):
+        raise ValueError(f"--shard must be I/N with 0 <= I < N (e.g. 0/2), got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+class _Builder:
+    def __init__(self, spec: StudySpec) -> None:
+        self.spec = spec
+        self.stages: dict[str, Stage] = {}
+
+    def add(self, kind: str, name: str, config: dict, inputs: dict[str, str] | None = None) -> str:
+        inputs = dict(inputs or {})
+        key = stage_key(kind, config, inputs)
+        self.stages.setdefault(key, Stage(kind, key, name, config, inputs))
+        return key
+
+    # -- data ---------------------------------------------------------------------------------
+    def datasets(self) -> dict[str, str]:
+        spec, settings = self.spec, self.spec.collect
+        offsets = {"videos": 0, "demos": DEMO_SEED_OFFSET, "probe": PROBE_SEED_OFFSET}
+        keys = {}
+        for kind in DATASET_KINDS:
+            parts = {}
+            for index, env_id in enumerate(spec.tasks.envs):
+                config = {
+                    "env_id": env_id,
+                    "episodes": getattr(settings, kind),
+                    "seed": settings.seed + index * TASK_SEED_STRIDE + offsets[kind],
+                    "image_size": settings.image_size,
+                    "max_steps": settings.max_steps,
+                    "expert_style": settings.expert_style,
+                    "noise": settings.noise,
+                    "policy": "expert",
+                    "strip_actions": kind == "videos",
+                }
+                parts[f"task{index:03d}"] = self.add("collect", f"collect {kind} {env_id}", config)
+            keys[kind] = self.add("dataset", f"dataset {kind}", {"kind": kind}, parts)
+        return keys
+
+    # -- Stage I --------------------------------------------------------------------------------
+    def lam(self, data: dict[str, str], paradigm: ParadigmChoice, regularizer: RegularizerChoice, latent_dim, head, reduction):
+        from latent_gym.lam import LAMConfig
+        from latent_gym.training import TrainConfig
+
+        spec = self.spec
+        fields = {"image_size": spec.lam_image_size, **spec.lam, **paradigm.lam_fields()}
+        config = LAMConfig(
+            **fields,
+            regularizer=regularizer.name,
+            reg_weight=regularizer.weight,
+            latent_dim=latent_dim,
+            fdm_head=head,
+            recon_reduction=reduction,
+        )
+        train = TrainConfig(out="x", **spec.lam_training).to_dict()
+        for name in _TRAIN_TRANSIENT:
+            train.pop(name)
+        name = f"{paradigm.text} {regularizer.name}({regularizer.weight!r}) d{latent_dim} {head}"
+        lam = self.add("lam", f"lam {name}", {"lam": config.to_dict(), "train": train}, {"videos": data["videos"]})
+        score = self.add("score", f"score {name}", dataclasses.asdict(spec.score), {"lam": lam, "probe": data["probe"]})
+        annotate = self.add("annotate", f"annotate {name}", {"batch_size": 256}, {"lam": lam, "videos": data["videos"]})
+        return {"lam": lam, "score": score, "annotate": annotate}
+
+    # -- Stages II and III ----------------------------------------------------------------------
+    def policy_config(self, normalize: bool | None) -> dict:
+        from latent_gym.policies import PolicyConfig
+
+        fields = {"image_size": self.spec.policy_image_size, **self.spec.policy, "normalize_latents": bool(normalize)}
+        return PolicyConfig(**fields).to_dict()
+
+    def stage_config(self, budget: dict, seed: int) -> dict:
+        from latent_gym.policies import StageConfig
+
+        values = StageConfig(**budget, seed=seed).to_dict()
+        for name in _STAGE_TRANSIENT:
+            values.pop(name)
+        return values
+
+    def policy(self, strategy: str, seed: int, data: dict[str, str], lam: dict[str, str] | None, normalize, label: str) -> dict:
+        spec = self.spec
+        policy = self.policy_config(normalize)
+        latent_inputs = {} if lam is None else {"videos": lam["annotate"], "lam": lam["lam"]}
+        roles: dict[str, str] = {}
+        if strategy in ("dap", "lap"):
+            roles["pretrain"] = self.add(
+                "pretrain",
+                f"pretrain (Stage II) {label} s{seed}",
+                {"strategy": "dap", "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
+                {"demos": data["demos"], **latent_inputs},
+            )
+        if strategy in ("jap", "jap-dap", "jap-lap"):
+            roles["jap"] = self.add(
+                "policy",
+                f"policy jap {label} s{seed}",
+                {"strategy": "jap", "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
+                {"demos": data["demos"], **latent_inputs},
+            )
+        if strategy == "jap":
+            roles["policy"] = roles["jap"]
+        else:
+            pretrained = {"pretrained": roles[next(iter(roles))]} if roles else {}
+            roles["policy"] = self.add(
+                "policy",
+                f"policy {strategy} {label} s{seed}",
+                {"strategy": strategy, "policy": policy, "stage": self.stage_config(spec.final, seed)},
+                {"demos": data["demos"], **latent_inputs, **pretrained},
+            )
+        tasks = spec.tasks.suite if spec.tasks.suite is not None else list(spec.tasks.envs)
+        roles["eval"] = self.add(
+            "eval",
+            f"eval {strategy} {label} s{seed}",
+            {**dataclasses.asdict(spec.eval), "tasks": tasks},
+            {"policy": roles["policy"]},
+        )
+        return roles
+
+
+def build_plan(spec: StudySpec) -> Plan:
+    """The cells of ``spec`` (the union of its grids, exclusions removed, duplicates merged) and
+    the stages they need."""
+    builder = _Builder(spec)
+    data = builder.datasets()
+    cells: dict[str, Cell] = {}
+    lams: dict[tuple, dict[str, str]] = {}
+    for grid in spec.grids:
+        axes = grid.axes
+        combos = itertools.product(
+            axes.paradigm,
+            axes.regularizer,
+            axes.latent_dim,
+            axes.fdm_head,
+            axes.recon_reduction,
+            axes.normalize_latents,
+            axes.strategy,
+            axes.seed,
+        )
+        for paradigm, regularizer, latent_dim, head, reduction, normalize, strategy, seed in combos:
+            if strategy == "scratch":  # no latent actions: the LAM axes do not apply
+                paradigm = regularizer = latent_dim = head = reduction = normalize = None
+            probe = Cell(
+                "",
+                strategy,
+                seed,
+                paradigm,
+                regularizer,
+                latent_dim,
+                head,
+                reduction,
+                normalize,
+                (grid.name,),
+                grid.correlation,
+                {},
+            )
+            values = probe.match_values()
+            if any(exclusion.matches(values) for exclusion in spec.exclude):
+                continue
+            cell_id = _cell_id(strategy, seed, probe.lam_id, normalize)
+            if cell_id in cells:  # the same cell from another grid
+                old = cells[cell_id]
+                grids = old.grids + tuple(g for g in (grid.name,) if g not in old.grids)
+                cells[cell_id] = dataclasses.replace(old, grids=grids, correlation=old.correlation or grid.correlation)
+                continue
+            roles = {f"{kind}_data": key for kind, key in data.items()}
+            lam = None
+            if paradigm is not None:
+                lam_key = (paradigm, regularizer, latent_dim, head, reduction)
+                if lam_key not in lams:
+                    lams[lam_key] = builder.lam(data, *lam_key)
+                lam = lams[lam_key]
+                roles.update(lam)
+            label = probe.lam_id or "no-lam"
+            if paradigm is not None:
+                label += ".norm" if normalize else ".raw"
+            roles.update(builder.policy(strategy, seed, data, lam, normalize, label))
+            cells[cell_id] = dataclasses.replace(probe, id=cell_id, stages=roles)
+    if not cells:
+        raise ValueError(f"spec {spec.name!r} has no cells: its exclusions remove every combination of its grids")
+    return Plan(spec, list(cells.values()), builder.stages)

@@ -1,0 +1,186 @@
+"""Per-cell results gathered from a study folder: axes, proxy metrics, success, cost.
+
+:func:`cell_rows` gives one row per cell (``results.csv``); :func:`by_configuration` pools the
+training seeds of a configuration (its cell minus the seed): mean success over seeds and the
+Wilson interval of all their episodes pooled.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from latent_gym.study.cache import read_record
+from latent_gym.study.plan import stage_closure
+from latent_gym.study.runner import read_plan
+from latent_gym.study.spec import AXES
+
+PROXIES = ("linear_probe", "mlp_probe", "ssim_gain", "mse_gain", "composite")
+SECONDS_KINDS = ("collect", "lam", "score", "annotate", "pretrain", "policy", "eval")
+CONFIG_KEYS = ("paradigm", "paradigm_choice", "regularizer", "reg_weight", *AXES[2:-1])
+"""What identifies a configuration (a cell without its seed)."""
+LAM_KEYS = CONFIG_KEYS[1:-2]
+"""What identifies a LAM design (paradigm choice, regularizer, strength, d_z, head, reduction)."""
+
+NAN = float("nan")
+
+
+def _number(value) -> float:
+    return NAN if value is None else float(value)
+
+
+def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
+    """One row per cell of the study folder's plan, in plan order; metrics not computed yet are NaN."""
+    from latent_gym.lam.config import describe_components
+
+    root = Path(root)
+    plan = read_plan(root)
+    stages = plan["stages"]
+    records = {key: read_record(root, stage) or {} for key, stage in stages.items()}
+
+    def result(key: str | None) -> dict:
+        if key is None or records[key].get("state") != "done":
+            return {}
+        return records[key].get("result") or {}
+
+    rows = []
+    for cell in plan["cells"]:
+        roles = cell["stages"]
+        paradigm, regularizer = cell["paradigm"], cell["regularizer"]
+        lam, score, evaluation = result(roles.get("lam")), result(roles.get("score")), result(roles.get("eval"))
+        row: dict[str, Any] = {
+            "cell": cell["id"],
+            "grids": " ".join(cell["grids"]),
+            "correlation": cell["correlation"],
+            "strategy": cell["strategy"],
+            "seed": cell["seed"],
+            "paradigm": paradigm["label"] if paradigm else "",
+            "paradigm_choice": paradigm_text(paradigm),
+            "delta": (paradigm or {}).get("delta") or "",
+            "flow_backend": (paradigm or {}).get("flow_backend") or "",
+            "regularizer": regularizer["name"] if regularizer else "",
+            "reg_weight": regularizer["weight"] if regularizer else NAN,
+            "latent_dim": cell["latent_dim"] if cell["latent_dim"] is not None else 0,
+            "fdm_head": cell["fdm_head"] or "",
+            "recon_reduction": cell["recon_reduction"] or "",
+            "normalize_latents": "" if cell["normalize_latents"] is None else bool(cell["normalize_latents"]),
+            "effective_reg_strength": _number(lam.get("loss_scale", {}).get("effective_reg_strength")),
+            "components": describe_components(lam["components"]) if lam else ("none" if paradigm is None else "n/a"),
+        }
+        for name in PROXIES:
+            row[name] = _number(score.get(name))
+        overall = evaluation.get("overall", {})
+        row["success"] = _number(overall.get("pc_success")) / 100
+        low, high = overall.get("pc_success_ci95", (None, None))
+        row["success_low"], row["success_high"] = _number(low) / 100, _number(high) / 100
+        row["n_success"], row["n_episodes"] = overall.get("n_success", 0), overall.get("n_episodes", 0)
+        row["avg_task_success"] = _number(overall.get("avg_task_pc_success")) / 100
+        row["tasks"] = {task: values for task, values in evaluation.get("per_task", {}).items()}
+        keys = stage_closure(stages, roles.values())
+        for kind in SECONDS_KINDS:
+            row[f"{kind}_s"] = sum(float(records[key].get("seconds") or 0.0) for key in keys if stages[key]["kind"] == kind)
+        row["training_s"] = sum(row[f"{kind}_s"] for kind in ("lam", "annotate", "pretrain", "policy"))
+        row["done"] = all(records[key].get("state") == "done" for key in keys)
+        rows.append(row)
+    return rows
+
+
+def paradigm_text(paradigm: dict | None) -> str:
+    if not paradigm:
+        return ""
+    text = paradigm["paradigm"] + (f"+{paradigm['delta']}" if paradigm.get("delta") else "")
+    return text + (f"@{paradigm['flow_backend']}" if paradigm.get("flow_backend") else "")
+
+
+def configuration(row: dict) -> tuple:
+    return tuple(row[key] if not (isinstance(row[key], float) and math.isnan(row[key])) else None for key in CONFIG_KEYS)
+
+
+def by_configuration(rows: list[dict]) -> list[dict]:
+    """Rows with a success pooled over their seeds: ``success`` the mean over seeds, the interval
+    and counts over all episodes, ``seeds`` the seeds that have a result."""
+    from latent_gym.evaluation.results import wilson_interval
+
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        if not math.isnan(row["success"]):
+            groups.setdefault(configuration(row), []).append(row)
+    pooled = []
+    for members in groups.values():
+        first = dict(members[0])
+        successes, episodes = sum(m["n_success"] for m in members), sum(m["n_episodes"] for m in members)
+        low, high = wilson_interval(successes, episodes)
+        first.update(
+            success=sum(m["success"] for m in members) / len(members),
+            success_low=low,
+            success_high=high,
+            n_success=successes,
+            n_episodes=episodes,
+            seeds=sorted(m["seed"] for m in members),
+            cells=len(members),
+            training_s=sum(m["training_s"] for m in members) / len(members),
+        )
+        tasks: dict[str, list] = {}
+        for member in members:
+            for task, values in member["tasks"].items():
+                tasks.setdefault(task, []).append(values)
+        first["tasks"] = {
+            task: {"n_success": sum(v["n_success"] for v in values), "n_episodes": sum(v["n_episodes"] for v in values)}
+            for task, values in tasks.items()
+        }
+        pooled.append(first)
+    return pooled
+
+
+CSV_COLUMNS = (
+    "cell",
+    "grids",
+    "correlation",
+    "strategy",
+    "seed",
+    "paradigm",
+    "paradigm_choice",
+    "delta",
+    "flow_backend",
+    "regularizer",
+    "reg_weight",
+    "effective_reg_strength",
+    "latent_dim",
+    "fdm_head",
+    "recon_reduction",
+    "normalize_latents",
+    "components",
+    *PROXIES,
+    "success",
+    "success_low",
+    "success_high",
+    "n_success",
+    "n_episodes",
+    "avg_task_success",
+    *(f"{kind}_s" for kind in SECONDS_KINDS),
+    "training_s",
+    "done",
+)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    """``results.csv``: :data:`CSV_COLUMNS`, then one success column per task (``success[<task>]``)."""
+    import csv
+
+    tasks = sorted({task for row in rows for task in row["tasks"]})
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(temporary, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow([*CSV_COLUMNS, *(f"success[{task}]" for task in tasks)])
+        for row in rows:
+            values = []
+            for column in CSV_COLUMNS:
+                value = row[column]
+                values.append("" if isinstance(value, float) and math.isnan(value) else value)
+            for task in tasks:
+                entry = row["tasks"].get(task)
+                values.append("" if entry is None else entry["n_success"] / max(entry["n_episodes"], 1))
+            writer.writerow(values)
+    os.replace(temporary, path)

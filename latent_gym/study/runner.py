@@ -1,0 +1,193 @@
+"""``run_study``: plan a spec, run the stages of its cells (or of one shard of them), write the report.
+
+DIR/spec.toml     the spec of the last run (``latent-gym study status/report`` read it back)
+DIR/plan.json     its cells and stages (keys, names, inputs)
+DIR/stages/...    the cache (:mod:`latent_gym.study.cache`)
+DIR/report.md, DIR/results.csv, DIR/figures/*.png
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from latent_gym.study.backends import make_backend, run_stages
+from latent_gym.study.plan import Plan, build_plan, parse_shard
+from latent_gym.study.spec import StudySpec, load_spec, spec_from_text
+
+SPEC_FILE = "spec.toml"
+PLAN_FILE = "plan.json"
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """What one ``run_study`` call did."""
+
+    out: Path
+    cells: int
+    """Cells of this run (its shard)."""
+    stages: dict[str, str]
+    """Stage key -> done, failed or blocked."""
+    seconds: float
+
+    @property
+    def failed(self) -> int:
+        return sum(state != "done" for state in self.stages.values())
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0
+
+
+def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
+    """``spec.toml`` and ``plan.json`` (each written to a temporary name, then renamed)."""
+    root.mkdir(parents=True, exist_ok=True)
+    document = {
+        "name": spec.name,
+        "source": spec.source,
+        "summary": {
+            "description": spec.description,
+            "tasks": list(spec.tasks.envs),
+            "suite": spec.tasks.suite,
+            "collect": dataclasses.asdict(spec.collect),
+            "eval_episodes": spec.eval.episodes,
+            "lam_backbone": spec.lam.get("backbone", "conv"),
+            "policy_backbone": spec.policy.get("backbone", "resnet"),
+            "policy_width": spec.policy.get("width", 16),
+        },
+        "cells": [dataclasses.asdict(cell) for cell in plan.cells],
+        "stages": {key: stage.to_dict() for key, stage in plan.stages.items()},
+    }
+    for name, text in ((SPEC_FILE, spec.text), (PLAN_FILE, json.dumps(document, indent=1))):
+        temporary = root / f".{name}.{os.getpid()}.tmp"
+        temporary.write_text(text)
+        os.replace(temporary, root / name)
+
+
+def read_plan(root: str | os.PathLike) -> dict:
+    """The ``plan.json`` of a study folder (FileNotFoundError naming the command that makes one)."""
+    path = Path(root) / PLAN_FILE
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{root} is not a study folder (no {PLAN_FILE}); run `latent-gym study run SPEC --out {root}` first"
+        )
+    return json.loads(path.read_text())
+
+
+def read_spec(root: str | os.PathLike) -> StudySpec:
+    """The spec a study folder was last run with."""
+    path = Path(root) / SPEC_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{root} is not a study folder (no {SPEC_FILE})")
+    return spec_from_text(path.read_text(), str(path))
+
+
+def plan_summary(spec: StudySpec | str | os.PathLike, out: str | os.PathLike | None = None, shard: str | None = None) -> str:
+    """What a run would do, without running it: cells per grid, stages per kind (and how many are
+    done in ``out``), optimizer steps and episodes, and where ``out`` has finished stages of a
+    kind, the remaining time at their mean duration."""
+    from latent_gym.study.cache import read_record
+
+    spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
+    plan = build_plan(spec)
+    index, count = parse_shard(shard)
+    cells = plan.shard(index, count)
+    stages = plan.needed(cells)
+    grids = {grid.name: sum(grid.name in cell.grids for cell in cells) for grid in spec.grids}
+    lines = [
+        f"study {spec.name!r}: {len(cells)} cells" + (f" (shard {index}/{count} of {len(plan.cells)})" if count > 1 else ""),
+        "cells per grid: " + ", ".join(f"{name} {n}" for name, n in grids.items()),
+        "",
+        "| stage | count | done | work | mean s (done) | remaining s (est.) |",
+        "|---|---|---|---|---|---|",
+    ]
+    total_remaining, unknown = 0.0, []
+    for kind in dict.fromkeys(stage.kind for stage in stages):
+        group = [stage for stage in stages if stage.kind == kind]
+        records = [read_record(out, stage) if out is not None else None for stage in group]
+        seconds = [float(r["seconds"]) for r in records if r and r.get("state") == "done"]
+        todo = sum(not (r and r.get("state") == "done") for r in records)
+        mean = sum(seconds) / len(seconds) if seconds else None
+        if todo and mean is None:
+            unknown.append(kind)
+        total_remaining += (mean or 0.0) * todo
+        lines.append(
+            f"| {kind} | {len(group)} | {len(seconds)} | {_work(group)} | {'' if mean is None else f'{mean:.1f}'} | "
+            f"{'' if mean is None else f'{mean * todo:.0f}'} |"
+        )
+    missing = f" plus the {', '.join(unknown)} stages (none done yet to time them by)" if unknown else ""
+    lines += ["", f"estimated remaining: {total_remaining:.0f} s{missing}"]
+    return "\n".join(lines)
+
+
+def _work(stages: list) -> str:
+    """Optimizer steps or episodes of a group of stages of one kind."""
+    kind = stages[0].kind
+    if kind == "collect":
+        return f"{sum(stage.config['episodes'] for stage in stages)} episodes"
+    if kind == "lam":
+        return (
+            f"{sum(stage.config['train']['steps'] for stage in stages)} steps (batch {stages[0].config['train']['batch_size']})"
+        )
+    if kind in ("pretrain", "policy"):
+        return (
+            f"{sum(stage.config['stage']['steps'] for stage in stages)} steps (batch {stages[0].config['stage']['batch_size']})"
+        )
+    if kind == "eval":
+        from latent_gym.suites import get_suite
+
+        tasks = stages[0].config["tasks"]
+        entries = len(tasks) if isinstance(tasks, list) else len(get_suite(tasks).entries)
+        return f"{stages[0].config['episodes'] * entries * len(stages)} episodes"
+    return ""
+
+
+def run_study(
+    spec: StudySpec | str | os.PathLike,
+    out: str | os.PathLike,
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    shard: str | None = None,
+    threads: int = 0,
+    report: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> StudyRun:
+    """Run the cells of ``spec`` (a :class:`StudySpec`, a TOML path or a preset name) into ``out``.
+
+    Finished stages are reused (their keys match), interrupted ones resume, failed ones are
+    retried; a failed stage blocks only the stages that need it. ``shard="I/N"`` runs the I-th of
+    N deterministic parts of the cells (:meth:`Plan.shard`). ``threads``: torch threads of each
+    local stage (0: its kind's ``[resources] num_cpus``, 1 unless the spec says otherwise; on a
+    CPU shared with other jobs 1 is often fastest, as threads wait on each other). The report is rewritten at the end
+    from every finished stage in ``out`` (``report=False`` skips it).
+    """
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
+    index, count = parse_shard(shard)
+    plan = build_plan(spec)
+    root = Path(out).resolve()
+    backend_object = make_backend(backend, workers, address, threads)
+    write_plan(root, spec, plan)
+    cells = plan.shard(index, count)
+    stages = plan.needed(cells)
+    part = f" (shard {index}/{count})" if count > 1 else ""
+    log(f"study {spec.name!r}{part}: {len(cells)} of {len(plan.cells)} cells, {len(stages)} stages, in {root}")
+    start = time.perf_counter()
+    try:
+        states = run_stages(root, stages, backend_object, spec.resources, log)
+    finally:
+        backend_object.close()
+    result = StudyRun(root, len(cells), states, time.perf_counter() - start)
+    if report:
+        from latent_gym.study.report import write_report
+
+        path = write_report(root)
+        log(f"report: {path}")
+    return result

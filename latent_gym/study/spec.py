@@ -1,0 +1,648 @@
+"""A study spec: the TOML file ``latent-gym study run`` reads, parsed into typed, validated dataclasses.
+
+A spec names the axes of the design study (paradigm with its delta and flow backend,
+regularizer with its strengths, d_z, FDM head, reconstruction reduction, latent normalization,
+integration strategy, training seed), one or more grids over them, exclusions, the tasks, and
+every stage's budget. See docs/study.md for the format; :func:`load_spec` reads a file or a
+preset name, :func:`parse_spec` a parsed TOML document. Errors name the table and key and quote
+the bad value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+AXES = (
+    "paradigm",
+    "regularizer",
+    "latent_dim",
+    "fdm_head",
+    "recon_reduction",
+    "normalize_latents",
+    "strategy",
+    "seed",
+)
+"""The axes a grid crosses, in cell-name order."""
+RECOMMENDED = "recommended"
+"""A regularizer strength that stands for the regularizer's registered (the paper's) value."""
+
+PARADIGM_LABELS = {
+    ("lapo", None, None): "LAPO",
+    ("laof", None, None): "LAOF",
+    ("como", "dino", None): "CoMo",
+    ("cfd_ae", "rgb", None): "dRGB",
+    ("cfd_ae", "dino", None): "dDINO",
+    ("cfd_ae", "flow", None): "RAFT",
+}
+"""Default report labels (the paper's names) of paradigm choices; a flow choice is labelled by
+the paper's RAFT whatever backend computes it (the report names the backend as a stand-in)."""
+
+_SECTIONS = (
+    "name",
+    "description",
+    "tasks",
+    "axes",
+    "grids",
+    "exclude",
+    "collect",
+    "lam",
+    "lam_training",
+    "score",
+    "policy",
+    "pretrain",
+    "final",
+    "eval",
+    "resources",
+)
+STAGE_KINDS = ("collect", "dataset", "lam", "score", "annotate", "pretrain", "policy", "eval")
+"""Stage kinds, in pipeline order (``[resources.<kind>]`` tables name them)."""
+
+
+class SpecError(ValueError):
+    """A spec that cannot be run: the message names the table and key and quotes the value."""
+
+
+def _fail(where: str, message: str) -> None:
+    raise SpecError(f"{where}: {message}")
+
+
+def _table(document: dict, name: str) -> dict:
+    value = document.get(name, {})
+    if not isinstance(value, dict):
+        _fail(f"[{name}]", f"must be a table, got {value!r}")
+    return value
+
+
+def _as_list(where: str, value: Any) -> list:
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        _fail(where, "must list at least one value, got []")
+    return values
+
+
+# --------------------------------------------------------------------------------- axis values
+@dataclass(frozen=True)
+class ParadigmChoice:
+    """One value of the paradigm axis: a paradigm with its delta and flow backend.
+
+    Written in a spec as ``"lapo"``, ``"como"`` (its default delta), ``"como+rgb"``,
+    ``"cfd_ae+rgb"``, ``"cfd_ae+dino"``, ``"cfd_ae+flow@farneback"`` (``+delta``, ``@flow
+    backend``), or as a table ``{paradigm = "cfd_ae", delta = "flow", flow_backend = "dis", label = "SEA-RAFT"}``.
+    """
+
+    paradigm: str
+    delta: str | None = None
+    """The delta, resolved to the paradigm's default (None where the IDM reads both frames)."""
+    flow_backend: str | None = None
+    """Set where the choice computes optical flow (laof, the flow delta); None otherwise."""
+    label: str = ""
+    """Name in the report; the paper's name by default (:data:`PARADIGM_LABELS`)."""
+
+    @property
+    def text(self) -> str:
+        """The spec shorthand of this choice (``cfd_ae+flow@dis``)."""
+        delta = f"+{self.delta}" if self.delta is not None else ""
+        return self.paradigm + delta + (f"@{self.flow_backend}" if self.flow_backend else "")
+
+    def lam_fields(self) -> dict[str, Any]:
+        fields = {"paradigm": self.paradigm, "delta": self.delta}
+        if self.flow_backend is not None:
+            fields["flow_backend"] = self.flow_backend
+        return fields
+
+
+def parse_paradigm(value: Any, default_flow: str, where: str = "[axes] paradigm") -> ParadigmChoice:
+    """A :class:`ParadigmChoice` from its shorthand string or table (validated against the registries)."""
+    from latent_gym.lam import LAMConfig
+    from latent_gym.lam.registries import PARADIGMS
+
+    label = ""
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - {"paradigm", "delta", "flow_backend", "label"})
+        if unknown:
+            _fail(where, f"unknown key(s) {unknown} in {value!r}; known: paradigm, delta, flow_backend, label")
+        paradigm, delta, flow, label = (
+            value.get("paradigm"),
+            value.get("delta"),
+            value.get("flow_backend"),
+            value.get("label", ""),
+        )
+        if not isinstance(label, str):
+            _fail(where, f"label must be a string, got {label!r}")
+    elif isinstance(value, str) and value:
+        rest, _, flow = value.partition("@")
+        paradigm, _, delta = rest.partition("+")
+        delta, flow = delta or None, flow or None
+    else:
+        _fail(where, f"a paradigm choice is a string like 'lapo' or 'cfd_ae+flow@dis' or a table, got {value!r}")
+    if paradigm not in PARADIGMS.names():
+        _fail(where, f"unknown paradigm {paradigm!r} in {value!r}; paradigms: {list(PARADIGMS.names())}")
+    delta = delta if delta is not None else PARADIGMS[paradigm].default_delta
+    fields = {"paradigm": paradigm, "delta": delta, "image_size": 64}
+    if flow is not None:
+        fields["flow_backend"] = flow
+    try:
+        config = LAMConfig(**fields)
+    except ValueError as error:
+        _fail(where, f"{value!r}: {error}")
+    uses_flow = config.needs_flow
+    if flow is not None and not uses_flow:
+        _fail(where, f"{value!r} names flow backend {flow!r} but computes no optical flow (only laof and the flow delta do)")
+    flow = (flow or default_flow) if uses_flow else None
+    label = label or PARADIGM_LABELS.get((paradigm, delta, None), paradigm + (f"+{delta}" if delta else ""))
+    return ParadigmChoice(paradigm, delta, flow, label)
+
+
+@dataclass(frozen=True, order=True)
+class RegularizerChoice:
+    """One value of the regularizer axis: a regularizer and its strength lambda_reg (resolved:
+    "recommended" becomes the registered value, so equal LAMs get equal cells)."""
+
+    name: str
+    weight: float
+
+    @property
+    def recommended(self) -> bool:
+        from latent_gym.lam.registries import REGULARIZERS
+
+        return math.isclose(self.weight, REGULARIZERS[self.name].recommended_weight, rel_tol=1e-9, abs_tol=0.0)
+
+    @property
+    def text(self) -> str:
+        return f"{self.name}({self.weight:g})" if self.name != "ae" else "ae"
+
+
+def parse_regularizers(value: Any, where: str = "[axes] regularizer") -> list[RegularizerChoice]:
+    """``{vae = [1e-2, 1e-4, "recommended"], ae = ["recommended"]}`` (a table of strength lists), or a
+    list of names (each at its recommended strength)."""
+    from latent_gym.lam.registries import REGULARIZERS
+
+    if isinstance(value, (list, str)):
+        value = {name: [RECOMMENDED] for name in _as_list(where, value)}
+    if not isinstance(value, dict) or not value:
+        _fail(where, f"must be a table of regularizer = [strengths], got {value!r}")
+    choices = []
+    for name, weights in value.items():
+        if name not in REGULARIZERS.names():
+            _fail(where, f"unknown regularizer {name!r}; regularizers: {list(REGULARIZERS.names())}")
+        for weight in _as_list(f"{where}.{name}", weights):
+            if weight == RECOMMENDED:
+                weight = REGULARIZERS[name].recommended_weight
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight) or weight < 0:
+                _fail(f"{where}.{name}", f"a strength must be a finite number >= 0 or {RECOMMENDED!r}, got {weight!r}")
+            choices.append(RegularizerChoice(name, float(weight)))
+    return list(dict.fromkeys(choices))
+
+
+# ------------------------------------------------------------------------------------- axes
+@dataclass(frozen=True)
+class Axes:
+    """The values of every axis that one grid crosses."""
+
+    paradigm: tuple[ParadigmChoice, ...]
+    regularizer: tuple[RegularizerChoice, ...]
+    latent_dim: tuple[int, ...]
+    fdm_head: tuple[str, ...]
+    recon_reduction: tuple[str, ...]
+    normalize_latents: tuple[bool, ...]
+    strategy: tuple[str, ...]
+    seed: tuple[int, ...]
+
+
+DEFAULT_AXES = {
+    "paradigm": ["lapo"],
+    "regularizer": {"vae": [RECOMMENDED]},
+    "latent_dim": [32],
+    "fdm_head": ["gated"],
+    "recon_reduction": ["mean"],
+    "normalize_latents": [False],
+    "strategy": ["dap", "lap"],
+    "seed": [0],
+}
+
+
+def parse_axes(values: dict, where: str, default_flow: str) -> Axes:
+    from latent_gym.lam.config import FDM_HEADS, RECON_REDUCTIONS
+    from latent_gym.policies.strategies import STRATEGIES
+
+    unknown = sorted(set(values) - set(AXES))
+    if unknown:
+        _fail(where, f"unknown axis/axes {unknown}; axes: {list(AXES)}")
+    merged = {**DEFAULT_AXES, **values}
+    paradigms = tuple(
+        dict.fromkeys(
+            parse_paradigm(v, default_flow, f"{where} paradigm") for v in _as_list(f"{where} paradigm", merged["paradigm"])
+        )
+    )
+    regularizers = tuple(parse_regularizers(merged["regularizer"], f"{where} regularizer"))
+
+    def ints(name: str, minimum: int) -> tuple[int, ...]:
+        items = _as_list(f"{where} {name}", merged[name])
+        for item in items:
+            if isinstance(item, bool) or not isinstance(item, int) or item < minimum:
+                _fail(f"{where} {name}", f"values must be integers >= {minimum}, got {item!r}")
+        return tuple(dict.fromkeys(items))
+
+    def choices(name: str, options) -> tuple:
+        items = _as_list(f"{where} {name}", merged[name])
+        for item in items:
+            if item not in options or isinstance(item, bool) != isinstance(options[0], bool):
+                _fail(f"{where} {name}", f"values must be among {list(options)}, got {item!r}")
+        return tuple(dict.fromkeys(items))
+
+    return Axes(
+        paradigm=paradigms,
+        regularizer=regularizers,
+        latent_dim=ints("latent_dim", 1),
+        fdm_head=choices("fdm_head", FDM_HEADS),
+        recon_reduction=choices("recon_reduction", RECON_REDUCTIONS),
+        normalize_latents=choices("normalize_latents", (False, True)),
+        strategy=choices("strategy", STRATEGIES.names()),
+        seed=ints("seed", 0),
+    )
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A cross product of axis values; a spec's cells are the union of its grids."""
+
+    name: str
+    axes: Axes
+    correlation: bool = False
+    """The grid's LAM configurations enter the proxy-vs-success correlation (the paper's 29)."""
+
+
+@dataclass(frozen=True)
+class Exclusion:
+    """Cells whose values match every entry are dropped (a list matches any of its values)."""
+
+    match: tuple[tuple[str, tuple], ...]
+
+    def matches(self, values: dict[str, Any]) -> bool:
+        """``values``: a cell's value per key, or a tuple of the names it answers to (a paradigm's
+        label and shorthand; a strength and "recommended")."""
+
+        def hit(value, options) -> bool:
+            names = value if isinstance(value, tuple) else (value,)
+            return any(name in options for name in names)
+
+        return all(hit(values.get(key), options) for key, options in self.match)
+
+
+EXCLUSION_KEYS = ("grid", "paradigm", "regularizer", "reg_weight", *AXES[2:])
+"""What ``[[exclude]]`` entries may match on: the axes, a regularizer's strength alone, the grid."""
+
+
+def parse_exclusion(value: Any, where: str) -> Exclusion:
+    if not isinstance(value, dict) or not value:
+        _fail(where, f"an exclusion is a table of axis = value(s), got {value!r}")
+    unknown = sorted(set(value) - set(EXCLUSION_KEYS))
+    if unknown:
+        _fail(where, f"unknown key(s) {unknown}; exclusions match on {list(EXCLUSION_KEYS)}")
+    match = []
+    for key, options in value.items():
+        items = _as_list(f"{where} {key}", options)
+        if key == "reg_weight":
+            items = [float(item) if item != RECOMMENDED else RECOMMENDED for item in items]
+        match.append((key, tuple(items)))
+    return Exclusion(tuple(match))
+
+
+# ----------------------------------------------------------------------------- stage settings
+@dataclass(frozen=True)
+class TaskSet:
+    """The tasks every cell trains on (one multi-task policy) and is evaluated on."""
+
+    envs: tuple[str, ...]
+    """Env ids to collect on, in order (a task's index fixes its seed range, see :class:`CollectSettings`)."""
+    suite: str | None = None
+    """A named suite (``latent_gym.suites``): the policies are evaluated on its entries (their
+    perturbations and seeds) and its distinct env ids are the training tasks."""
+
+
+def parse_tasks(values: dict) -> TaskSet:
+    unknown = sorted(set(values) - {"envs", "suite"})
+    if unknown:
+        _fail("[tasks]", f"unknown key(s) {unknown}; known: envs, suite")
+    suite, envs = values.get("suite"), values.get("envs")
+    if (suite is None) == (envs is None):
+        _fail(
+            "[tasks]", f"set exactly one of envs (a list of env ids) or suite (a suite name), got envs={envs!r}, suite={suite!r}"
+        )
+    if suite is not None:
+        from latent_gym.suites import UnknownSuiteError, get_suite
+
+        try:
+            envs = list(get_suite(suite).task_ids)
+        except UnknownSuiteError as error:
+            _fail("[tasks] suite", str(error))
+    envs = _as_list("[tasks] envs", envs)
+    for env in envs:
+        if not isinstance(env, str) or not env:
+            _fail("[tasks] envs", f"values must be env ids, got {env!r}")
+    if len(set(envs)) != len(envs):
+        _fail("[tasks] envs", f"lists an env twice: {envs!r}")
+    return TaskSet(tuple(envs), suite)
+
+
+@dataclass(frozen=True)
+class CollectSettings:
+    """Episodes collected per task with its scripted expert (``latent-gym collect``)."""
+
+    videos: int = 40
+    """Action-free episodes per task (``--strip-actions``): Stage I trains on them, Stage II labels them."""
+    demos: int = 10
+    """Action-labelled demos per task (Stage III)."""
+    probe: int = 10
+    """Action-labelled episodes per task the proxy metrics are measured on (probes fitted on 90%,
+    reported on the held-out 10%; gains on the held-out episodes)."""
+    image_size: int = 64
+    """Frame side in pixels (LAM and policy read this size unless [lam]/[policy] set image_size)."""
+    max_steps: int | None = None
+    """Truncate episodes after this many steps (None: the env's limit)."""
+    expert_style: str = "fast"
+    """``fast`` or ``human`` scripted experts."""
+    noise: float = 0.0
+    """Std of Gaussian noise on the expert's actions."""
+    seed: int = 0
+    """First seed: task i's videos use seeds seed + 100,000 i onwards, its demos +10,000 and its
+    probe episodes +20,000 beyond, so no two collections share an episode."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.config_checks import check_int, check_number
+
+        for name in ("videos", "demos", "probe", "image_size"):
+            check_int(name, getattr(self, name), minimum=2 if name != "image_size" else 16)
+        check_int("seed", self.seed, minimum=0)
+        check_number("noise", self.noise, minimum=0.0)
+        if self.max_steps is not None:
+            check_int("max_steps", self.max_steps, minimum=2)
+        from latent_gym.envs import EXPERT_STYLES
+
+        if self.expert_style not in EXPERT_STYLES:
+            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
+
+
+@dataclass(frozen=True)
+class ScoreSettings:
+    """How the proxy metrics are measured (``latent-gym score``)."""
+
+    val_fraction: float = 0.1
+    """Fraction of probe episodes held out."""
+    split_seed: int = 0
+    max_pairs: int | None = None
+    """At most this many train and held-out transitions each (a seeded subset)."""
+    batch_size: int = 64
+    probe_seed: int = 0
+
+    def __post_init__(self) -> None:
+        from latent_gym.commands.score import Config
+
+        Config(lam=("x",), data="x", **dataclasses.asdict(self))  # the command's checks
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    """Closed-loop evaluation of every policy (``latent_gym.evaluation.evaluate_many``)."""
+
+    episodes: int = 50
+    """Episodes per task (per suite entry: its first this many seeds)."""
+    num_envs: int = 4
+    vectorization_mode: str = "async"
+    """``async`` (a process per sub-env) or ``sync``."""
+    video_episodes: int = 0
+    """MP4s of each task's first this many episodes."""
+    env_kwargs: dict = field(default_factory=dict)
+    """Extra ``gym.make`` kwargs (e.g. ``max_episode_steps``)."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.config_checks import check_int
+        from latent_gym.evaluation import VECTORIZATION_MODES
+
+        check_int("episodes", self.episodes, minimum=1)
+        check_int("num_envs", self.num_envs, minimum=1)
+        check_int("video_episodes", self.video_episodes, minimum=0)
+        if self.vectorization_mode not in VECTORIZATION_MODES:
+            raise ValueError(f"vectorization_mode must be one of {list(VECTORIZATION_MODES)}, got {self.vectorization_mode!r}")
+        if not isinstance(self.env_kwargs, dict):
+            raise ValueError(f"env_kwargs must be a table, got {self.env_kwargs!r}")
+
+
+@dataclass(frozen=True)
+class Resources:
+    """What one stage of a kind asks for (Ray task resources; threads for the local backends)."""
+
+    num_cpus: float = 1
+    """CPUs (Ray) and torch threads (every backend; at least 1) of one stage."""
+    num_gpus: float = 0
+    """GPUs (fractions allowed); > 0 runs the stage's torch work on ``cuda``."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.config_checks import check_number
+
+        check_number("num_cpus", self.num_cpus, minimum=0.0)
+        check_number("num_gpus", self.num_gpus, minimum=0.0)
+
+    @property
+    def device(self) -> str:
+        return "cuda" if self.num_gpus > 0 else "cpu"
+
+    @property
+    def threads(self) -> int:
+        return max(1, int(self.num_cpus))
+
+
+# Fields of library configs that the study sets itself (paths, seeds from the axis, progress).
+_LAM_OWNED = ("paradigm", "delta", "regularizer", "reg_weight", "latent_dim", "fdm_head", "recon_reduction")
+_TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
+_POLICY_OWNED = ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim", "normalize_latents")
+_STAGE_OWNED = ("seed", "device", "num_threads", "show_progress")
+
+
+def _library_fields(where: str, values: dict, cls, owned: tuple[str, ...], required: dict | None = None) -> dict:
+    """``values`` checked against ``cls``'s fields minus the ``owned`` ones, then by ``cls`` itself."""
+    known = [f.name for f in dataclasses.fields(cls) if f.name not in owned]
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        set_by_study = sorted(set(unknown) & set(owned))
+        hint = f" ({', '.join(set_by_study)} set by the study)" if set_by_study else ""
+        _fail(where, f"unknown key(s) {unknown}{hint}; known: {known}")
+    try:
+        cls(**{**(required or {}), **values})
+    except (TypeError, ValueError) as error:
+        _fail(where, str(error))
+    return dict(values)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A whole study: axes, grids, exclusions, tasks, budgets. Built by :func:`parse_spec`."""
+
+    name: str
+    description: str
+    tasks: TaskSet
+    grids: tuple[Grid, ...]
+    exclude: tuple[Exclusion, ...]
+    collect: CollectSettings
+    lam: dict
+    """LAMConfig fields every LAM shares (those the axes set excluded)."""
+    lam_training: dict
+    """TrainConfig fields of Stage I (paths, device and threads are the study's)."""
+    score: ScoreSettings
+    policy: dict
+    """PolicyConfig fields (head, sizes, instructions and latent normalization are the study's)."""
+    pretrain: dict
+    """StageConfig fields of the pretraining: Stage II (DAP, LAP) and the JAP model (JAP, JAP-DAP,
+    JAP-LAP); the seed comes from the seed axis."""
+    final: dict
+    """StageConfig fields of Stage III (scratch, DAP, LAP, JAP-DAP, JAP-LAP)."""
+    eval: EvalSettings
+    resources: dict[str, Resources]
+    """Per stage kind (:data:`STAGE_KINDS`)."""
+    source: str = ""
+    """Where the spec was read from (a path or ``preset:<name>``)."""
+    text: str = ""
+    """The TOML text it was parsed from."""
+
+    @property
+    def lam_image_size(self) -> int:
+        return int(self.lam.get("image_size", self.collect.image_size))
+
+    @property
+    def policy_image_size(self) -> int:
+        return int(self.policy.get("image_size", self.collect.image_size))
+
+
+def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
+    """A :class:`StudySpec` from a parsed TOML document (:class:`SpecError` for anything wrong)."""
+    from latent_gym.lam import LAMConfig
+    from latent_gym.policies import PolicyConfig, StageConfig
+    from latent_gym.training import TrainConfig
+
+    if not isinstance(document, dict):
+        _fail("spec", f"must be a TOML table, got {document!r}")
+    unknown = sorted(set(document) - set(_SECTIONS))
+    if unknown:
+        _fail("spec", f"unknown table(s)/key(s) {unknown}; known: {list(_SECTIONS)}")
+    name = document.get("name", Path(source).stem if source else "study")
+    description = document.get("description", "")
+    for key, value in (("name", name), ("description", description)):
+        if not isinstance(value, str):
+            _fail(key, f"must be a string, got {value!r}")
+    tasks = parse_tasks(_table(document, "tasks"))
+    try:
+        collect = CollectSettings(**_table(document, "collect"))
+    except (TypeError, ValueError) as error:
+        _fail("[collect]", str(error))
+    lam = _library_fields("[lam]", _table(document, "lam"), LAMConfig, _LAM_OWNED, {"image_size": collect.image_size})
+    default_flow = lam.get("flow_backend", LAMConfig().flow_backend)
+    lam.pop("flow_backend", None)
+    lam_training = _library_fields("[lam_training]", _table(document, "lam_training"), TrainConfig, _TRAIN_OWNED, {"out": "x"})
+    try:
+        score = ScoreSettings(**_table(document, "score"))
+    except (TypeError, ValueError) as error:
+        _fail("[score]", str(error))
+    policy = _library_fields("[policy]", _table(document, "policy"), PolicyConfig, _POLICY_OWNED)
+    pretrain = _library_fields("[pretrain]", _table(document, "pretrain"), StageConfig, _STAGE_OWNED)
+    final = _library_fields("[final]", _table(document, "final"), StageConfig, _STAGE_OWNED)
+    try:
+        evaluation = EvalSettings(**_table(document, "eval"))
+    except (TypeError, ValueError) as error:
+        _fail("[eval]", str(error))
+    resources = {}
+    raw_resources = _table(document, "resources")
+    unknown = sorted(set(raw_resources) - set(STAGE_KINDS))
+    if unknown:
+        _fail("[resources]", f"unknown stage kind(s) {unknown}; kinds: {list(STAGE_KINDS)}")
+    for kind in STAGE_KINDS:
+        try:
+            resources[kind] = Resources(**raw_resources.get(kind, {}))
+        except (TypeError, ValueError) as error:
+            _fail(f"[resources.{kind}]", str(error))
+    base = dict(_table(document, "axes"))
+    parse_axes(base, "[axes]", default_flow)  # the defaults are checked once, where they are written
+    raw_grids = document.get("grids", [{"name": "main"}])
+    if not isinstance(raw_grids, list) or not raw_grids:
+        _fail("[[grids]]", f"must be a non-empty array of tables, got {raw_grids!r}")
+    grids, names = [], set()
+    for index, raw in enumerate(raw_grids):
+        where = f"[[grids]] #{index + 1}"
+        if not isinstance(raw, dict):
+            _fail(where, f"must be a table, got {raw!r}")
+        raw = dict(raw)
+        grid_name = raw.pop("name", f"grid{index + 1}")
+        correlation = raw.pop("correlation", False)
+        if not isinstance(grid_name, str) or not grid_name or grid_name in names:
+            _fail(f"{where} name", f"must be a unique non-empty string, got {grid_name!r}")
+        if not isinstance(correlation, bool):
+            _fail(f"{where} correlation", f"must be true or false, got {correlation!r}")
+        names.add(grid_name)
+        grids.append(Grid(grid_name, parse_axes({**base, **raw}, f"[[grids]] {grid_name!r}", default_flow), correlation))
+    exclusions = document.get("exclude", [])
+    if not isinstance(exclusions, list):
+        _fail("[[exclude]]", f"must be an array of tables, got {exclusions!r}")
+    exclude = tuple(parse_exclusion(value, f"[[exclude]] #{i + 1}") for i, value in enumerate(exclusions))
+    return StudySpec(
+        name=name,
+        description=description,
+        tasks=tasks,
+        grids=tuple(grids),
+        exclude=exclude,
+        collect=collect,
+        lam=lam,
+        lam_training=lam_training,
+        score=score,
+        policy=policy,
+        pretrain=pretrain,
+        final=final,
+        eval=evaluation,
+        resources=resources,
+        source=source,
+        text=text,
+    )
+
+
+def presets() -> dict[str, Path]:
+    """Preset name -> its TOML file shipped in ``latent_gym/study/presets``."""
+    folder = resources.files("latent_gym.study") / "presets"
+    return {Path(entry.name).stem: Path(str(entry)) for entry in folder.iterdir() if entry.name.endswith(".toml")}
+
+
+def load_spec(spec: str | Path) -> StudySpec:
+    """The spec in TOML file ``spec``, or the preset of that name (``tiny``, ``cpu-small``, ``paper``)."""
+    path = Path(spec)
+    shipped = presets()
+    if not path.is_file():
+        if str(spec) in shipped:
+            path, source = shipped[str(spec)], f"preset:{spec}"
+        else:
+            raise FileNotFoundError(
+                f"spec {str(spec)!r} is neither a TOML file nor a preset (presets: {', '.join(sorted(shipped))})"
+            )
+    else:
+        source = str(path)
+    text = path.read_text()
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SpecError(f"{path}: not valid TOML ({error})") from None
+    return parse_spec(document, source, text)
+
+
+def spec_from_text(text: str, source: str = "") -> StudySpec:
+    """:func:`parse_spec` of TOML text."""
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SpecError(f"{source or 'spec'}: not valid TOML ({error})") from None
+    return parse_spec(document, source, text)

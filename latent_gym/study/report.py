@@ -20,7 +20,8 @@ import numpy as np
 
 from latent_gym.study import paper
 from latent_gym.study.results import CONFIG_KEYS, LAM_KEYS, by_configuration, cell_rows, write_csv
-from latent_gym.study.runner import read_plan
+from latent_gym.study.runner import read_plan, read_spec, spec_summary
+from latent_gym.study.spec import STAGE_KINDS
 
 REPORT_FILE = "report.md"
 CSV_FILE = "results.csv"
@@ -211,7 +212,7 @@ def _paradigms(pooled: list[dict], figures: _Figures) -> list[str]:
     theirs = [paper.PARADIGM_RANKING[label] for label in labels]
     rho = _spearman(ours, theirs)
     best = max(common, key=lambda c: overall[c])[0] if common else None
-    paper_order = " > ".join(f"{name} {value}" for name, value in paper.PARADIGM_RANKING.items())
+    paper_order = " > ".join(f"{name} {value:.4f}" for name, value in paper.PARADIGM_RANKING.items())
     lines += [
         "",
         f"The paper (d_z=64, λ=1e-6, mean over LIBERO, LIBERO-Plus, RoboTwin2.0 and five strategies): {paper_order}.",
@@ -342,18 +343,21 @@ def _strategies(pooled: list[dict]) -> list[str]:
     ]
     if scratch:
         lines.append(f"| scratch (no latent actions) | {_pct(_mean(r['success'] for r in scratch))} | - |")
-    rho = _spearman([ours[s] for s in strategies], [theirs[s] for s in strategies])
-    checks = []
+    checks: list[tuple[str, bool | None]] = []  # (what ours shows, whether it matches the paper)
     if "dap" in ours and "lap" in ours:
-        checks.append(f"LAP {'>' if ours['lap'] > ours['dap'] else '<='} DAP")
+        lap, dap = ours["lap"], ours["dap"]
+        checks.append(("LAP " + (">" if lap > dap else "=" if lap == dap else "<") + " DAP", None if lap == dap else lap > dap))
     jap_family = [s for s in strategies if s.startswith("jap")]
-    best = max(strategies, key=lambda s: ours[s] if _finite(ours[s]) else -1)
     if jap_family and len(jap_family) < len(strategies):
-        checks.append(f"our best is {best} ({'in' if best in jap_family else 'outside'} the JAP family)")
-    agrees = None if len(strategies) < 3 or not _finite(rho) else rho > 0
-    if len(strategies) == 2 and "dap" in ours and "lap" in ours and ours["lap"] != ours["dap"]:
-        agrees = ours["lap"] > ours["dap"]
-    text = f"the paper: {paper.STRATEGY_FINDING}. Ours: {'; '.join(checks) or 'n/a'}; Spearman ρ = {_num(rho, 2)} with the paper's strategy means over {len(strategies)} strategies; {len(kept)} configurations."
+        best = max(strategies, key=lambda s: ours[s] if _finite(ours[s]) else -1)
+        checks.append((f"our best is {best} ({'in' if best in jap_family else 'outside'} the JAP family)", best in jap_family))
+    verdicts = [verdict for _, verdict in checks]
+    agrees = None if not checks or None in verdicts else all(verdicts)
+    rank = ""
+    if len(strategies) >= 3:
+        rho = _spearman([ours[s] for s in strategies], [theirs[s] for s in strategies])
+        rank = f"; Spearman ρ = {_num(rho, 2)} with the paper's strategy means over {len(strategies)} strategies"
+    text = f"the paper: {paper.STRATEGY_FINDING}. Ours: {'; '.join(t for t, _ in checks) or 'n/a'}{rank}; {len(kept)} configurations."
     lines += ["", _agreement(agrees, text), "", _stand_ins(kept), ""]
     return lines
 
@@ -566,7 +570,7 @@ def _cost(plan: dict, root: Path) -> list[str]:
         "| stage | count | total s | mean s |",
         "|---|---|---|---|",
     ]
-    for kind, seconds in per_kind.items():
+    for kind, seconds in sorted(per_kind.items(), key=lambda item: STAGE_KINDS.index(item[0])):
         lines.append(f"| {kind} | {len(seconds)} | {sum(seconds):.0f} | {sum(seconds) / len(seconds):.1f} |")
     lines += [f"| all | {sum(len(v) for v in per_kind.values())} | {total:.0f} | |", ""]
     return lines
@@ -576,7 +580,7 @@ def write_report(root: str | os.PathLike) -> Path:
     """Write ``report.md``, ``results.csv`` and ``figures/`` for the study folder ``root``; returns the report's path."""
     root = Path(root)
     plan = read_plan(root)
-    summary = plan["summary"]
+    summary = plan.get("summary") or spec_summary(read_spec(root))  # folders from before plan.json had it
     rows = cell_rows(root)
     write_csv(rows, root / CSV_FILE)
     pooled = by_configuration(rows)

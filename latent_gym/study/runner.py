@@ -51,16 +51,7 @@ def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
     document = {
         "name": spec.name,
         "source": spec.source,
-        "summary": {
-            "description": spec.description,
-            "tasks": list(spec.tasks.envs),
-            "suite": spec.tasks.suite,
-            "collect": dataclasses.asdict(spec.collect),
-            "eval_episodes": spec.eval.episodes,
-            "lam_backbone": spec.lam.get("backbone", "conv"),
-            "policy_backbone": spec.policy.get("backbone", "resnet"),
-            "policy_width": spec.policy.get("width", 16),
-        },
+        "summary": spec_summary(spec),
         "cells": [dataclasses.asdict(cell) for cell in plan.cells],
         "stages": {key: stage.to_dict() for key, stage in plan.stages.items()},
     }
@@ -68,6 +59,20 @@ def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
         temporary = root / f".{name}.{os.getpid()}.tmp"
         temporary.write_text(text)
         os.replace(temporary, root / name)
+
+
+def spec_summary(spec: StudySpec) -> dict:
+    """What the report says about the spec (kept in ``plan.json``)."""
+    return {
+        "description": spec.description,
+        "tasks": list(spec.tasks.envs),
+        "suite": spec.tasks.suite,
+        "collect": dataclasses.asdict(spec.collect),
+        "eval_episodes": spec.eval.episodes,
+        "lam_backbone": spec.lam.get("backbone", "conv"),
+        "policy_backbone": spec.policy.get("backbone", "resnet"),
+        "policy_width": spec.policy.get("width", 16),
+    }
 
 
 def read_plan(root: str | os.PathLike) -> dict:

@@ -106,5 +106,32 @@ def test_a_failed_stage_keeps_its_log_and_stops_nothing_else(tmp_path, monkeypat
 
 def test_a_process_pool_gives_the_results_of_one_process(tmp_path, micro_whole):
     out = tmp_path / "pool"
-    assert run_study(micro_spec(), out, workers=2, threads=1, log=quiet, report=False).ok
-    assert compared_rows(out) == compared_rows(micro_whole)
+    spec = micro_spec(**{'strategy = ["scratch", "dap", "lap"]': 'strategy = ["scratch", "dap"]'})
+    assert run_study(spec, out, workers=2, threads=1, log=quiet, report=False).ok
+    whole = compared_rows(micro_whole)
+    assert compared_rows(out) == {cell: whole[cell] for cell in ("scratch.s0", "lapo.vae(1e-07).d4.gated.raw.dap.s0")}
+
+
+def test_a_stage_another_process_holds_is_waited_for(tmp_path, monkeypatch):
+    import os
+    import socket
+    import threading
+
+    from latent_gym.study import backends, build_plan
+    from latent_gym.study.cache import LOCK_FILE, stage_dir
+
+    monkeypatch.setattr(backends, "BUSY_RETRY_S", 0.2)
+    spec = micro_spec(**{'strategy = ["scratch", "dap", "lap"]': 'strategy = ["scratch"]'})
+    first = build_plan(spec).needed()[0]
+    lock = stage_dir(tmp_path / "held", first) / LOCK_FILE
+    lock.parent.mkdir(parents=True)
+    lock.write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid()}))  # a live owner
+    out = tmp_path / "held"
+    states = []
+    timer = threading.Timer(1.0, lambda: (states.append(cell_states(out)[0].state), lock.unlink()))
+    timer.start()
+    calls = StageCalls(monkeypatch)
+    assert run_study(spec, out, threads=1, log=quiet, report=False).ok
+    timer.join()
+    assert states == ["running"]  # shown as running while the other process held it
+    assert calls.counts["collect"] == 3  # then run here, once

@@ -45,6 +45,10 @@ class Config:
     """JSON object of extra gym.make kwargs, e.g. '{"image_size": 64}' (overrides the policy's own)."""
     progress: bool = True
     """Show the progress bar."""
+    execution: str | None = None
+    """How the policy runs its action chunks: ``open-loop`` or ``ensemble`` (default: as trained)."""
+    action_steps: int | None = None
+    """Actions run per chunk in ``open-loop`` (0: the whole chunk; default: as trained)."""
 
     def __post_init__(self) -> None:
         if (self.env is None) == (self.suite is None):
@@ -85,6 +89,8 @@ def run(config: Config) -> int:
     from latent_gym.policies import load_policy
 
     agent = load_policy(config.policy)
+    if config.execution is not None or config.action_steps is not None:
+        agent.set_execution(config.execution, config.action_steps)
     common = dict(
         num_envs=config.num_envs,
         vectorization_mode="sync" if config.sync else "async",

@@ -14,6 +14,8 @@ HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint")
 scratch), ``latent-action`` ẑ then actions from ẑ (LAP), ``joint`` [ẑ, actions] from one head (JAP)."""
 BACKBONES = ("resnet", "vit")
 EXECUTIONS = ("open-loop", "ensemble")
+ACTING_FIELDS = ("execution", "action_steps", "ensemble_decay")
+"""PolicyConfig fields that only steer acting (``Policy.set_execution``), not training."""
 
 
 @dataclass

@@ -18,6 +18,7 @@ demos' mean/std and returned in physical units.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -164,6 +165,20 @@ class Policy(CheckpointMixin, nn.Module):
     def reset(self) -> None:
         """Forget queued actions (call between episodes when not passing ``episode_start``)."""
         self._executor.clear()
+
+    def set_execution(
+        self, execution: str | None = None, action_steps: int | None = None, ensemble_decay: float | None = None
+    ) -> None:
+        """Change how chunks run when acting (``PolicyConfig.execution``, ``action_steps``,
+        ``ensemble_decay``; None keeps a setting). Training does not depend on them."""
+        changes = {
+            name: value
+            for name, value in (("execution", execution), ("action_steps", action_steps), ("ensemble_decay", ensemble_decay))
+            if value is not None
+        }
+        self.config = dataclasses.replace(self.config, **changes)
+        config = self.config
+        self._executor = ChunkExecutor(config.execution, config.executed_steps, config.ensemble_decay)
 
     def env_kwargs(self) -> dict[str, Any]:
         """``gym.make`` keyword arguments that give this policy the observations it was trained on."""

@@ -24,7 +24,7 @@ from safetensors.torch import load_file
 from torch import nn
 from tqdm import tqdm
 
-from latent_gym.policies.config import StageConfig
+from latent_gym.policies.config import ACTING_FIELDS, StageConfig
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
 from latent_gym.training.checkpointing import (
@@ -142,7 +142,8 @@ def _identity(policy: Policy, stage: StageConfig, losses: tuple[str, ...]) -> di
         for k, v in stage.to_dict().items()
         if k not in ("steps", "log_every", "save_every", "show_progress", "num_threads", "device")
     }
-    identity = {"policy_config": policy.config.to_dict(), "stage": stage_fields, "losses": list(losses)}
+    architecture = {k: v for k, v in policy.config.to_dict().items() if k not in ACTING_FIELDS}
+    identity = {"policy_config": architecture, "stage": stage_fields, "losses": list(losses)}
     return json.loads(json.dumps(identity))  # as the checkpoint stores it (tuples become lists)
 
 
@@ -190,7 +191,10 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
     step, history, seconds_before = 0, [], 0.0
     if has_checkpoint(out):
         state, tensors = read_checkpoint(out)
-        if state.get("identity") != identity:
+        saved = state.get("identity") or {}
+        if isinstance(saved.get("policy_config"), dict):  # older checkpoints also stored the acting fields
+            saved = {**saved, "policy_config": {k: v for k, v in saved["policy_config"].items() if k not in ACTING_FIELDS}}
+        if saved != identity:
             raise ValueError(
                 f"--out {out} holds a training run with other settings; choose a new folder or remove it "
                 f"(saved: {json.dumps(state.get('identity'), sort_keys=True)[:300]})"

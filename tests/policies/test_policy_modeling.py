@@ -138,3 +138,17 @@ def test_lap_policy_acts_the_same_through_the_latent_env(tmp_path, lam_dir):
         if terminated or truncated:
             break
     env.close()
+
+
+def test_set_execution_changes_how_chunks_run_not_the_weights():
+    policy = _policy("action")  # chunk 3, open-loop over the whole chunk
+    frames = _frames(1)
+    chunk = policy.predict_chunks(frames, [INSTRUCTION])[0]
+    policy.set_execution("open-loop", action_steps=1)
+    policy.predict(frames, episode_start=np.array([True]))
+    second, _ = policy.predict(frames, episode_start=np.array([False]))
+    np.testing.assert_allclose(second[0], chunk[0], atol=1e-6)  # a new chunk every step
+    policy.set_execution("ensemble")
+    assert policy.config.execution == "ensemble" and policy.config.action_steps == 1
+    with pytest.raises(ValueError, match="execution must be one of"):
+        policy.set_execution("closed-loop")

@@ -178,3 +178,12 @@ def test_proprio_policies_read_the_recorded_state(tmp_path, lam_dir, demos):
         policy.predict({"pixels": frames})
     with pytest.raises(ValueError, match="has no state vectors"):
         train_policy(_config("scratch", tmp_path / "q", demos, proprio=True))
+
+
+def test_acting_settings_may_change_when_a_stage_resumes(tmp_path, demos):
+    import dataclasses
+
+    train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=2)))
+    ensemble = dataclasses.replace(tiny_policy(), execution="ensemble", action_steps=2)
+    result = train_policy(_config("scratch", tmp_path / "p", demos, policy=ensemble, stage=tiny_stage(steps=4)))
+    assert result.final.steps == 4

@@ -44,6 +44,9 @@ class Family:
     """(task name, first collection seed): seeds differ so episode folders of tasks never collide."""
     chunk_size: int
     action_steps: int
+    execution: str = "ensemble"
+    """How chunks run in evaluation: temporal ensembling measured best on LiftCube's upper bound
+    (78% vs 66-68% open-loop over 4-8 steps and 34% re-planning every step, 50 episodes each)."""
 
 
 FAMILIES = {
@@ -156,7 +159,9 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     pretrain = StageConfig(
         steps=args.pretrain_steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
     )
-    policy = PolicyConfig(chunk_size=family.chunk_size, action_steps=family.action_steps, image_size=args.image_size)
+    policy = PolicyConfig(
+        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution, image_size=args.image_size
+    )
     strategy, demos, pretrained = name, paths["demos"], None
     if name == "upper":
         strategy, demos = "scratch", paths["all"]
@@ -197,7 +202,9 @@ def evaluate_policy(policy_dir: Path, family: Family, args) -> dict[str, dict]:
         out = policy_dir / "eval" / env
         info_path = out / "eval_info.json"
         if not info_path.is_file():
-            policy = policy or load_policy(policy_dir)
+            if policy is None:
+                policy = load_policy(policy_dir)
+                policy.set_execution(family.execution, family.action_steps)
             print(f"[eval] {policy_dir.relative_to(policy_dir.parents[2])} on {env}", flush=True)
             evaluate(
                 policy, f"latent_gym/{env}-v0", episodes=args.eval_episodes, num_envs=args.num_envs, out=out,

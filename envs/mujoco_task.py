@@ -170,6 +170,14 @@ class MujocoTaskEnv(gym.Env):
         """Proprioceptive state returned under key ``"state"``."""
         raise NotImplementedError
 
+    def _object_state(self) -> np.ndarray:
+        """Task-object state that ``obs_type="state"`` appends to the proprioceptive state.
+
+        Without pixels, an agent must be told where the objects are; pixel observations keep
+        ``"state"`` proprioceptive only. Empty by default.
+        """
+        return np.empty(0)
+
     def _reset_task(self) -> None:
         """Put robot and objects in their initial state, randomizing with ``self.np_random``."""
         raise NotImplementedError
@@ -253,17 +261,17 @@ class MujocoTaskEnv(gym.Env):
         size = self.camera_config.image_size
         image = spaces.Box(0, 255, (size, size, 3), np.uint8)
         pixels = image if len(self.camera_config.names) == 1 else spaces.Dict({n: image for n in self.camera_config.names})
-        state_size = self._state_size()
-        state = spaces.Box(-np.inf, np.inf, (state_size,), np.float64)
+        mujoco.mj_forward(self.model, self.data)
         if self.obs_type == "state":
-            return state
+            return spaces.Box(-np.inf, np.inf, (self._low_dim_state().shape[0],), np.float64)
+        state = spaces.Box(-np.inf, np.inf, (self._state_vector().shape[0],), np.float64)
         if self.obs_type == "pixels":
             return spaces.Dict({"pixels": pixels})
         return spaces.Dict({"pixels": pixels, "state": state})
 
-    def _state_size(self) -> int:
-        mujoco.mj_forward(self.model, self.data)
-        return int(self._state_vector().shape[0])
+    def _low_dim_state(self) -> np.ndarray:
+        """The ``obs_type="state"`` observation: proprioception followed by the task objects' state."""
+        return np.concatenate((self._state_vector(), self._object_state()))
 
     def render_camera(self, camera: str) -> np.ndarray:
         """Render one camera as an HxWx3 uint8 image (top row first)."""
@@ -287,7 +295,7 @@ class MujocoTaskEnv(gym.Env):
 
     def _observation(self):
         if self.obs_type == "state":
-            return self._state_vector().copy()
+            return self._low_dim_state()
         obs = {"pixels": self._pixels()}
         if self.obs_type == "pixels_state":
             obs["state"] = self._state_vector().copy()

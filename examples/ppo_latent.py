@@ -1,57 +1,96 @@
-"""PPO (stable-baselines3) acting in the latent action space of a Franka task.
+"""PPO (stable-baselines3) in a Franka task's physical or latent action space: one flag apart.
 
-The agent picks latent actions in [-1, 1]^d_z; LatentActionSpace decodes them into the task's
-7-DoF end-effector actions with a latent-to-action decoder fitted on a LAM's IDM latents. Without
---lam/--decoder, a tiny LAM and decoder are built first from a few expert episodes.
+    python examples/ppo_latent.py --space physical --total-timesteps 300000
+    python examples/ppo_latent.py --space latent --lam runs/lam --decoder runs/decoder
+    python examples/ppo_latent.py --space latent-bc --lam runs/lam --decoder runs/decoder
 
-    python examples/ppo_latent.py --total-timesteps 20000 --obs-type state
-    python examples/ppo_latent.py --obs-type pixels --image-size 64 --lam runs/lam --decoder runs/decoder
+``--space physical`` acts on the 7-D end-effector actions; ``latent`` on the unit box of a LAM's
+latent space, decoded by a frozen decoder (one batched call for all sub-envs); ``latent-bc``
+first behaviour-clones the actor on expert states labelled by the LAM's IDM, then fine-tunes it
+with PPO (LAPO's Stage 3). Everything else is shared: state observations (proprioception and the
+task's objects, nothing rendered), 4 sub-envs, VecNormalize, the hyper-parameters of
+``latent_gym.rl.PPOConfig`` (``--ppo.n-steps``, ...). Without --lam/--decoder the latent spaces
+first build a tiny LAM and decoder under --out/pipeline.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import torch
-from stable_baselines3 import PPO
-from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import configure
 
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
 from latent_gym.cli import parse_script_args
-from latent_gym.rl import FLAGS, LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs
+from latent_gym.pipeline import PipelineConfig, run_pipeline
+from latent_gym.rl import FLAGS, TINY_PIPELINE, BCConfig, PPOConfig, check_space, save_training_report, train_ppo
 
 
 @dataclass
-class Args(LatentRLArgs):
-    """PPO in a LAM's latent action space (shared flags: latent_gym.rl.LatentRLArgs)."""
+class Args:
+    """PPO in the physical or a latent action space of a latent_gym task (state observations)."""
 
+    space: str = "physical"
+    """'physical', 'latent' or 'latent-bc' (behaviour-cloned start in the latent space)."""
+    env_id: str = "latent_gym/FrankaLiftCube-v0"
+    """The physical task."""
+    lam: str | None = None
+    """LAM checkpoint directory (latent spaces); with --lam or --decoder unset, a tiny pipeline is built under --out."""
+    decoder: str | None = None
+    """Decoder checkpoint directory (latent-gym fit-decoder --out); must not read frames."""
+    total_timesteps: int = 300_000
+    """Env steps to train for (all sub-envs together)."""
+    eval_every: int = 25_000
+    """Env steps between deterministic evaluations on the fixed seeds."""
+    eval_episodes: int = 30
+    """Episodes of each evaluation."""
+    seed: int = 0
+    """Seed of the envs, the agent and the tiny pipeline."""
     out: str = "runs/ppo_latent"
-    """Output folder: training_curve.png, results.json, ppo_agent.zip and the tiny pipeline."""
-    num_envs: int = 2
-    """Parallel envs (DummyVecEnv); PPO collects n_steps from each per update."""
-    n_steps: int = 256
-    """PPO rollout length per env."""
-    batch_size: int = 64
-    """PPO minibatch size."""
-    learning_rate: float = 3e-4
-    """Adam learning rate."""
+    """Output folder: training_curve.png, results.json, ppo_agent.zip, vecnormalize.pkl (and pipeline/)."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyper-parameters and the envs' shape."""
+    bc: BCConfig = field(default_factory=BCConfig)
+    """Behaviour cloning of --space latent-bc."""
+    pipeline: PipelineConfig = field(default_factory=lambda: TINY_PIPELINE)
+    """The tiny pipeline built when a latent space has no --lam/--decoder."""
+    threads: int = 1
+    """torch threads (1 is fastest for small models on a shared CPU)."""
+
+    def __post_init__(self) -> None:
+        check_space(self.space)
 
 
 def main(args: Args) -> float:
     torch.set_num_threads(args.threads)
-    # 1. The latent-action env: gym.make("latent_gym/Latent-<Task>", lam=..., decoder=...).
-    env_id, env_kwargs = latent_env_kwargs(args)
-    envs = make_vec_env(env_id, n_envs=args.num_envs, seed=args.seed, env_kwargs=env_kwargs)
-    # 2. An ordinary SB3 agent; its Box(-1, 1, (d_z,)) action space is the latent one.
-    model = PPO(args.policy, envs, n_steps=args.n_steps, batch_size=args.batch_size,
-                learning_rate=args.learning_rate, seed=args.seed, device="cpu", verbose=1)  # fmt: skip
-    model.set_logger(configure(args.out, ["stdout", "csv"]))  # progress.csv beside the curve
-    success = SuccessRateCallback()
-    model.learn(total_timesteps=args.total_timesteps, callback=success)
-    envs.close()
-    # 3. Deterministic evaluation, training curve PNG and results.json.
-    return finish_training(model, success, args, env_id, env_kwargs, "PPO")
+    out = Path(args.out)
+    # 1. The latent space (LAM + decoder), built by the tiny pipeline when not given.
+    lam = decoder = None
+    if args.space != "physical":
+        from latent_gym.decoders import load_decoder
+        from latent_gym.lam import load
+
+        lam_dir, decoder_dir = args.lam, args.decoder
+        if lam_dir is None or decoder_dir is None:
+            pipeline = dataclasses.replace(args.pipeline, env=args.env_id, seed=args.seed, score=False)
+            built = run_pipeline(pipeline, out / "pipeline")
+            lam_dir, decoder_dir = built.lam, built.decoder
+        lam, decoder = load(lam_dir), load_decoder(decoder_dir)
+    # 2. PPO in that space, evaluated on the fixed seeds every --eval-every steps.
+    model, vec_normalize, curve, bc_info = train_ppo(args.env_id, args.space, args.total_timesteps, args.seed, args.ppo,
+                                                     lam, decoder, args.bc, args.eval_every, args.eval_episodes)  # fmt: skip
+    model.save(out / "ppo_agent")
+    vec_normalize.save(str(out / "vecnormalize.pkl"))
+    # 3. The curve PNG and results.json.
+    final = curve.rates[-1]
+    steps_per_s = model.num_timesteps / max(curve.train_seconds, 1e-9)
+    png = save_training_report(list(zip(curve.steps, curve.rates)), final, out, f"PPO ({args.space}) on {args.env_id}",
+                               label="deterministic eval on the fixed seeds", extra={"args": json.loads(json.dumps(dataclasses.asdict(args), default=str)), "eval_curve": curve.as_dict(),
+                                "bc": bc_info, "train_steps_per_s": steps_per_s})  # fmt: skip
+    print(f"final success rate over {args.eval_episodes} episodes: {final:.2f}; {steps_per_s:.0f} env steps/s; curve: {png}")
+    return final
 
 
 if __name__ == "__main__":

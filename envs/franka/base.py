@@ -14,6 +14,7 @@ from latent_gym.envs.franka.controller import (
     DifferentialIKController,
     EndEffectorControlConfig,
     contiguous_index,
+    norm,
 )
 from latent_gym.envs.franka.experts import HumanMotionConfig, Waypoint, WaypointExpert
 from latent_gym.envs.franka.scene import CAMERA_NAMES, Props, build_model
@@ -95,6 +96,15 @@ class FrankaTaskEnv(MujocoTaskEnv):
         state[8:] = self.data.qpos[self.controller.qpos_slice]
         return state
 
+    def _object_state(self) -> np.ndarray:
+        tool = self._tool_position()
+        parts = []
+        for name in self.object_bodies:
+            body = self.body_id(name)
+            position = self.data.xpos[body]
+            parts += [position, self.data.xquat[body], position - tool]
+        return np.concatenate(parts) if parts else np.empty(0)
+
     def _reset_task(self) -> None:
         noise = self.np_random.uniform(-self.robot_init_noise, self.robot_init_noise, size=HOME_QPOS.shape)
         self.data.qpos[self.controller.qpos_index] = HOME_QPOS + noise + self.robot_init_offset(HOME_QPOS.size)
@@ -119,6 +129,16 @@ class FrankaTaskEnv(MujocoTaskEnv):
     def _tool_position(self) -> np.ndarray:
         """Read-only view of the tool position (rewards: no copy of the full pose per step)."""
         return self.data.site_xpos[self.controller.site_id]
+
+    def tool_upright(self) -> float:
+        """1 with the tool pointing straight down (its grasping pose), 0 pointing up."""
+        return 0.5 * (1.0 - float(self.data.site_xmat[self.controller.site_id][8]))
+
+    def reach_reward(self, target) -> float:
+        """0..1 for bringing the tool to ``target``: ``closeness`` at 5/m (still sloped 30 cm away,
+        where the tool starts) times :meth:`tool_upright` (random rotations tip the hand over)."""
+        distance = norm(self._tool_position() - target)
+        return closeness(distance, 5.0) * self.tool_upright()
 
     def gripper_opening(self) -> float:
         """Distance between the finger pads in metres (0 closed, 0.08 fully open)."""

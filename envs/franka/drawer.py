@@ -31,6 +31,8 @@ CABINET_X, CABINET_Y = (0.42, 0.58), (0.2, 0.26)
 class _DrawerTask(FrankaTaskEnv):
     """A cabinet at a random spot on the table; subclasses choose the start and goal openings."""
 
+    object_bodies: ClassVar[tuple[str, ...]] = ("cabinet",)
+
     def _props(self) -> Props:
         return cabinet("cabinet")
 
@@ -57,6 +59,11 @@ class _DrawerTask(FrankaTaskEnv):
 
     def handle_position(self) -> np.ndarray:
         return self.data.site_xpos[self._handle_site].copy()
+
+    def _object_state(self) -> np.ndarray:
+        """The bodies' poses, then the handle (3), its offset from the tool (3) and the opening (1)."""
+        handle = self.data.site_xpos[self._handle_site]
+        return np.concatenate((super()._object_state(), handle, handle - self._tool_position(), (self.drawer_opening(),)))
 
     def _place_objects(self) -> None:
         self.model.body_pos[self.body_id("cabinet")] = (
@@ -110,8 +117,7 @@ class FrankaOpenDrawerEnv(_DrawerTask):
     def _reward(self) -> float:
         if self._is_success():
             return 1.0
-        tool = self._tool_position()
-        reach = closeness(norm(tool - self.handle_position()))
+        reach = self.reach_reward(self.handle_position())
         return 0.5 * reach + 0.5 * unit_clip(self.drawer_opening() / self.OPEN_DISTANCE)
 
     def expert_plan(self, phase: int) -> Waypoint | None:
@@ -175,6 +181,8 @@ class _BlockInDrawerTask(_DrawerTask):
     """Tool height while carrying the block over the drawer front (its top is 15 cm high)."""
     CARRY_SPEED = 0.4
     """Cap (m/s) on carrying the block: turning it across the drawer at the action limit shakes it loose."""
+
+    object_bodies: ClassVar[tuple[str, ...]] = ("cabinet", "block")
 
     def _props(self) -> Props:
         return combine(cabinet("cabinet"), cube("block", CUBE_HALF, RED))

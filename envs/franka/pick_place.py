@@ -31,9 +31,8 @@ MAX_YAW = np.pi / 4
 
 
 def reach_and_grasp_reward(env: FrankaTaskEnv, body: str) -> float:
-    """0..0.5: approach ``body`` with the tool, +0.25 while grasping it."""
-    tool = env._tool_position()
-    return 0.25 * closeness(norm(tool - env._body_xpos(body))) + 0.25 * env.grasping(body)
+    """0..0.5: approach ``body`` with the tool pointing down (``env.reach_reward``), +0.25 while grasping it."""
+    return 0.25 * env.reach_reward(env._body_xpos(body)) + 0.25 * env.grasping(body)
 
 
 class _PickTask(FrankaTaskEnv):
@@ -66,6 +65,7 @@ class FrankaLiftCubeEnv(_PickTask):
     )
 
     LIFT_HEIGHT = 0.06
+    object_bodies: ClassVar[tuple[str, ...]] = ("cube",)
 
     def _props(self) -> Props:
         return cube("cube", CUBE_HALF, RED)
@@ -78,12 +78,14 @@ class FrankaLiftCubeEnv(_PickTask):
         return float(self._body_xpos("cube")[2] - CUBE_HALF)
 
     def _is_success(self) -> bool:
-        return self.lift() >= self.LIFT_HEIGHT
+        # Held, not just high: a cube knocked or squeezed out of the fingers can fly above LIFT_HEIGHT.
+        return self.lift() >= self.LIFT_HEIGHT and self.grasping("cube")
 
     def _reward(self) -> float:
         if self._is_success():
             return 1.0
-        return self._reach_and_grasp_reward("cube") + 0.5 * unit_clip(self.lift() / self.LIFT_HEIGHT)
+        grasping = self.grasping("cube")
+        return self._reach_and_grasp_reward("cube") + 0.5 * unit_clip(self.lift() / self.LIFT_HEIGHT) * grasping
 
     def _task_info(self) -> dict[str, Any]:
         return {"lift": self.lift()}
@@ -101,6 +103,7 @@ class FrankaPlaceBlockEnv(_PickTask):
         "drop the red block into the bowl",
         "move the red block into the blue bowl",
     )
+    object_bodies: ClassVar[tuple[str, ...]] = ("block", "bowl")
 
     def _props(self) -> Props:
         return combine(cube("block", CUBE_HALF, RED), bowl("bowl", BOWL_INNER_RADIUS, BOWL_HEIGHT, BLUE))
@@ -139,6 +142,7 @@ class FrankaStackBlocksEnv(_PickTask):
         "place the red block onto the green one",
         "pile the red block on the green block",
     )
+    object_bodies: ClassVar[tuple[str, ...]] = ("block", "base_block")
 
     def _props(self) -> Props:
         return combine(cube("block", CUBE_HALF, RED), cube("base_block", CUBE_HALF * 1.25, GREEN, mass=0.2))
@@ -182,6 +186,7 @@ class FrankaStackBowlsEnv(_PickTask):
         "place the yellow bowl inside the blue one",
         "nest the yellow bowl in the blue bowl",
     )
+    object_bodies: ClassVar[tuple[str, ...]] = ("small_bowl", "big_bowl")
     BIG_RADIUS, BIG_HEIGHT = 0.075, 0.045
     SMALL_RADIUS, SMALL_HEIGHT, SMALL_WALLS = 0.04, 0.04, 10
     RIM_DEPTH = 0.014

@@ -27,6 +27,7 @@ class FrankaPushBlockEnv(FrankaTaskEnv):
         "push the red block to the green circle",
         "nudge the red cube over onto the green mark",
     )
+    object_bodies: ClassVar[tuple[str, ...]] = ("block", "goal")
     GOAL_RADIUS = 0.05
     SUCCESS_DISTANCE = 0.035
     """Block centre to goal centre (m, in the table plane) that counts as on the spot."""
@@ -122,6 +123,7 @@ class FrankaPressButtonEnv(FrankaTaskEnv):
         "press the red button, not the blue one",
         "hit the red button on the table",
     )
+    object_bodies: ClassVar[tuple[str, ...]] = ("red_button", "blue_button")
     TRAVEL = 0.015
     PRESSED = 0.008
     """Cap travel (m) that counts as a press."""
@@ -148,6 +150,10 @@ class FrankaPressButtonEnv(FrankaTaskEnv):
     def press_depth(self, name: str = "red_button") -> float:
         """How far (m) the button's cap is pushed down (0 = up)."""
         return float(self.data.qpos[self._press_qpos[name]])
+
+    def _object_state(self) -> np.ndarray:
+        depths = (self.press_depth("red_button"), self.press_depth("blue_button"))
+        return np.concatenate((super()._object_state(), depths))
 
     def _is_success(self) -> bool:
         return self.press_depth("red_button") >= self.PRESSED and self.press_depth("blue_button") < self.PRESSED

@@ -114,6 +114,13 @@ class LatentActionDecoder(CheckpointMixin, nn.Module):
         """Map unit-box latent actions in [-1, 1] onto the latent range seen in training."""
         return self.latent_low + (unit + 1.0) * 0.5 * (self.latent_high - self.latent_low)
 
+    def unit_from_latent(self, latents: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`latent_from_unit` for latents (B, d_z) in the LAM's units, clipped to [-1, 1]
+        (the unit-box action an agent in :class:`~latent_gym.wrappers.LatentActionSpace` would take)."""
+        batch, _ = check_latent_batch(latents, self.latent_dim, "latent")
+        low, high = self.latent_low.cpu().numpy(), self.latent_high.cpu().numpy()
+        return np.clip(2.0 * (batch - low) / np.maximum(high - low, 1e-6) - 1.0, -1.0, 1.0).astype(np.float32)
+
     # ----------------------------------------------------------------- inference
     def forward(self, latents: torch.Tensor, frames: torch.Tensor | None = None) -> torch.Tensor:
         """Physical actions (B, d_a) for latents (B, d_z) and, if conditioned, frames (B, 3, S, S)."""

@@ -5,21 +5,53 @@
   decoder are given, through :func:`latent_gym.pipeline.run_pipeline`);
 - :mod:`~latent_gym.rl.callbacks`: :class:`SuccessRateCallback` for stable-baselines3;
 - :mod:`~latent_gym.rl.evaluation`: :func:`evaluate_success_rate` and :func:`finish_training`;
-- :mod:`~latent_gym.rl.plotting`: :func:`save_training_report` (curve PNG + results.json).
+- :mod:`~latent_gym.rl.plotting`: :func:`save_training_report` (curve PNG + results.json);
+- :mod:`~latent_gym.rl.ppo`: :class:`PPOConfig` and :func:`train_ppo`, PPO from state observations in
+  the ``physical``, ``latent`` or ``latent-bc`` space (``examples/ppo_latent.py``,
+  ``benchmarks/rl_latent_vs_physical.py``);
+- :mod:`~latent_gym.rl.vec_env`: :class:`LatentActionVecEnv`, batched decoding for SB3 vector envs;
+- :mod:`~latent_gym.rl.bc`: :class:`BCConfig`, the behaviour-cloned latent policy PPO starts from;
+- :mod:`~latent_gym.rl.policies`: :class:`DecodedActorPolicy`, the actor that trains the decoder online.
 """
 
+from latent_gym.rl.bc import BCConfig, collect_latent_demos, pretrain_actor
 from latent_gym.rl.callbacks import SuccessRateCallback
 from latent_gym.rl.config import FLAGS, TINY_PIPELINE, LatentRLArgs, latent_env_kwargs
 from latent_gym.rl.evaluation import evaluate_success_rate, finish_training
 from latent_gym.rl.plotting import save_training_report
+from latent_gym.rl.policies import DecodedActorPolicy
+from latent_gym.rl.ppo import (
+    SPACES,
+    LearningCurve,
+    NormalizedAgent,
+    PPOConfig,
+    check_space,
+    make_ppo,
+    make_training_env,
+    train_ppo,
+)
+from latent_gym.rl.vec_env import LatentActionVecEnv
 
 __all__ = [
     "FLAGS",
+    "SPACES",
     "TINY_PIPELINE",
+    "BCConfig",
+    "DecodedActorPolicy",
+    "LatentActionVecEnv",
     "LatentRLArgs",
+    "LearningCurve",
+    "NormalizedAgent",
+    "PPOConfig",
     "SuccessRateCallback",
+    "check_space",
+    "collect_latent_demos",
     "evaluate_success_rate",
     "finish_training",
     "latent_env_kwargs",
+    "make_ppo",
+    "make_training_env",
+    "pretrain_actor",
     "save_training_report",
+    "train_ppo",
 ]

@@ -8,9 +8,14 @@ from typing import Any
 
 
 def save_training_report(
-    curve: list[tuple[int, float]], final_success_rate: float, out: Path, title: str, extra: dict[str, Any]
+    curve: list[tuple[int, float]],
+    final_success_rate: float,
+    out: Path,
+    title: str,
+    extra: dict[str, Any],
+    label: str = "training episodes (rolling)",
 ) -> Path:
-    """Write ``training_curve.png`` (success rate vs timesteps) and ``results.json`` under ``out``."""
+    """Write ``training_curve.png`` (success rate vs timesteps, the line named ``label``) and ``results.json`` under ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -20,7 +25,7 @@ def save_training_report(
     figure, axis = plt.subplots(figsize=(6, 3.4))
     if curve:
         steps, rates = zip(*curve)
-        axis.plot(steps, rates, label="training episodes (rolling)")
+        axis.plot(steps, rates, label=label)
     axis.axhline(final_success_rate, color="tab:green", linestyle="--", label=f"final eval {final_success_rate:.2f}")
     axis.set(xlabel="env steps", ylabel="success rate", ylim=(-0.05, 1.05))
     axis.set_title(title, fontsize=9)

@@ -48,9 +48,10 @@ def test_every_task_is_registered():
         assert env_id in gym.registry
 
 
+@pytest.mark.parametrize("obs_type", ["pixels_state", "state"])
 @pytest.mark.parametrize("env_id", FRANKA_IDS)
-def test_check_env_passes(env_id, make):
-    env = make(env_id, obs_type="pixels_state", render_mode="rgb_array")
+def test_check_env_passes(env_id, obs_type, make):
+    env = make(env_id, obs_type=obs_type, render_mode="rgb_array")
     check_env(env.unwrapped)
 
 
@@ -68,7 +69,7 @@ def test_spaces_and_metadata(env_id, make):
     assert isinstance(info["is_success"], bool)
 
 
-def test_state_holds_tool_pose_gripper_and_joints(make):
+def test_state_holds_tool_pose_gripper_joints_and_the_cube(make):
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
     state, _ = env.reset(seed=1)
     base = env.unwrapped
@@ -76,7 +77,30 @@ def test_state_holds_tool_pose_gripper_and_joints(make):
     np.testing.assert_allclose(state[:3], position)
     assert np.linalg.norm(state[3:7]) == pytest.approx(1.0)
     assert state[7] == pytest.approx(0.08, abs=1e-6)  # gripper starts fully open
-    np.testing.assert_allclose(state[8:], base.data.qpos[:7])
+    np.testing.assert_allclose(state[8:15], base.data.qpos[:7])
+    cube = base.body_position("cube")
+    np.testing.assert_allclose(state[15:18], cube)  # then the cube: position, quaternion, offset from the tool
+    assert np.linalg.norm(state[18:22]) == pytest.approx(1.0)
+    np.testing.assert_allclose(state[22:25], cube - position)
+    assert state.shape == (25,) == env.observation_space.shape
+
+
+# obs_type="state": 15 proprioceptive values + 10 per observed body (+ a drawer's 7, the buttons' 2).
+STATE_SIZES = {"FrankaLiftCube-v0": 25, "FrankaOpenDrawer-v0": 32, "FrankaPressButton-v0": 37, "FrankaPlaceBlockInDrawer-v0": 42}
+
+
+@pytest.mark.parametrize("name", sorted(STATE_SIZES))
+def test_state_observes_the_task_objects_and_tracks_them(name, make):
+    env = make(f"latent_gym/{name}", obs_type="state")
+    state, _ = env.reset(seed=0)
+    assert state.shape == (STATE_SIZES[name],) == env.observation_space.shape
+    moved = state
+    for _ in range(5):
+        moved = env.step(np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0], dtype=np.float32))[0]
+    # The offsets from the tool follow the tool down; the proprioceptive part matches pixels_state.
+    assert not np.allclose(moved[15:], state[15:])
+    with_pixels = make(f"latent_gym/{name}", obs_type="pixels_state").reset(seed=0)[0]
+    np.testing.assert_allclose(with_pixels["state"], state[:15])
 
 
 @pytest.mark.parametrize("env_id", FRANKA_IDS)
@@ -111,10 +135,11 @@ def test_async_vector_env_steps(env_id, request):
     envs = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", obs_type="state")
     request.addfinalizer(envs.close)
     obs, info = envs.reset(seed=[0, 1])
-    assert obs.shape == (2, 15)
+    size = envs.single_observation_space.shape[0]
+    assert obs.shape == (2, size) and size > 15  # the objects follow the 15 proprioceptive values
     assert not np.allclose(obs[0], obs[1])
     obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
-    assert obs.shape == (2, 15) and reward.shape == (2,)
+    assert obs.shape == (2, size) and reward.shape == (2,)
     assert info["is_success"].shape == (2,)
 
 
@@ -208,6 +233,35 @@ def test_success_terminates_the_episode_with_reward_one(make):
     assert info["is_success"] and terminated and not truncated
     assert steps < 150
     assert env.unwrapped._reward() == 1.0
+
+
+def test_a_cube_high_in_the_air_but_not_held_is_no_success_and_earns_no_lift_reward(make):
+    env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
+    env.reset(seed=0)
+    base = env.unwrapped
+    info, terminated, _, _ = _run_expert(env, seed=0, style="fast")
+    assert info["is_success"] and terminated and base.grasping("cube")  # the expert's lift is held
+    env.reset(seed=0)
+    base.set_free_body("cube", (0.5, 0.0, 0.15))  # knocked or squeezed out of the fingers: flying
+    obs, reward, terminated, _, info = env.step(np.zeros(7, np.float32))
+    assert info["lift"] > base.LIFT_HEIGHT and not info["is_success"] and not terminated
+    assert reward <= 0.25  # the reach term alone: lifting counts only while grasped
+
+
+def test_reach_reward_wants_the_tool_near_and_pointing_down(make):
+    env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
+    env.reset(seed=0)
+    base = env.unwrapped
+    assert base.tool_upright() == pytest.approx(1.0, abs=1e-3)
+    cube = base.body_position("cube")
+    far = base.reach_reward(cube)
+    assert 0.05 < far < 0.2  # the tool starts about 30 cm above: still on the slope
+    assert base.reach_reward(base.tool_pose()[0]) == pytest.approx(base.tool_upright())
+    tilt = np.zeros(7, np.float32)
+    tilt[3] = 1.0  # roll
+    for _ in range(4):
+        env.step(tilt)
+    assert base.tool_upright() < 0.8 and base.reach_reward(cube) < far
 
 
 def test_success_can_be_configured_not_to_terminate(make):

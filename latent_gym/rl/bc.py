@@ -1,0 +1,126 @@
+"""A behaviour-cloned latent policy from state observations, as the starting point of PPO (LAPO's Stage 3).
+
+1. :func:`collect_latent_demos` runs the task's scripted expert with ``obs_type="state"`` and
+   renders the front camera at the LAM's image size beside it; the LAM's IDM labels every
+   transition, ``z_t = lam.encode(o_t, o_t+1)``, and the decoder's latent range turns ``z_t`` into
+   the unit-box action an agent in the latent space would take.
+2. :func:`pretrain_actor` regresses those unit latents on the (normalized) states with the PPO
+   actor's own mean network, so PPO fine-tunes the cloned policy through the same frozen decoder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from latent_gym.config_checks import check_int, check_number
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """The expert demonstrations and the regression of the behaviour-cloned latent policy."""
+
+    episodes: int = 50
+    """Scripted-expert episodes to label (seeds ``seed`` .. ``seed + episodes - 1``)."""
+    noise: float = 0.1
+    """Std of the Gaussian noise on the expert's actions (states off the expert's path)."""
+    expert_style: str = "fast"
+    """Pace of the scripted expert (the pipeline's LAM is trained on ``fast`` episodes)."""
+    steps: int = 2000
+    """Adam steps of the regression."""
+    batch_size: int = 256
+    """Minibatch of the regression."""
+    learning_rate: float = 1e-3
+    """Adam learning rate of the regression."""
+    log_std: float = -1.0
+    """Log std of the Gaussian actions PPO starts from (std 0.37 keeps the cloned behaviour visible)."""
+    seed: int = 50_000
+    """First expert seed (apart from the evaluation seeds and the pipeline's recordings)."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.envs import EXPERT_STYLES
+
+        for name in ("episodes", "steps", "batch_size"):
+            check_int(name, getattr(self, name))
+        check_number("noise", self.noise, 0.0)
+        check_number("learning_rate", self.learning_rate, 0.0)
+        if self.expert_style not in EXPERT_STYLES:
+            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
+        if not np.isfinite(self.log_std):
+            raise ValueError(f"log_std must be finite, got {self.log_std!r}")
+
+
+def collect_latent_demos(
+    task_id: str, lam, decoder, config: BCConfig, max_episode_steps: int | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """States (N, state_dim), their IDM latents as unit-box actions (N, d_z), and the expert's success rate."""
+    import latent_gym  # noqa: F401  (registers the ids)
+    from latent_gym.envs import make_expert
+
+    if not callable(getattr(decoder, "unit_from_latent", None)):
+        raise TypeError(
+            f"behaviour cloning needs the decoder's latent range (unit_from_latent); {type(decoder).__name__} has none"
+        )
+    env = gym.make(
+        task_id, obs_type="state", render_mode="rgb_array", image_size=lam.image_size, max_episode_steps=max_episode_steps
+    )
+    states, units, successes = [], [], 0
+    try:
+        expert = make_expert(env, noise=config.noise, style=config.expert_style)
+        for episode in range(config.episodes):
+            obs, _ = env.reset(seed=config.seed + episode)
+            expert.reset(seed=config.seed + episode)  # its noise too: the same demos on every run
+            episode_states, frames = [obs], [env.render()]
+            while True:
+                obs, _, terminated, truncated, info = env.step(expert(obs))
+                episode_states.append(obs)
+                frames.append(env.render())
+                if terminated or truncated:
+                    successes += bool(info["is_success"])
+                    break
+            video = np.stack(frames)
+            latents = np.asarray(lam.encode(video[:-1], video[1:]), dtype=np.float32)
+            states.append(np.stack(episode_states[:-1]))
+            units.append(decoder.unit_from_latent(latents))
+    finally:
+        env.close()
+    return np.concatenate(states), np.concatenate(units), successes / config.episodes
+
+
+def pretrain_actor(model, vec_normalize, states: np.ndarray, targets: np.ndarray, config: BCConfig) -> float:
+    """Fit the PPO actor's mean to ``targets`` on ``states``; returns the final training MSE.
+
+    ``vec_normalize``'s observation statistics start from the demonstration states (then keep
+    updating during PPO, as in the other settings), and the regression sees the states
+    normalized with them, exactly as the policy will. The action log std is set to
+    ``config.log_std``; the critic is left as initialized. With a
+    :class:`~latent_gym.rl.policies.DecodedActorPolicy` the regression fits its latent layer (the
+    decoder copy keeps its fitted weights until PPO trains it).
+    """
+    import torch
+
+    rms = vec_normalize.obs_rms
+    rms.mean, rms.var, rms.count = states.mean(0), states.var(0), float(len(states))
+    inputs = torch.as_tensor(vec_normalize.normalize_obs(states), dtype=torch.float32)
+    labels = torch.as_tensor(targets, dtype=torch.float32)
+    policy = model.policy
+    online = callable(getattr(policy, "latent_mean", None))  # DecodedActorPolicy: fit its latent layer, not the decoder
+
+    def latent_mean(obs):
+        return policy.latent_mean(obs) if online else policy.get_distribution(obs).distribution.mean
+
+    head = policy.action_net[0] if online else policy.action_net
+    optimizer = torch.optim.Adam([*policy.mlp_extractor.policy_net.parameters(), *head.parameters()], lr=config.learning_rate)
+    generator = torch.Generator().manual_seed(config.seed)
+    for _ in range(config.steps):
+        batch = torch.randint(len(inputs), (min(config.batch_size, len(inputs)),), generator=generator)
+        loss = torch.nn.functional.mse_loss(latent_mean(inputs[batch]), labels[batch])
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        policy.log_std.fill_(config.log_std)
+        final = torch.nn.functional.mse_loss(latent_mean(inputs), labels)
+    return float(final)

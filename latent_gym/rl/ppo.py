@@ -1,0 +1,262 @@
+"""PPO from state observations in a task's physical or latent action space, everything else equal.
+
+The three settings of ``benchmarks/rl_latent_vs_physical.py`` and ``examples/ppo_latent.py``:
+
+- ``physical``: the task's own 7-D end-effector actions;
+- ``latent``: the unit box of a LAM's latent space, decoded by a frozen decoder in one batch for
+  all sub-envs (:class:`~latent_gym.rl.vec_env.LatentActionVecEnv`);
+- ``latent-bc``: the same latent space, with the actor's mean network first fitted by behaviour
+  cloning on expert states labelled with the LAM's IDM latents (:mod:`latent_gym.rl.bc`), LAPO's
+  Stage 3 on state observations, decoder frozen;
+- ``latent-bc-online``: the same cloned latent policy with the decoder trained online: the actor's
+  head is the latent layer followed by a trainable copy of the decoder
+  (:class:`~latent_gym.rl.policies.DecodedActorPolicy`), acting on the physical env.
+
+The env side is the same everywhere: ``obs_type="state"`` (proprioception plus the task's
+objects; no rendering on the step path), ``num_envs`` sub-envs in an SB3 ``DummyVecEnv``, then
+``VecNormalize`` (observations and rewards).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from latent_gym.config_checks import check_int, check_number
+
+SPACES = ("physical", "latent", "latent-bc", "latent-bc-online")
+"""Where the agent acts; the ``latent-bc`` ones start from behaviour-cloned actor weights."""
+FROZEN_DECODER_SPACES = ("latent", "latent-bc")
+"""The settings that act in the latent box through a frozen decoder."""
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters (stable-baselines3 names) and the training envs' shape.
+
+    Starting point: rl-baselines3-zoo's tuned MuJoCo entries for PPO (``hyperparams/ppo.yml``:
+    ``normalize: true``, ``n_steps`` 512 per env, ``batch_size`` up to 256, ``gae_lambda``
+    0.9-0.95, ``gamma`` 0.98-0.99, ``n_epochs`` 10-20, ``net_arch`` 256 x 256 with ReLU and
+    ``ortho_init: False``). ``gamma`` 0.98 suits our 100-step episodes (an effective horizon of
+    50 steps, 2.5 s at 20 Hz; the fast scripted LiftCube expert needs 13).
+    """
+
+    num_envs: int = 4
+    """Sub-envs stepped together (SB3 DummyVecEnv; state observations need no subprocesses)."""
+    n_steps: int = 256
+    """Rollout steps per sub-env between updates (1024 transitions per update with 4 sub-envs)."""
+    batch_size: int = 256
+    """Minibatch size of the PPO epochs."""
+    n_epochs: int = 10
+    """Passes over each rollout."""
+    learning_rate: float = 3e-4
+    """Adam learning rate (actor and critic)."""
+    gamma: float = 0.98
+    """Discount factor (also VecNormalize's for the reward scale)."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_range: float = 0.2
+    """PPO ratio clipping."""
+    ent_coef: float = 0.0
+    """Entropy bonus."""
+    log_std_init: float = -1.0
+    """Initial log std of the Gaussian actions (std 0.37 in the [-1, 1] box; std 1 tips the hand over at random)."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden layers of the actor and, separately, of the critic."""
+    max_episode_steps: int = 100
+    """Time limit of training and evaluation episodes (shorter than the registered horizon: more resets, more starts)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "n_steps", "batch_size", "n_epochs", "max_episode_steps"):
+            check_int(name, getattr(self, name))
+        for name in ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef"):
+            check_number(name, getattr(self, name), 0.0)
+        if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
+            raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
+        if not np.isfinite(self.log_std_init):
+            raise ValueError(f"log_std_init must be finite, got {self.log_std_init!r}")
+        if not self.net_arch or any(isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in self.net_arch):
+            raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """``gym.make`` kwargs of the training and evaluation envs.
+
+        Episodes do not end on success: the tasks' rewards are positive per step (1 while the task
+        is solved), and an episode cut short by success would earn less than one that hovers just
+        short of it. An evaluation episode counts as solved if it is solved at any step.
+        """
+        return {"obs_type": "state", "max_episode_steps": self.max_episode_steps, "terminate_on_success": False}
+
+
+def check_space(space: str) -> None:
+    if space not in SPACES:
+        raise ValueError(f"space must be one of {SPACES}, got {space!r}")
+
+
+def make_training_env(task_id: str, config: PPOConfig, seed: int, decoder=None):
+    """``VecNormalize(DummyVecEnv)`` of ``config.num_envs`` state-observation ``task_id`` envs, seeded.
+
+    With ``decoder`` the agent acts in its latent box (:class:`~latent_gym.rl.vec_env.LatentActionVecEnv`).
+    """
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import latent_gym  # noqa: F401  (registers the ids)
+    from latent_gym.rl.vec_env import LatentActionVecEnv
+
+    kwargs = config.env_kwargs()
+    venv = DummyVecEnv([lambda: Monitor(gym.make(task_id, **kwargs), info_keywords=("is_success",))] * config.num_envs)
+    venv.seed(seed)
+    if decoder is not None:
+        venv = LatentActionVecEnv(venv, decoder)
+    return VecNormalize(venv, gamma=config.gamma)
+
+
+def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decoder=None):
+    """An SB3 PPO agent with ``config``'s hyper-parameters on ``envs`` (CPU).
+
+    With ``online_decoder`` the actor's head ends in a trainable copy of it
+    (:class:`~latent_gym.rl.policies.DecodedActorPolicy`); ``envs`` are then physical ones.
+    """
+    import torch
+    from stable_baselines3 import PPO
+
+    policy_kwargs = {"net_arch": list(config.net_arch), "activation_fn": torch.nn.ReLU, "ortho_init": False,
+                     "log_std_init": config.log_std_init}  # fmt: skip
+    policy: Any = "MlpPolicy"
+    if online_decoder is not None:
+        from latent_gym.rl.policies import DecodedActorPolicy
+
+        policy, policy_kwargs["decoder"] = DecodedActorPolicy, online_decoder
+    return PPO(
+        policy, envs, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
+        learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda, clip_range=config.clip_range,
+        ent_coef=config.ent_coef, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
+    )  # fmt: skip
+
+
+class NormalizedAgent:
+    """An SB3 model behind its ``VecNormalize`` observation statistics: the evaluator's ``predict``."""
+
+    def __init__(self, model, vec_normalize):
+        self.model, self.vec_normalize = model, vec_normalize
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        return self.model.predict(self.vec_normalize.normalize_obs(observation), state, episode_start, deterministic)
+
+
+def _eval_envs(task_id: str, config: PPOConfig, decoder):
+    from latent_gym.evaluation import make_eval_envs
+    from latent_gym.wrappers import LatentActionSpace
+
+    wrappers = None if decoder is None else [lambda env: LatentActionSpace(env, decoder)]
+    return make_eval_envs(task_id, config.num_envs, "sync", config.env_kwargs(), wrappers)
+
+
+@dataclass
+class LearningCurve:
+    """Deterministic success on fixed seeds at regular env-step counts during one training run."""
+
+    steps: list[int]
+    """Env steps (all sub-envs together) trained before each evaluation."""
+    successes: list[int]
+    """Successful evaluation episodes at each point."""
+    episodes: int
+    """Evaluation episodes per point (the seeds ``latent_gym.evaluation.eval_seeds(episodes)``)."""
+    train_seconds: float = 0.0
+    """Wall-clock seconds spent collecting and learning (evaluations excluded)."""
+    eval_seconds: float = 0.0
+    """Wall-clock seconds spent evaluating."""
+
+    @property
+    def rates(self) -> list[float]:
+        return [s / self.episodes for s in self.successes]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"steps": self.steps, "successes": self.successes, "episodes": self.episodes,
+                "train_seconds": self.train_seconds, "eval_seconds": self.eval_seconds}  # fmt: skip
+
+
+def train_ppo(
+    task_id: str,
+    space: str,
+    total_timesteps: int,
+    seed: int = 0,
+    config: PPOConfig | None = None,
+    lam=None,
+    decoder=None,
+    bc=None,
+    eval_every: int = 25_000,
+    eval_episodes: int = 30,
+    log=print,
+) -> tuple[Any, Any, LearningCurve, dict[str, Any]]:
+    """Train PPO in ``space`` and evaluate it every ``eval_every`` env steps (and before training).
+
+    ``lam`` and ``decoder`` (loaded models) are needed by the latent spaces; ``bc`` (a
+    :class:`~latent_gym.rl.bc.BCConfig`, default ``BCConfig()``) by the ``latent-bc`` ones.
+    Returns the model, its VecNormalize, the learning curve and what the behaviour cloning
+    measured (empty for the other spaces). Evaluations run in ``config.num_envs`` sync sub-envs
+    (autoreset off, each seed exactly once) and are not counted in ``curve.train_seconds``.
+    """
+    import time
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from latent_gym.evaluation import eval_seeds, run_episodes
+
+    check_space(space)
+    config = config or PPOConfig()
+    check_int("total_timesteps", total_timesteps)
+    check_int("eval_every", eval_every)
+    latent = space != "physical"
+    if latent and (lam is None or decoder is None):
+        raise ValueError(f"space={space!r} needs a LAM and a decoder (lam=..., decoder=...)")
+    if space.startswith("latent-bc") and bc is None:
+        from latent_gym.rl.bc import BCConfig
+
+        bc = BCConfig()
+    frozen = space in FROZEN_DECODER_SPACES
+    envs = make_training_env(task_id, config, seed, decoder if frozen else None)
+    model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
+    bc_info: dict[str, Any] = {}
+    if space.startswith("latent-bc"):
+        from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
+
+        started = time.perf_counter()
+        states, targets, expert_success = collect_latent_demos(task_id, lam, decoder, bc, config.max_episode_steps)
+        mse = pretrain_actor(model, envs, states, targets, bc)
+        bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
+                   "seconds": time.perf_counter() - started}  # fmt: skip
+        log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
+    seeds = eval_seeds(eval_episodes)
+    eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
+    curve = LearningCurve([], [], eval_episodes)
+    agent = NormalizedAgent(model, envs)
+
+    def evaluate(steps: int) -> None:
+        started = time.perf_counter()
+        episodes, _ = run_episodes(agent, eval_envs, seeds)
+        curve.steps.append(int(steps))
+        curve.successes.append(sum(e.success for e in episodes))
+        curve.eval_seconds += time.perf_counter() - started
+        log(f"  {steps:>9,} steps: eval success {curve.successes[-1]}/{eval_episodes}")
+
+    class EvaluateEvery(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= len(curve.steps) * eval_every:
+                evaluate(self.num_timesteps)
+            return True
+
+    try:
+        evaluate(0)
+        eval_before, started = curve.eval_seconds, time.perf_counter()
+        model.learn(total_timesteps=total_timesteps, callback=EvaluateEvery())
+        if curve.steps[-1] < total_timesteps:  # SB3 finishes its last rollout: evaluate once at the end
+            evaluate(model.num_timesteps)
+        curve.train_seconds = time.perf_counter() - started - (curve.eval_seconds - eval_before)
+    finally:
+        eval_envs.close()
+    return model, envs, curve, bc_info

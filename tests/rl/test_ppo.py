@@ -1,0 +1,147 @@
+"""PPO in the physical and latent action spaces: batched decoding, behaviour cloning, a tiny training run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from fakes import FakeLAM
+from latent_gym.decoders import DecoderConfig, LatentActionDecoder
+from latent_gym.rl import (
+    BCConfig,
+    LatentActionVecEnv,
+    PPOConfig,
+    collect_latent_demos,
+    make_ppo,
+    make_training_env,
+    pretrain_actor,
+    train_ppo,
+)
+
+TASK = "latent_gym/FrankaLiftCube-v0"
+TINY = PPOConfig(num_envs=2, n_steps=16, batch_size=16, n_epochs=1, net_arch=(16,), max_episode_steps=8)
+
+
+def make_decoder(latent_dim: int = FakeLAM.latent_dim, condition_on_obs: bool = False) -> LatentActionDecoder:
+    torch.manual_seed(0)
+    config = DecoderConfig(
+        latent_dim, 7, hidden_sizes=(16,), condition_on_obs=condition_on_obs, obs_image_size=16, obs_feature_dim=8
+    )
+    decoder = LatentActionDecoder(config)
+    rng = np.random.default_rng(0)
+    decoder.set_statistics(rng.normal(0.0, 0.01, (100, latent_dim)), rng.uniform(-1, 1, (100, 7)))
+    return decoder.eval()
+
+
+class CountingDecoder:
+    """A Decoder that returns a fixed action and records the batch size of every call."""
+
+    latent_dim, action_dim, condition_on_obs = 3, 7, False
+
+    def __init__(self):
+        self.batches: list[int] = []
+
+    def decode(self, unit_latents, frames=None):
+        self.batches.append(len(unit_latents))
+        return np.full((len(unit_latents), 7), 2.0, dtype=np.float32)  # outside the box: the wrapper clips
+
+
+def test_latent_vec_env_decodes_all_sub_envs_in_one_call_and_clips():
+    decoder = CountingDecoder()
+    envs = make_training_env(TASK, TINY, seed=0, decoder=decoder)
+    try:
+        assert envs.action_space == spaces.Box(-1.0, 1.0, (3,), np.float32)
+        assert isinstance(envs.venv, LatentActionVecEnv)
+        envs.reset()
+        for _ in range(3):
+            envs.step(np.zeros((2, 3), dtype=np.float32))
+        assert decoder.batches == [2, 2, 2]
+        physical = envs.venv._decoding.physical(np.zeros((2, 3), dtype=np.float32))
+        np.testing.assert_array_equal(physical, np.ones((2, 7)))  # decoded 2.0, clipped to the physical bound
+    finally:
+        envs.close()
+
+
+def test_latent_vec_env_refuses_a_decoder_that_reads_frames():
+    with pytest.raises(ValueError, match="condition_on_obs"):
+        make_training_env(TASK, TINY, seed=0, decoder=make_decoder(condition_on_obs=True))
+
+
+@pytest.mark.parametrize(("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan"))])
+def test_ppo_config_rejects_bad_values_quoting_them(field, value):
+    with pytest.raises(ValueError, match=field):
+        PPOConfig(**{field: value})
+
+
+def test_unit_from_latent_inverts_latent_from_unit():
+    decoder = make_decoder()
+    unit = np.random.default_rng(1).uniform(-1, 1, (5, decoder.latent_dim)).astype(np.float32)
+    latents = decoder.latent_from_unit(torch.from_numpy(unit)).numpy()
+    np.testing.assert_allclose(decoder.unit_from_latent(latents), unit, atol=1e-5)
+    assert decoder.unit_from_latent(latents * 1e3).max() <= 1.0  # outside the training range: clipped
+
+
+def test_demos_are_idm_labelled_states_and_cloning_fits_the_actor():
+    lam, decoder = FakeLAM(image_size=16), make_decoder()
+    config = BCConfig(episodes=2, steps=300, batch_size=32, learning_rate=3e-3, log_std=-1.5)
+    states, targets, expert_success = collect_latent_demos(TASK, lam, decoder, config, max_episode_steps=40)
+    assert states.shape[1] == 25 and targets.shape == (len(states), FakeLAM.latent_dim)
+    assert sum(lam.encode_batches) == len(states)  # one label per transition, episode by episode
+    assert np.all(np.abs(targets) <= 1.0) and expert_success == 1.0
+    envs = make_training_env(TASK, TINY, seed=0, decoder=decoder)
+    try:
+        model = make_ppo(envs, TINY, seed=0)
+        mse = pretrain_actor(model, envs, states, targets, config)
+        np.testing.assert_allclose(envs.obs_rms.mean, states.mean(0))
+        constant = float(((targets - targets.mean(0)) ** 2).mean())
+        assert mse < 0.5 * constant, (mse, constant)  # better than predicting the mean latent
+        assert torch.allclose(model.policy.log_std.detach(), torch.full((FakeLAM.latent_dim,), -1.5))
+    finally:
+        envs.close()
+
+
+@pytest.mark.parametrize("space", ["physical", "latent-bc", "latent-bc-online"])
+def test_train_ppo_evaluates_before_training_and_every_interval(space):
+    lam, decoder = (FakeLAM(image_size=16), make_decoder()) if space != "physical" else (None, None)
+    bc = BCConfig(episodes=1, steps=5)
+    lines: list[str] = []
+    model, _, curve, bc_info = train_ppo(TASK, space, 64, seed=0, config=TINY, lam=lam, decoder=decoder, bc=bc,
+                                         eval_every=32, eval_episodes=2, log=lines.append)  # fmt: skip
+    assert curve.steps == [0, 32, 64] and len(curve.successes) == 3 and curve.episodes == 2
+    assert model.num_timesteps == 64 and curve.train_seconds > 0 and curve.eval_seconds > 0
+    assert len(lines) >= 3 and "eval success" in lines[-1]
+    assert bool(bc_info) == space.startswith("latent-bc")
+
+
+def test_train_ppo_needs_a_latent_space_for_the_latent_settings():
+    with pytest.raises(ValueError, match="needs a LAM and a decoder"):
+        train_ppo(TASK, "latent", 64, config=TINY)
+    with pytest.raises(ValueError, match="space must be one of"):
+        train_ppo(TASK, "joint", 64, config=TINY)
+
+
+def test_online_decoder_policy_trains_a_copy_of_the_decoder_from_the_cloned_latent():
+    from latent_gym.rl import DecodedActorPolicy
+
+    decoder = make_decoder()
+    before = {name: value.clone() for name, value in decoder.state_dict().items()}
+    envs = make_training_env(TASK, TINY, seed=0)  # physical: the decoder is inside the actor
+    try:
+        model = make_ppo(envs, TINY, seed=0, online_decoder=decoder)
+        policy = model.policy
+        assert isinstance(policy, DecodedActorPolicy) and envs.action_space.shape == (7,)
+        obs = torch.as_tensor(envs.normalize_obs(envs.reset()), dtype=torch.float32)
+        with torch.no_grad():
+            unit = policy.latent_mean(obs)
+            expected = torch.as_tensor(decoder.decode_latent(decoder.latent_from_unit(unit).numpy()))
+            np.testing.assert_allclose(policy.get_distribution(obs).distribution.mean.numpy(), expected.numpy(), atol=1e-5)
+        model.learn(32)
+        changed = [name for name, value in policy.latent_decoder.state_dict().items() if not torch.equal(value, before[name])]
+        assert any(name.startswith("head.") for name in changed), "PPO trained the decoder's weights"
+        assert all(torch.equal(value, before[name]) for name, value in decoder.state_dict().items()), (
+            "the given decoder is untouched"
+        )
+    finally:
+        envs.close()

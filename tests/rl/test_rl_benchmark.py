@@ -1,0 +1,39 @@
+"""Subprocess smoke run of benchmarks/rl_latent_vs_physical.py: all three spaces, a tiny budget, then a resume."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "rl_latent_vs_physical.py"
+TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "16",
+        "--batch-size", "16", "--max-episode-steps", "8", "--pipeline-episodes", "2", "--pipeline-steps", "2",
+        "--pipeline-image-size", "16", "--pipeline-decoder-steps", "10", "--bc-episodes", "1", "--throughput-steps", "8",
+        "--name", "tiny"]  # fmt: skip
+
+
+def run_benchmark(work: Path, results: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results)]
+    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    return result
+
+
+def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
+    work, results = tmp_path / "work", tmp_path / "results"
+    first = run_benchmark(work, results)
+    for space in ("physical", "latent", "latent-bc"):
+        record = json.loads((work / "FrankaLiftCube" / space / "seed0.json").read_text())
+        assert record["curve"]["steps"] == [0, 32, 64] and record["train_steps_per_s"] > 0
+        assert f"[train] FrankaLiftCube {space} seed 0" in first.stdout
+    table = (results / "tiny.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| FrankaLiftCube |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]
+    assert (results / "tiny_FrankaLiftCube.png").stat().st_size > 0
+    assert set(json.loads((work / "throughput.json").read_text())) == {
+        f"FrankaLiftCube|{s}" for s in ("physical", "latent", "latent-bc")
+    }
+    again = run_benchmark(work, results)
+    assert "[train]" not in again.stdout and again.stdout.count("[skip]") == 3

@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,6 +74,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--num-envs", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--name", default="integration_strategies", help="result file stem under benchmarks/results/")
+    parser.add_argument("--report-only", action="store_true", help="rewrite the tables from the cells on disk; train nothing")
     return parser.parse_args(argv)
 
 
@@ -262,7 +264,7 @@ def report(cells: dict, speeds: dict, args) -> None:
     lines = [
         "# Integration strategies: closed-loop success",
         "",
-        f"`python benchmarks/integration_strategies.py --seeds {' '.join(map(str, args.seeds))}` "
+        f"`python benchmarks/integration_strategies.py {' '.join(args.command)}` "
         f"({args.episodes} action-free episodes and {args.demos} labelled demos per task, fast scripted experts, "
         f"{args.image_size} px front view; LAPO + VAE d_z=32 LAM ({args.lam_steps} steps); Stage II / JAP "
         f"{args.pretrain_steps} steps, final stages {args.steps} steps, batch 64, random shift {args.random_shift} px; "
@@ -324,14 +326,36 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(figure)
 
 
+def cells_on_disk(root: Path, args) -> dict:
+    """Every finished, evaluated cell under ``root`` (for --report-only)."""
+    cells = {}
+    for name in args.families:
+        family = FAMILIES[name]
+        for seed in args.seeds:
+            for strategy in args.strategies:
+                out = root / name / f"seed{seed}" / strategy
+                infos = {env: out / "eval" / env / "eval_info.json" for env, _ in family.tasks}
+                if _finished(out) and all(path.is_file() for path in infos.values()):
+                    extra = json.loads((out / "config.json").read_text())["extra"]
+                    cells[(name, seed, strategy)] = {
+                        "eval": {env: json.loads(path.read_text()) for env, path in infos.items()},
+                        "samples_per_s": extra.get("training", {}).get("samples_per_s", float("nan")),
+                    }
+    return cells
+
+
 def main(argv=None) -> None:
     args = parse_args(argv)
+    args.command = list(sys.argv[1:] if argv is None else argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch
 
     torch.set_num_threads(args.threads)
     root = Path(args.work_dir)
     cells, speeds = {}, {}
+    if args.report_only:
+        report(cells_on_disk(root, args), speeds, args)
+        return
     for name in args.families:  # one family at a time: its table fills before the next one starts
         family = FAMILIES[name]
         paths = prepare_family(family, args, root)

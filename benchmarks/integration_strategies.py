@@ -346,7 +346,7 @@ def cells_on_disk(root: Path, args) -> dict:
 
 def main(argv=None) -> None:
     args = parse_args(argv)
-    args.command = list(sys.argv[1:] if argv is None else argv)
+    args.command = [word for word in (sys.argv[1:] if argv is None else argv) if word != "--report-only"]
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch
 

@@ -169,12 +169,12 @@ def test_state_only_sub_envs_still_fork_after_rendering():
         f"""
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("{OURS}", obs_type="state")] * 2, context="fork")
     obs, _ = envs.reset(seed=0)
-    print("OK", obs.shape)
+    print("OK", obs.shape[0], obs.shape[1:] == envs.single_observation_space.shape)
     envs.close()
     """,
         timeout=120,
     )
-    assert "OK (2, 15)" in result.stdout, result.stderr[-2000:]
+    assert "OK 2 True" in result.stdout, result.stderr[-2000:]
 
 
 def test_render_then_make_latent_vec_env_async_finishes(tmp_path):

@@ -240,14 +240,10 @@ def bare_env_steps_per_s(env: str, args, steps: int = 400) -> float:
 
 
 # ---------------------------------------------------------------------------------- report
-def wilson(successes: int, n: int) -> tuple[float, float]:
-    from latent_gym.evaluation.results import wilson_interval
-
-    return wilson_interval(successes, n)
-
-
 def report(cells: dict, speeds: dict, args) -> None:
     """Markdown + JSON of success per family, task and strategy (pooled over seeds), plus a PNG."""
+    from latent_gym.evaluation.results import wilson_interval
+
     rows, table = [], {}
     for (family, seed, strategy), per_task in sorted(cells.items()):
         for env, info in per_task["eval"].items():
@@ -279,7 +275,7 @@ def report(cells: dict, speeds: dict, args) -> None:
     ]
     order = {name: i for i, name in enumerate(STRATEGY_ORDER)}
     for (family, env, strategy), entry in sorted(table.items(), key=lambda kv: (kv[0][0], kv[0][1], order[kv[0][2]])):
-        low, high = wilson(entry["successes"], entry["n"])
+        low, high = wilson_interval(entry["successes"], entry["n"])
         rate = entry["successes"] / max(entry["n"], 1)
         samples = sum(entry["samples_per_s"]) / len(entry["samples_per_s"])
         steps = sum(entry["env_steps_per_s"]) / len(entry["env_steps_per_s"]) if entry["env_steps_per_s"] else float("nan")

@@ -12,7 +12,6 @@ writes the checkpoints.
 from __future__ import annotations
 
 import json
-import random
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +35,7 @@ from latent_gym.training.checkpointing import (
     rng_state_of_rank,
     save_checkpoint,
 )
-from latent_gym.training.trainer import StopRequests, cosine_lr, optimizer_parameters, optimizer_step
+from latent_gym.training.trainer import StopRequests, cosine_lr, optimizer_parameters, optimizer_step, seed_everything
 
 LOSSES = ("latent", "act")
 
@@ -69,11 +68,8 @@ class _Objective(nn.Module):
     def forward(self, batch: dict[str, Any]):
         policy = self.policy
         images = torch.cat([batch[f"{name}_images"] for name in self.losses])
-        states = (
-            torch.cat([batch[f"{name}_states"] for name in self.losses])
-            if "act_states" in batch or "latent_states" in batch
-            else None
-        )
+        states = [batch[f"{name}_states"] for name in self.losses if f"{name}_states" in batch]
+        states = torch.cat(states) if states else None  # with proprio every sampler adds them
         out = policy(images, _pad_tokens([batch[f"{name}_tokens"] for name in self.losses]), states)
         total, stats, start = 0.0, {}, 0
         for name in self.losses:
@@ -183,9 +179,7 @@ def train_stage(
 def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> StageResult:
     device = context.device
     identity = _identity(policy, stage, losses)
-    torch.manual_seed(stage.seed + context.rank)
-    np.random.seed((stage.seed + context.rank) % 2**32)
-    random.seed(stage.seed + context.rank)
+    seed_everything(stage.seed + context.rank)
     policy.to(device).train()
     optimizer = torch.optim.AdamW(_parameter_groups(policy, stage))
     step, history, seconds_before = 0, [], 0.0

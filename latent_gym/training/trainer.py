@@ -175,7 +175,8 @@ class StopRequests:
             signal.signal(signum, handler)
 
 
-def _seed_everything(seed: int) -> None:
+def seed_everything(seed: int) -> None:
+    """Seed torch, numpy and Python's RNGs."""
     torch.manual_seed(seed)
     np.random.seed(seed % 2**32)
     random.seed(seed)
@@ -335,13 +336,13 @@ class Trainer:
     def _build_model(self, context: DistContext, lam_config, resume: dict | None, per_rank_batch: int) -> _Run:
         """Model, optimizer and loss module, seeded, or restored from ``resume``."""
         cfg, parts = self.config, self.components
-        _seed_everything(cfg.seed)
+        seed_everything(cfg.seed)
         model = parts.build_model(lam_config).to(context.device)
         optimizer = torch.optim.AdamW(
             [p for p in model.parameters() if p.requires_grad], lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay
         )
         if context.is_distributed:
-            _seed_everything(cfg.seed + 1_000 * context.rank)  # own noise per rank
+            seed_everything(cfg.seed + 1_000 * context.rank)  # own noise per rank
         step, history, seconds_before = 0, [], 0.0
         if resume:
             step, history = self._restore(resume, model, optimizer, context)
@@ -538,7 +539,7 @@ class Trainer:
         if rng is not None and state.get("world_size") == context.world_size:
             ckpt.restore_rng_state(*rng)
         else:  # a different process count cannot replay the old streams; stay seeded
-            _seed_everything(self.config.seed + 1_000 * context.rank + int(state["step"]))
+            seed_everything(self.config.seed + 1_000 * context.rank + int(state["step"]))
         return int(state["step"]), list(state.get("history", []))
 
     @staticmethod

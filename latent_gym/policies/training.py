@@ -34,8 +34,16 @@ from latent_gym.training.checkpointing import (
     restore_rng_state,
     rng_state_of_rank,
     save_checkpoint,
+    write_metrics_history,
 )
-from latent_gym.training.trainer import StopRequests, cosine_lr, optimizer_parameters, optimizer_step, seed_everything
+from latent_gym.training.trainer import (
+    METRICS_FILE,
+    StopRequests,
+    cosine_lr,
+    optimizer_parameters,
+    optimizer_step,
+    seed_everything,
+)
 
 LOSSES = ("latent", "act")
 
@@ -195,7 +203,8 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
             )
         policy.load_state_dict(load_file(str(out / "model.safetensors")))
         optimizer.load_state_dict(optimizer_state_join(tensors, state["optimizer"]))
-        rng = rng_state_of_rank(state, tensors, context.rank)
+        # RNG streams continue only in the same world: another world size reseeds (as a fresh run would).
+        rng = rng_state_of_rank(state, tensors, context.rank) if state.get("world_size") == context.world_size else None
         if rng is not None:
             restore_rng_state(*rng)
         step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
@@ -218,7 +227,8 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
         if not context.is_main:
             return
         seconds = seconds_before + time.perf_counter() - started
-        payload = {"step": now_step, "identity": identity, "history": history, "seconds": seconds, "steps": stage.steps}
+        payload = {"step": now_step, "identity": identity, "history": history, "seconds": seconds, "steps": stage.steps,
+                   "world_size": context.world_size}  # fmt: skip
         save_checkpoint(out, lambda folder: policy.save(folder, extra), optimizer, [capture_rng_state()], payload)
         _write_metrics(out, history, title)
 
@@ -264,10 +274,8 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
 
 
 def _write_metrics(out: Path, history: list[dict], title: str) -> None:
-    from latent_gym.atomic_files import write_files_together
     from latent_gym.training.plots import plot_training_curve
 
-    lines = "".join(json.dumps(record) + "\n" for record in history)
-    write_files_together({out / "metrics.jsonl": lambda path: path.write_text(lines)})
+    write_metrics_history(out / METRICS_FILE, history)
     if history:
         plot_training_curve(history, out / "training_curve.png", title)

@@ -135,6 +135,17 @@ def save_checkpoint(
     staging.rmdir()
 
 
+def write_metrics_history(path: Path, history: list[dict]) -> None:
+    """Replace the JSON-lines metrics file ``path`` with ``history`` in one atomic write.
+
+    A resumed run drops the records logged after its checkpoint, so the file matches the history.
+    """
+    from latent_gym.atomic_files import write_files_together
+
+    lines = "".join(json.dumps(record) + "\n" for record in history)
+    write_files_together({Path(path): lambda target: target.write_text(lines)})
+
+
 def has_checkpoint(out_dir: Path) -> bool:
     return (Path(out_dir) / STATE_JSON).is_file()
 

@@ -318,7 +318,7 @@ class Trainer:
         self._attach_data(run, train_set, val_set)
         if context.is_main:
             cfg.out_path.mkdir(parents=True, exist_ok=True)
-            self._rewrite_metrics(cfg.out_path, run.history)
+            ckpt.write_metrics_history(cfg.out_path / METRICS_FILE, run.history)
             if cfg.progress:
                 from tqdm.auto import tqdm
 
@@ -541,13 +541,6 @@ class Trainer:
         else:  # a different process count cannot replay the old streams; stay seeded
             seed_everything(self.config.seed + 1_000 * context.rank + int(state["step"]))
         return int(state["step"]), list(state.get("history", []))
-
-    @staticmethod
-    def _rewrite_metrics(out: Path, history: list[dict]) -> None:
-        # A resumed run drops records logged after its checkpoint, so the file matches history.
-        with open(out / METRICS_FILE, "w") as handle:
-            for record in history:
-                handle.write(json.dumps(record) + "\n")
 
 
 def _title(lam_config) -> str:

@@ -51,6 +51,9 @@ class EndEffectorControlConfig:
     """Metres the goal position may lead the measured tool position."""
     max_goal_lead_rotation: float = 0.5
     """Radians the goal orientation may lead the measured tool orientation."""
+    binary_gripper: bool = False
+    """Close fully for a gripper command above 0 and open fully otherwise (the -1/+1 gripper of
+    LIBERO and robomimic demonstrations), instead of a finger position in proportion to it."""
     workspace_low: tuple[float, float, float] = (0.15, -0.5, 0.02)
     """Lower corner (m, base frame) of the box the goal tool position is kept in."""
     workspace_high: tuple[float, float, float] = (0.85, 0.5, 0.6)
@@ -159,7 +162,8 @@ class DifferentialIKController:
         self.goal_rotation = goal_rotation
         q = data.qpos[self.qpos_slice]
         data.ctrl[self._arm_ctrl] = np.minimum(np.maximum(q + self.joint_increment(data, error), self.joint_low), self.joint_high)
-        data.ctrl[self._finger_ctrl] = gripper_to_finger_position(action[6])
+        gripper = (1.0 if action[6] > 0 else -1.0) if config.binary_gripper else action[6]
+        data.ctrl[self._finger_ctrl] = gripper_to_finger_position(gripper)
 
     def _rotation_vector(self, rotation: np.ndarray, out: np.ndarray) -> np.ndarray:
         """rotation_vector() of a fresh (C-contiguous float64) matrix product, into ``out``."""

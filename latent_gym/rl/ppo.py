@@ -68,6 +68,9 @@ class PPOConfig:
     """Hidden layers of the actor and, separately, of the critic."""
     max_episode_steps: int = 100
     """Time limit of training and evaluation episodes (shorter than the registered horizon: more resets, more starts)."""
+    binary_gripper: bool = False
+    """Franka tasks: the gripper closes fully for a command above 0 and opens otherwise
+    (``EndEffectorControlConfig.binary_gripper``), in every setting alike."""
 
     def __post_init__(self) -> None:
         for name in ("num_envs", "n_steps", "batch_size", "n_epochs", "max_episode_steps"):
@@ -88,7 +91,12 @@ class PPOConfig:
         is solved), and an episode cut short by success would earn less than one that hovers just
         short of it. An evaluation episode counts as solved if it is solved at any step.
         """
-        return {"obs_type": "state", "max_episode_steps": self.max_episode_steps, "terminate_on_success": False}
+        kwargs: dict[str, Any] = {"obs_type": "state", "max_episode_steps": self.max_episode_steps, "terminate_on_success": False}
+        if self.binary_gripper:
+            from latent_gym.envs.franka.controller import EndEffectorControlConfig
+
+            kwargs["control"] = EndEffectorControlConfig(binary_gripper=True)
+        return kwargs
 
 
 def check_space(space: str) -> None:

@@ -89,6 +89,21 @@ def test_goal_stays_inside_the_workspace_and_near_the_tool(model):
     assert controller.goal_position[2] >= controller.config.workspace_low[2]
 
 
+@pytest.mark.parametrize("binary", [False, True])
+def test_binary_gripper_snaps_commands_to_open_or_closed(model, binary):
+    data = mujoco.MjData(model)
+    controller = DifferentialIKController(model, HOME_QPOS, EndEffectorControlConfig(binary_gripper=binary))
+    data.qpos[controller.qpos_index] = HOME_QPOS
+    mujoco.mj_forward(model, data)
+    controller.reset(data)
+    targets = []
+    for command in (0.3, -0.2, 0.0):
+        controller.apply(data, np.array([0, 0, 0, 0, 0, 0, command]))
+        targets.append(float(data.ctrl[controller.finger_actuators[0]]))
+    expected = [gripper_to_finger_position(c) for c in ((1.0, -1.0, -1.0) if binary else (0.3, -0.2, 0.0))]
+    assert targets == pytest.approx(expected)
+
+
 def test_missing_gymnasium_robotics_names_the_package(monkeypatch):
     monkeypatch.setattr(scene.importlib.util, "find_spec", lambda name: None)
     with pytest.raises(ModuleNotFoundError, match="pip install gymnasium-robotics"):

@@ -145,3 +145,14 @@ def test_online_decoder_policy_trains_a_copy_of_the_decoder_from_the_cloned_late
         )
     finally:
         envs.close()
+
+
+def test_binary_gripper_reaches_the_training_and_evaluation_envs():
+    import dataclasses
+
+    envs = make_training_env(TASK, dataclasses.replace(TINY, binary_gripper=True), seed=0)
+    try:
+        assert all(env.unwrapped.control_config.binary_gripper for env in envs.venv.envs)
+    finally:
+        envs.close()
+    assert "control" not in TINY.env_kwargs()

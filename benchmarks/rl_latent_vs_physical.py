@@ -15,7 +15,9 @@ The LAM and decoder come from ``latent_gym.pipeline.run_pipeline`` (noisy fast-e
 run evaluates its deterministic policy on the fixed seeds (``latent_gym.evaluation.eval_seeds``)
 before training and every ``--eval-every`` env steps, and writes
 ``--work-dir/<task>/<space>/seed<k>.json`` when it ends; a rerun skips the runs already written
-with the same settings (budget, evaluation, PPO, cloning) and trains the others again.
+with the same settings (budget, evaluation, PPO, cloning) and trains the others again. A run
+saves its agent after every evaluation under ``--work-dir/<task>/<space>/seed<k>/``, so an
+interrupted one continues from its last evaluation.
 After every run the learning-curve PNG per task and the Markdown table are rewritten under
 ``benchmarks/results/`` (``--name``).
 
@@ -150,7 +152,8 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
     print(f"[train] {task} {space} seed {seed}: {args.steps:,} env steps", flush=True)
     started = time.perf_counter()
     model, _, curve, bc_info = train_ppo(f"latent_gym/{task}-v0", space, args.steps, seed, config, lam, decoder, bc,
-                                         args.eval_every, args.eval_episodes)  # fmt: skip
+                                         args.eval_every, args.eval_episodes,
+                                         checkpoint_dir=run_path(root, task, space, seed).with_suffix(""))  # fmt: skip
     record = {
         "task": task, "space": space, "seed": seed, "settings": run_settings(args), "curve": curve.as_dict(), "bc": bc_info,
         "train_steps_per_s": model.num_timesteps / max(curve.train_seconds, 1e-9),

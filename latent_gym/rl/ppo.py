@@ -19,6 +19,7 @@ objects; no rendering on the step path), ``num_envs`` sub-envs in an SB3 ``Dummy
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -200,6 +201,7 @@ def train_ppo(
     eval_every: int = 25_000,
     eval_episodes: int = 30,
     log=print,
+    checkpoint_dir=None,
 ) -> tuple[Any, Any, LearningCurve, dict[str, Any]]:
     """Train PPO in ``space`` and evaluate it every ``eval_every`` env steps (and before training).
 
@@ -208,6 +210,10 @@ def train_ppo(
     Returns the model, its VecNormalize, the learning curve and what the behaviour cloning
     measured (empty for the other spaces). Evaluations run in ``config.num_envs`` sync sub-envs
     (autoreset off, each seed exactly once) and are not counted in ``curve.train_seconds``.
+
+    With ``checkpoint_dir`` the agent, its VecNormalize statistics and the curve so far are saved
+    there after every evaluation, and a run started again with the same arguments continues from
+    the last one (the remaining steps, not bit-identical: SB3 saves no RNG or rollout state).
     """
     import time
 
@@ -230,7 +236,13 @@ def train_ppo(
     envs = make_training_env(task_id, config, seed, decoder if frozen else None)
     model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
     bc_info: dict[str, Any] = {}
-    if space.startswith("latent-bc"):
+    identity = {"task_id": task_id, "space": space, "total_timesteps": total_timesteps, "seed": seed,
+                "config": dataclasses.asdict(config), "bc": None if bc is None else dataclasses.asdict(bc),
+                "eval_every": eval_every, "eval_episodes": eval_episodes}  # fmt: skip
+    resumed = _load_progress(checkpoint_dir, identity, envs, log)
+    if resumed is not None:
+        model, envs, curve, bc_info = resumed
+    elif space.startswith("latent-bc"):
         from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
 
         started = time.perf_counter()
@@ -241,8 +253,11 @@ def train_ppo(
         log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
-    curve = LearningCurve([], [], eval_episodes)
+    if resumed is None:
+        curve = LearningCurve([], [], eval_episodes)
     agent = NormalizedAgent(model, envs)
+    session_started = time.perf_counter()
+    train_before = curve.train_seconds
 
     def evaluate(steps: int) -> None:
         started = time.perf_counter()
@@ -251,6 +266,9 @@ def train_ppo(
         curve.successes.append(sum(e.success for e in episodes))
         curve.eval_seconds += time.perf_counter() - started
         log(f"  {steps:>9,} steps: eval success {curve.successes[-1]}/{eval_episodes}")
+        curve.train_seconds = train_before + time.perf_counter() - session_started - (curve.eval_seconds - eval_before)
+        if checkpoint_dir is not None:
+            _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
 
     class EvaluateEvery(BaseCallback):
         def _on_step(self) -> bool:
@@ -258,13 +276,61 @@ def train_ppo(
                 evaluate(self.num_timesteps)
             return True
 
+    eval_before = curve.eval_seconds
     try:
-        evaluate(0)
-        eval_before, started = curve.eval_seconds, time.perf_counter()
-        model.learn(total_timesteps=total_timesteps, callback=EvaluateEvery())
+        if not curve.steps:
+            evaluate(0)
+        remaining = total_timesteps - model.num_timesteps
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=EvaluateEvery(), reset_num_timesteps=resumed is None)
         if curve.steps[-1] < total_timesteps:  # SB3 finishes its last rollout: evaluate once at the end
             evaluate(model.num_timesteps)
-        curve.train_seconds = time.perf_counter() - started - (curve.eval_seconds - eval_before)
     finally:
         eval_envs.close()
     return model, envs, curve, bc_info
+
+
+_PROGRESS = "progress.json"
+
+
+def _save_progress(folder, identity: dict, model, envs, curve: LearningCurve, bc_info: dict) -> None:
+    """The agent, its VecNormalize and the curve so far, written together (progress.json last)."""
+    import json
+    from pathlib import Path
+
+    from latent_gym.atomic_files import write_files_together
+
+    def save_model(path: Path) -> None:
+        with open(path, "wb") as handle:  # a handle: SB3 would add ".zip" to a temporary name
+            model.save(handle)
+
+    folder = Path(folder)
+    progress = {"identity": identity, "num_timesteps": int(model.num_timesteps), "curve": curve.as_dict(), "bc": bc_info}
+    write_files_together({
+        folder / "model.zip": save_model,
+        folder / "vecnormalize.pkl": lambda path: envs.save(str(path)),
+        folder / _PROGRESS: lambda path: path.write_text(json.dumps(progress, indent=1)),
+    })  # fmt: skip
+
+
+def _load_progress(folder, identity: dict, envs, log):
+    """(model, envs, curve, bc_info) saved in ``folder`` by a run with ``identity``, else None."""
+    import json
+    from pathlib import Path
+
+    if folder is None or not (Path(folder) / _PROGRESS).is_file():
+        return None
+    folder = Path(folder)
+    progress = json.loads((folder / _PROGRESS).read_text())
+    if progress.get("identity") != json.loads(json.dumps(identity)):
+        log(f"  {folder} holds a run with other settings: starting afresh")
+        return None
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    envs = VecNormalize.load(str(folder / "vecnormalize.pkl"), envs.venv)
+    model = PPO.load(folder / "model.zip", env=envs, device="cpu")
+    saved = progress["curve"]
+    curve = LearningCurve(saved["steps"], saved["successes"], saved["episodes"], saved["train_seconds"], saved["eval_seconds"])
+    log(f"  resumed from {folder} at {model.num_timesteps:,} steps")
+    return model, envs, curve, progress["bc"]

@@ -156,3 +156,29 @@ def test_binary_gripper_reaches_the_training_and_evaluation_envs():
     finally:
         envs.close()
     assert "control" not in TINY.env_kwargs()
+
+
+def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path):
+    import json
+
+    class Interrupted(Exception):
+        pass
+
+    def stop_at_64(line: str) -> None:
+        if "64 steps: eval" in line:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2, log=stop_at_64, checkpoint_dir=tmp_path)
+    saved = json.loads((tmp_path / "progress.json").read_text())
+    assert saved["num_timesteps"] == 32 and saved["curve"]["steps"] == [0, 32]
+    lines: list[str] = []
+    model, _, curve, _ = train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2,
+                                   log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip
+    assert any("resumed" in line and "32" in line for line in lines)
+    assert model.num_timesteps == 96 and curve.steps == [0, 32, 64, 96]
+    assert json.loads((tmp_path / "progress.json").read_text())["num_timesteps"] == 96
+    lines.clear()
+    _, _, curve, _ = train_ppo(TASK, "physical", 64, config=TINY, eval_every=32, eval_episodes=2,
+                               log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip
+    assert any("other settings" in line for line in lines) and curve.steps == [0, 32, 64]

@@ -41,23 +41,25 @@ class PPOConfig:
     Starting point: rl-baselines3-zoo's tuned MuJoCo entries for PPO (``hyperparams/ppo.yml``:
     ``normalize: true``, ``n_steps`` 512 per env, ``batch_size`` up to 256, ``gae_lambda``
     0.9-0.95, ``gamma`` 0.98-0.99, ``n_epochs`` 10-20, ``net_arch`` 256 x 256 with ReLU and
-    ``ortho_init: False``). ``gamma`` 0.98 suits our 100-step episodes (an effective horizon of
-    50 steps, 2.5 s at 20 Hz; the fast scripted LiftCube expert needs 13).
+    ``ortho_init: False``), then measured on FrankaLiftCube (docs/latent-action-spaces.md): 8
+    sub-envs x 128 steps, 8 epochs, ``gamma`` and ``gae_lambda`` 0.9 (a 10-step horizon for a dense
+    reward; the fast scripted expert needs 13 steps) and 50-step episodes reach a grasp in about
+    half the env steps that 4 x 256, 0.98/0.95 and 100-step episodes need.
     """
 
-    num_envs: int = 4
+    num_envs: int = 8
     """Sub-envs stepped together (SB3 DummyVecEnv; state observations need no subprocesses)."""
-    n_steps: int = 256
-    """Rollout steps per sub-env between updates (1024 transitions per update with 4 sub-envs)."""
+    n_steps: int = 128
+    """Rollout steps per sub-env between updates (1024 transitions per update with 8 sub-envs)."""
     batch_size: int = 256
     """Minibatch size of the PPO epochs."""
-    n_epochs: int = 10
+    n_epochs: int = 8
     """Passes over each rollout."""
     learning_rate: float = 3e-4
     """Adam learning rate (actor and critic)."""
-    gamma: float = 0.98
+    gamma: float = 0.9
     """Discount factor (also VecNormalize's for the reward scale)."""
-    gae_lambda: float = 0.95
+    gae_lambda: float = 0.9
     """GAE lambda."""
     clip_range: float = 0.2
     """PPO ratio clipping."""
@@ -67,9 +69,9 @@ class PPOConfig:
     """Initial log std of the Gaussian actions (std 0.37 in the [-1, 1] box; std 1 tips the hand over at random)."""
     net_arch: tuple[int, ...] = (256, 256)
     """Hidden layers of the actor and, separately, of the critic."""
-    max_episode_steps: int = 100
+    max_episode_steps: int = 50
     """Time limit of training and evaluation episodes (shorter than the registered horizon: more resets, more starts)."""
-    binary_gripper: bool = False
+    binary_gripper: bool = True
     """Franka tasks: the gripper closes fully for a command above 0 and opens otherwise
     (``EndEffectorControlConfig.binary_gripper``), in every setting alike."""
 

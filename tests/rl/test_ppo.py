@@ -155,7 +155,7 @@ def test_binary_gripper_reaches_the_training_and_evaluation_envs():
         assert all(env.unwrapped.control_config.binary_gripper for env in envs.venv.envs)
     finally:
         envs.close()
-    assert "control" not in TINY.env_kwargs()
+    assert "control" not in dataclasses.replace(TINY, binary_gripper=False).env_kwargs()
 
 
 def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path):

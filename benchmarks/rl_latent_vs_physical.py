@@ -48,8 +48,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="TASK[:SEEDS] (latent_gym/TASK-v0; seeds 0..SEEDS-1, default 1)")  # fmt: skip
     parser.add_argument("--spaces", nargs="+", default=list(SPACES[:3]), choices=SPACES,
                         help="settings to train (latent-bc-online: the decoder trained with the policy)")  # fmt: skip
-    parser.add_argument("--steps", type=int, default=300_000, help="env steps of every run")
-    parser.add_argument("--eval-every", type=int, default=25_000, help="env steps between evaluations")
+    parser.add_argument("--steps", type=int, default=1_000_000, help="env steps of every run")
+    parser.add_argument("--eval-every", type=int, default=100_000, help="env steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=30, help="fixed-seed episodes per evaluation")
     parser.add_argument("--work-dir", default="runs/rl_latent_vs_physical", help="pipelines and per-run results (reused)")
     parser.add_argument("--lam", help="LAM checkpoint for every task (default: one pipeline per task)")

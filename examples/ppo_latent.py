@@ -40,9 +40,9 @@ class Args:
     """LAM checkpoint directory (latent spaces); with --lam or --decoder unset, a tiny pipeline is built under --out."""
     decoder: str | None = None
     """Decoder checkpoint directory (latent-gym fit-decoder --out); must not read frames."""
-    total_timesteps: int = 300_000
+    total_timesteps: int = 1_000_000
     """Env steps to train for (all sub-envs together)."""
-    eval_every: int = 25_000
+    eval_every: int = 100_000
     """Env steps between deterministic evaluations on the fixed seeds."""
     eval_episodes: int = 30
     """Episodes of each evaluation."""

@@ -66,6 +66,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--name", default="rl_latent_vs_physical", help="result file stem under --results-dir")
     parser.add_argument("--results-dir", default=str(RESULTS), help="where the table and the PNGs go")
+    parser.add_argument(
+        "--report-only", action="store_true", help="rewrite the table and PNGs from the runs on disk; train nothing"
+    )
     args = parser.parse_args(argv)
     if (args.lam is None) != (args.decoder is None):
         parser.error("--lam and --decoder go together")
@@ -297,7 +300,7 @@ def report(root: Path, args, speeds: dict) -> None:
     for spec in args.tasks:
         task, seeds = task_seeds(spec)
         by_space = {}
-        for space in args.spaces:
+        for space in SPACES:  # every setting on disk: processes with disjoint --spaces share one report
             records = [
                 json.loads(p.read_text()) for seed in seeds if finished(p := run_path(root, task, space, seed), args, say=False)
             ]
@@ -339,7 +342,7 @@ def main(argv=None) -> None:
     speeds_path = root / "throughput.json"
     speeds_saved = json.loads(speeds_path.read_text()) if speeds_path.is_file() else {}
     speeds = {tuple(key.split("|")): value for key, value in speeds_saved.items()}
-    for spec in args.tasks:
+    for spec in [] if args.report_only else args.tasks:
         task, seeds = task_seeds(spec)
         lam_dir = decoder_dir = None
         if any(space != "physical" for space in args.spaces):

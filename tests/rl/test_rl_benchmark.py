@@ -7,15 +7,15 @@ import sys
 from pathlib import Path
 
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "rl_latent_vs_physical.py"
-TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "16",
+TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "8",
         "--batch-size", "16", "--max-episode-steps", "8", "--pipeline-episodes", "2", "--pipeline-steps", "2",
         "--pipeline-image-size", "16", "--pipeline-decoder-steps", "10", "--bc-episodes", "1", "--throughput-steps", "8",
         "--name", "tiny"]  # fmt: skip
 
 
-def run_benchmark(work: Path, results: Path) -> subprocess.CompletedProcess:
+def run_benchmark(work: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results)]
+    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra]
     result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
     return result
@@ -37,3 +37,9 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
     }
     again = run_benchmark(work, results)
     assert "[train]" not in again.stdout and again.stdout.count("[skip]") == 3
+    # One process of several (disjoint --spaces) still reports every setting on disk.
+    (results / "tiny.md").unlink()
+    only = run_benchmark(work, results, "--spaces", "physical", "--report-only")
+    assert "[train]" not in only.stdout and "[throughput]" not in only.stdout
+    rows = [line for line in (results / "tiny.md").read_text().splitlines() if line.startswith("| FrankaLiftCube |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]

@@ -278,7 +278,7 @@ def report(root: Path, args, speeds: dict) -> None:
         "",
         f"Command: `python benchmarks/rl_latent_vs_physical.py {' '.join(args.argv)}`",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, one run at a time. "
+        f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, runs one at a time per process (two processes with disjoint --spaces may share the work). "
         f"{args.steps:,} env steps per run, deterministic evaluation on {args.eval_episodes} fixed seeds every "
         f"{args.eval_every:,} steps. Final success: mean over seeds; interval: 95% Wilson over the pooled final "
         "evaluation episodes. Steps to physical's final: first evaluation where the seed-averaged curve reaches "
@@ -333,7 +333,7 @@ def main(argv=None) -> None:
     import torch
 
     args = parse_args(argv)
-    args.argv = list(sys.argv[1:] if argv is None else argv)
+    args.argv = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--report-only"]  # the command that trained
     torch.set_num_threads(
         args.threads
     )  # before the pipeline: torch's default oversubscribes a shared CPU (7 vs 110 LAM samples/s)

@@ -351,7 +351,10 @@ def main(argv=None) -> None:
             if (task, space) not in speeds:
                 speeds[(task, space)] = throughput(task, space, args, decoder_dir)
                 speeds_path.parent.mkdir(parents=True, exist_ok=True)
-                speeds_path.write_text(json.dumps({"|".join(k): v for k, v in speeds.items()}, indent=1))
+                # Merged with the file as it is now: another process (other --spaces) may have written it.
+                on_disk = json.loads(speeds_path.read_text()) if speeds_path.is_file() else {}
+                on_disk["|".join((task, space))] = speeds[(task, space)]
+                speeds_path.write_text(json.dumps(on_disk, indent=1))
                 speed = speeds[(task, space)]
                 print(f"[throughput] {task} {space}: {speed['steps_per_s']:,.0f} env steps/s, "
                       f"{100 * speed['decode_share']:.0f}% decoding", flush=True)  # fmt: skip
@@ -362,6 +365,11 @@ def main(argv=None) -> None:
                     continue
                 train_run(task, space, seed, args, root, lam_dir, decoder_dir)
                 report(root, args, speeds)
+    speeds = (
+        {tuple(key.split("|")): value for key, value in json.loads(speeds_path.read_text()).items()}
+        if speeds_path.is_file()
+        else speeds
+    )
     report(root, args, speeds)
     print(f"wrote {Path(args.results_dir) / (args.name + '.md')}", flush=True)
 

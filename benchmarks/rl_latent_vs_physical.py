@@ -204,6 +204,20 @@ def throughput(task: str, space: str, args, decoder_dir: Path | None) -> dict:
     return {"steps_per_s": rounds * config.num_envs / seconds, "decode_share": decode_seconds / seconds}
 
 
+def read_speeds(path: Path) -> dict[tuple[str, str], dict]:
+    """Throughput per (task, space) as written so far, by this or any process sharing the work dir."""
+    saved = json.loads(path.read_text()) if path.is_file() else {}
+    return {tuple(key.split("|")): value for key, value in saved.items()}
+
+
+def record_speed(path: Path, task: str, space: str, speed: dict) -> None:
+    """Add one throughput to the file, merged with what is on disk now (other processes write it too)."""
+    speeds = read_speeds(path)
+    speeds[(task, space)] = speed
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"|".join(key): value for key, value in speeds.items()}, indent=1))
+
+
 # ------------------------------------------------------------------------------ report
 def mean_curve(records: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation steps and success rate averaged over seeds (on the steps every seed evaluated)."""
@@ -340,22 +354,15 @@ def main(argv=None) -> None:
     root = Path(args.work_dir)
     Path(args.results_dir).mkdir(parents=True, exist_ok=True)
     speeds_path = root / "throughput.json"
-    speeds_saved = json.loads(speeds_path.read_text()) if speeds_path.is_file() else {}
-    speeds = {tuple(key.split("|")): value for key, value in speeds_saved.items()}
     for spec in [] if args.report_only else args.tasks:
         task, seeds = task_seeds(spec)
         lam_dir = decoder_dir = None
         if any(space != "physical" for space in args.spaces):
             lam_dir, decoder_dir = latent_space(task, args, root)
         for space in args.spaces:
-            if (task, space) not in speeds:
-                speeds[(task, space)] = throughput(task, space, args, decoder_dir)
-                speeds_path.parent.mkdir(parents=True, exist_ok=True)
-                # Merged with the file as it is now: another process (other --spaces) may have written it.
-                on_disk = json.loads(speeds_path.read_text()) if speeds_path.is_file() else {}
-                on_disk["|".join((task, space))] = speeds[(task, space)]
-                speeds_path.write_text(json.dumps(on_disk, indent=1))
-                speed = speeds[(task, space)]
+            if (task, space) not in read_speeds(speeds_path):
+                speed = throughput(task, space, args, decoder_dir)
+                record_speed(speeds_path, task, space, speed)
                 print(f"[throughput] {task} {space}: {speed['steps_per_s']:,.0f} env steps/s, "
                       f"{100 * speed['decode_share']:.0f}% decoding", flush=True)  # fmt: skip
         for seed in seeds:
@@ -364,13 +371,8 @@ def main(argv=None) -> None:
                     print(f"[skip] {task} {space} seed {seed}: done", flush=True)
                     continue
                 train_run(task, space, seed, args, root, lam_dir, decoder_dir)
-                report(root, args, speeds)
-    speeds = (
-        {tuple(key.split("|")): value for key, value in json.loads(speeds_path.read_text()).items()}
-        if speeds_path.is_file()
-        else speeds
-    )
-    report(root, args, speeds)
+                report(root, args, read_speeds(speeds_path))
+    report(root, args, read_speeds(speeds_path))
     print(f"wrote {Path(args.results_dir) / (args.name + '.md')}", flush=True)
 
 

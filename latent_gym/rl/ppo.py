@@ -236,15 +236,16 @@ def train_ppo(
         bc = BCConfig()
     frozen = space in FROZEN_DECODER_SPACES
     envs = make_training_env(task_id, config, seed, decoder if frozen else None)
-    model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
-    bc_info: dict[str, Any] = {}
     identity = {"task_id": task_id, "space": space, "total_timesteps": total_timesteps, "seed": seed,
                 "config": dataclasses.asdict(config), "bc": None if bc is None else dataclasses.asdict(bc),
                 "eval_every": eval_every, "eval_episodes": eval_episodes}  # fmt: skip
     resumed = _load_progress(checkpoint_dir, identity, envs, log)
     if resumed is not None:
         model, envs, curve, bc_info = resumed
-    elif space.startswith("latent-bc"):
+    else:
+        model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
+        curve, bc_info = LearningCurve([], [], eval_episodes), {}
+    if resumed is None and space.startswith("latent-bc"):
         from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
 
         started = time.perf_counter()
@@ -255,11 +256,9 @@ def train_ppo(
         log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
-    if resumed is None:
-        curve = LearningCurve([], [], eval_episodes)
     agent = NormalizedAgent(model, envs)
-    session_started = time.perf_counter()
-    train_before = curve.train_seconds
+    # This session's training time = its wall time minus its evaluations, added to what was saved.
+    session_started, train_before, eval_before = time.perf_counter(), curve.train_seconds, curve.eval_seconds
 
     def evaluate(steps: int) -> None:
         started = time.perf_counter()
@@ -278,7 +277,6 @@ def train_ppo(
                 evaluate(self.num_timesteps)
             return True
 
-    eval_before = curve.eval_seconds
     try:
         if not curve.steps:
             evaluate(0)
@@ -332,7 +330,6 @@ def _load_progress(folder, identity: dict, envs, log):
 
     envs = VecNormalize.load(str(folder / "vecnormalize.pkl"), envs.venv)
     model = PPO.load(folder / "model.zip", env=envs, device="cpu")
-    saved = progress["curve"]
-    curve = LearningCurve(saved["steps"], saved["successes"], saved["episodes"], saved["train_seconds"], saved["eval_seconds"])
+    curve = LearningCurve(**progress["curve"])
     log(f"  resumed from {folder} at {model.num_timesteps:,} steps")
     return model, envs, curve, progress["bc"]

@@ -48,6 +48,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="TASK[:SEEDS] (latent_gym/TASK-v0; seeds 0..SEEDS-1, default 1)")  # fmt: skip
     parser.add_argument("--spaces", nargs="+", default=list(SPACES[:3]), choices=SPACES,
                         help="settings to train (latent-bc-online: the decoder trained with the policy)")  # fmt: skip
+    parser.add_argument(
+        "--seeds", nargs="+", type=int, help="train only these seeds of each task (parallel processes split the seeds)"
+    )
     parser.add_argument("--steps", type=int, default=1_000_000, help="env steps of every run")
     parser.add_argument("--eval-every", type=int, default=100_000, help="env steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=30, help="fixed-seed episodes per evaluation")
@@ -366,6 +369,8 @@ def main(argv=None) -> None:
                 print(f"[throughput] {task} {space}: {speed['steps_per_s']:,.0f} env steps/s, "
                       f"{100 * speed['decode_share']:.0f}% decoding", flush=True)  # fmt: skip
         for seed in seeds:
+            if args.seeds is not None and seed not in args.seeds:
+                continue
             for space in args.spaces:
                 if finished(run_path(root, task, space, seed), args):
                     print(f"[skip] {task} {space} seed {seed}: done", flush=True)

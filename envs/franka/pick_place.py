@@ -65,6 +65,8 @@ class FrankaLiftCubeEnv(_PickTask):
     )
 
     LIFT_HEIGHT = 0.06
+    SEAT_MARGIN = 0.005
+    """Metres the cube's centre may sit above the tool's for the hand to count as lifting it."""
     object_bodies: ClassVar[tuple[str, ...]] = ("cube",)
 
     def _props(self) -> Props:
@@ -81,11 +83,17 @@ class FrankaLiftCubeEnv(_PickTask):
         # Held, not just high: a cube knocked or squeezed out of the fingers can fly above LIFT_HEIGHT.
         return self.lift() >= self.LIFT_HEIGHT and self.grasping("cube")
 
+    def seated(self) -> bool:
+        """Grasped with its centre no higher than the tool's: the hand carries it. Fingers pressed
+        into the table squeeze a cube up out of their grip (centre ~1 cm above the tool) without
+        lifting the hand; PPO settles there if that height earns lift reward."""
+        return self.grasping("cube") and bool(self._body_xpos("cube")[2] <= self._tool_position()[2] + self.SEAT_MARGIN)
+
     def _reward(self) -> float:
         if self._is_success():
             return 1.0
-        grasping = self.grasping("cube")
-        return self._reach_and_grasp_reward("cube") + 0.5 * unit_clip(self.lift() / self.LIFT_HEIGHT) * grasping
+        lifted = unit_clip(self.lift() / self.LIFT_HEIGHT) * self.seated()
+        return self._reach_and_grasp_reward("cube") + 0.5 * lifted
 
     def _task_info(self) -> dict[str, Any]:
         return {"lift": self.lift()}

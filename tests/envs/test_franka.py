@@ -248,6 +248,27 @@ def test_a_cube_high_in_the_air_but_not_held_is_no_success_and_earns_no_lift_rew
     assert reward <= 0.25  # the reach term alone: lifting counts only while grasped
 
 
+def test_lift_reward_counts_a_cube_the_hand_carries_not_one_squeezed_up_out_of_the_fingers(make, monkeypatch):
+    import mujoco
+
+    env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
+    env.reset(seed=0)
+    base = env.unwrapped
+    monkeypatch.setattr(base, "grasping", lambda body: True)  # both pads on the cube, wherever it is
+    cube = np.array([0.5, 0.0, 0.02 + 0.5 * base.LIFT_HEIGHT])  # half-way up: no success yet
+    base.set_free_body("cube", cube)
+    mujoco.mj_kinematics(base.model, base.data)
+
+    def reward_with_tool_at(dz: float) -> tuple[float, bool]:
+        monkeypatch.setattr(base, "_tool_position", lambda: cube + (0.0, 0.0, dz))
+        return base._reward(), base.seated()
+
+    carried, seated = reward_with_tool_at(0.01)  # the cube sits between the pads, as the expert holds it
+    assert seated and carried > 0.5 + 0.1
+    squeezed, seated = reward_with_tool_at(-0.012)  # centre above the tool: pushed up by the pads
+    assert not seated and squeezed <= 0.5  # the reach and grasp terms only
+
+
 def test_reach_reward_wants_the_tool_near_and_pointing_down(make):
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
     env.reset(seed=0)

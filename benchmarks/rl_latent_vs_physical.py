@@ -65,6 +65,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--n-steps", type=int, help="PPO rollout steps per sub-env (default: PPOConfig's)")
     parser.add_argument("--batch-size", type=int, help="PPO minibatch (default: PPOConfig's)")
     parser.add_argument("--max-episode-steps", type=int, help="episode time limit (default: PPOConfig's)")
+    parser.add_argument("--ppo", nargs="+", default=[], metavar="FIELD=VALUE",
+                        help="other PPOConfig fields, e.g. target_kl=0.05 ent_coef=0.001")  # fmt: skip
     parser.add_argument("--throughput-steps", type=int, default=4000, help="env steps of each random-action throughput timing")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--name", default="rl_latent_vs_physical", help="result file stem under --results-dir")
@@ -119,7 +121,14 @@ def ppo_config(args):
     from latent_gym.rl.ppo import PPOConfig
 
     fields = {"n_steps": args.n_steps, "batch_size": args.batch_size, "max_episode_steps": args.max_episode_steps}
-    return dataclasses.replace(PPOConfig(), **{k: v for k, v in fields.items() if v is not None})
+    fields = {k: v for k, v in fields.items() if v is not None}
+    known = {field.name for field in dataclasses.fields(PPOConfig)}
+    for item in args.ppo:
+        name, _, value = item.partition("=")
+        if name not in known or not value:
+            raise SystemExit(f"--ppo {item!r}: expected FIELD=VALUE with FIELD one of {sorted(known)}")
+        fields[name] = json.loads(value)  # numbers, true/false, null
+    return dataclasses.replace(PPOConfig(), **fields)
 
 
 def run_path(root: Path, task: str, space: str, seed: int) -> Path:
@@ -277,9 +286,9 @@ def task_note(task: str, by_space: dict[str, list[dict]]) -> str:
     if latent and latent[0].get("decoder"):
         report = decoder_report(Path(latent[0]["decoder"]))
         if report["val_mse"] is not None:
-            parts.append(
-                f"decoder held-out action MSE {report['val_mse']:.3f} (mean-action baseline {report['val_mean_action_mse']:.3f})"
-            )
+            per_dim = ", ".join(f"{v:.2f}" for v in report["val_mse_per_dim"] or [])
+            parts.append(f"decoder held-out action MSE {report['val_mse']:.3f} (mean-action baseline "
+                         f"{report['val_mean_action_mse']:.3f}; per action dimension {per_dim})")  # fmt: skip
     clones = [r for r in by_space.get("latent-bc", []) if r["bc"]]
     if clones:
         bc = clones[0]["bc"]

@@ -65,6 +65,8 @@ class PPOConfig:
     """PPO ratio clipping."""
     ent_coef: float = 0.0
     """Entropy bonus."""
+    target_kl: float | None = None
+    """Stop an update's epochs early once the approximate KL to the rollout policy exceeds 1.5x this (SB3); None: never."""
     log_std_init: float = -1.0
     """Initial log std of the Gaussian actions (std 0.37 in the [-1, 1] box; std 1 tips the hand over at random)."""
     net_arch: tuple[int, ...] = (256, 256)
@@ -82,6 +84,8 @@ class PPOConfig:
             check_number(name, getattr(self, name), 0.0)
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
+        if self.target_kl is not None:
+            check_number("target_kl", self.target_kl, 0.0)
         if not np.isfinite(self.log_std_init):
             raise ValueError(f"log_std_init must be finite, got {self.log_std_init!r}")
         if not self.net_arch or any(isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in self.net_arch):
@@ -145,7 +149,7 @@ def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decode
     return PPO(
         policy, envs, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda, clip_range=config.clip_range,
-        ent_coef=config.ent_coef, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
+        ent_coef=config.ent_coef, target_kl=config.target_kl, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
     )  # fmt: skip
 
 

@@ -69,10 +69,22 @@ def test_latent_vec_env_refuses_a_decoder_that_reads_frames():
         make_training_env(TASK, TINY, seed=0, decoder=make_decoder(condition_on_obs=True))
 
 
-@pytest.mark.parametrize(("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan"))])
+@pytest.mark.parametrize(("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan")), ("target_kl", -0.1)])
 def test_ppo_config_rejects_bad_values_quoting_them(field, value):
     with pytest.raises(ValueError, match=field):
         PPOConfig(**{field: value})
+
+
+def test_ppo_config_reaches_the_sb3_agent():
+    import dataclasses
+
+    config = dataclasses.replace(TINY, target_kl=0.05, ent_coef=0.01)
+    envs = make_training_env(TASK, config, seed=0)
+    try:
+        model = make_ppo(envs, config, seed=0)
+        assert (model.target_kl, model.ent_coef, model.n_steps) == (0.05, 0.01, config.n_steps)
+    finally:
+        envs.close()
 
 
 def test_unit_from_latent_inverts_latent_from_unit():

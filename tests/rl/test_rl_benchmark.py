@@ -43,3 +43,16 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
     assert "[train]" not in only.stdout and "[throughput]" not in only.stdout
     rows = [line for line in (results / "tiny.md").read_text().splitlines() if line.startswith("| FrankaLiftCube |")]
     assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]
+
+
+def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
+    work, results = tmp_path / "work", tmp_path / "results"
+    extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95"]
+    run_benchmark(work, results, *extra)
+    assert sorted(p.name for p in (work / "FrankaLiftCube" / "physical").glob("*.json")) == ["seed1.json"]
+    settings = json.loads((work / "FrankaLiftCube" / "physical" / "seed1.json").read_text())["settings"]["ppo"]
+    assert (settings["target_kl"], settings["gamma"]) == (0.05, 0.95)
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    bad = subprocess.run([sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--ppo", "gama=0.9"],
+                         capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+    assert bad.returncode != 0 and "gama" in bad.stderr and "gamma" in bad.stderr

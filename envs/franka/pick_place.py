@@ -12,10 +12,12 @@ from latent_gym.envs.franka.experts import (
     GRASP_OFFSET,
     OPEN,
     Waypoint,
+    body_yaw,
     carry_and_release,
     close_and_lift,
     fold_yaw,
     pick_phases,
+    tool_position_and_yaw,
 )
 from latent_gym.envs.franka.props import bowl, combine, cube, free_bowl
 from latent_gym.envs.franka.scene import Props
@@ -33,6 +35,16 @@ MAX_YAW = np.pi / 4
 def reach_and_grasp_reward(env: FrankaTaskEnv, body: str) -> float:
     """0..0.5: approach ``body`` with the tool pointing down (``env.reach_reward``), +0.25 while grasping it."""
     return 0.25 * env.reach_reward(env._body_xpos(body)) + 0.25 * env.grasping(body)
+
+
+def square_alignment(env: FrankaTaskEnv, body: str) -> float:
+    """1 with the fingers square to a face of the cube-like ``body`` (as the expert grasps it), 0 at 45 degrees.
+
+    A parallel gripper closed across a cube's corners holds it only weakly: lifts slip out of it.
+    """
+    _, tool_yaw = tool_position_and_yaw(env)
+    offset = (tool_yaw - body_yaw(env, body) + np.pi / 4) % (np.pi / 2) - np.pi / 4  # in [-45, 45) degrees
+    return float(np.cos(2 * offset))
 
 
 class _PickTask(FrankaTaskEnv):
@@ -93,7 +105,8 @@ class FrankaLiftCubeEnv(_PickTask):
         if self._is_success():
             return 1.0
         lifted = unit_clip(self.lift() / self.LIFT_HEIGHT) * self.seated()
-        return self._reach_and_grasp_reward("cube") + 0.5 * lifted
+        square = 0.5 + 0.5 * square_alignment(self, "cube")  # the reach term, halved at 45 degrees
+        return 0.25 * self.reach_reward(self._body_xpos("cube")) * square + 0.25 * self.grasping("cube") + 0.5 * lifted
 
     def _task_info(self) -> dict[str, Any]:
         return {"lift": self.lift()}

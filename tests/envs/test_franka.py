@@ -269,6 +269,32 @@ def test_lift_reward_counts_a_cube_the_hand_carries_not_one_squeezed_up_out_of_t
     assert not seated and squeezed <= 0.5  # the reach and grasp terms only
 
 
+def test_lift_cube_reach_reward_wants_the_fingers_square_to_the_cube(make):
+    import mujoco
+
+    from latent_gym.envs.franka.experts import tool_position_and_yaw
+    from latent_gym.envs.franka.pick_place import square_alignment
+
+    env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
+    env.reset(seed=0)
+    base = env.unwrapped
+    _, tool_yaw = tool_position_and_yaw(base)
+    cube = base.body_position("cube")
+
+    def with_cube_yaw(offset: float) -> tuple[float, float]:
+        base.set_free_body("cube", cube, tool_yaw + offset)
+        mujoco.mj_kinematics(base.model, base.data)
+        return square_alignment(base, "cube"), base._reward()
+
+    square, square_reward = with_cube_yaw(0.0)
+    assert square == pytest.approx(1.0, abs=1e-6)
+    assert with_cube_yaw(np.pi / 2)[0] == pytest.approx(1.0, abs=1e-6)  # the next face
+    corner, corner_reward = with_cube_yaw(np.pi / 4)
+    assert corner == pytest.approx(0.0, abs=1e-6) and corner_reward == pytest.approx(
+        0.5 * square_reward, rel=1e-6
+    )  # reach term only, halved
+
+
 def test_reach_reward_wants_the_tool_near_and_pointing_down(make):
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
     env.reset(seed=0)

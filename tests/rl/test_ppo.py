@@ -69,7 +69,9 @@ def test_latent_vec_env_refuses_a_decoder_that_reads_frames():
         make_training_env(TASK, TINY, seed=0, decoder=make_decoder(condition_on_obs=True))
 
 
-@pytest.mark.parametrize(("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan")), ("target_kl", -0.1)])
+@pytest.mark.parametrize(
+    ("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan")), ("target_kl", -0.1)]
+)
 def test_ppo_config_rejects_bad_values_quoting_them(field, value):
     with pytest.raises(ValueError, match=field):
         PPOConfig(**{field: value})

@@ -42,7 +42,7 @@ from latent_gym.training.trainer import (
     cosine_lr,
     optimizer_parameters,
     optimizer_step,
-    seed_everything,
+    seed_rank,
 )
 
 LOSSES = ("latent", "act")
@@ -187,7 +187,7 @@ def train_stage(
 def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> StageResult:
     device = context.device
     identity = _identity(policy, stage, losses)
-    seed_everything(stage.seed + context.rank)
+    seed_rank(stage.seed, context.rank)
     policy.to(device).train()
     optimizer = torch.optim.AdamW(_parameter_groups(policy, stage))
     step, history, seconds_before = 0, [], 0.0
@@ -203,11 +203,13 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
             )
         policy.load_state_dict(load_file(str(out / "model.safetensors")))
         optimizer.load_state_dict(optimizer_state_join(tensors, state["optimizer"]))
-        # RNG streams continue only in the same world: another world size reseeds (as a fresh run would).
+        step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
+        # RNG streams continue only in the same world: another world size reseeds past step 0's order.
         rng = rng_state_of_rank(state, tensors, context.rank) if state.get("world_size") == context.world_size else None
         if rng is not None:
             restore_rng_state(*rng)
-        step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
+        else:
+            seed_rank(stage.seed, context.rank, step)
     objective = _Objective(policy, losses, stage.latent_weight)
     forward: nn.Module = objective
     if context.is_distributed:

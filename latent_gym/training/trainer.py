@@ -182,6 +182,12 @@ def seed_everything(seed: int) -> None:
     random.seed(seed)
 
 
+def seed_rank(seed: int, rank: int, step: int = 0) -> None:
+    """Seed one training process: its own streams per rank, and per step for a run resumed in
+    another world size (whose saved streams cannot be replayed; the step keeps it off step 0's order)."""
+    seed_everything(seed + 1_000 * rank + step)
+
+
 @dataclass
 class _Run:
     """The state of one training run, shared by the Trainer's loop methods."""
@@ -342,7 +348,7 @@ class Trainer:
             [p for p in model.parameters() if p.requires_grad], lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay
         )
         if context.is_distributed:
-            seed_everything(cfg.seed + 1_000 * context.rank)  # own noise per rank
+            seed_rank(cfg.seed, context.rank)
         step, history, seconds_before = 0, [], 0.0
         if resume:
             step, history = self._restore(resume, model, optimizer, context)
@@ -539,7 +545,7 @@ class Trainer:
         if rng is not None and state.get("world_size") == context.world_size:
             ckpt.restore_rng_state(*rng)
         else:  # a different process count cannot replay the old streams; stay seeded
-            seed_everything(self.config.seed + 1_000 * context.rank + int(state["step"]))
+            seed_rank(self.config.seed, context.rank, int(state["step"]))
         return int(state["step"]), list(state.get("history", []))
 
 

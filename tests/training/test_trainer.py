@@ -238,3 +238,17 @@ def test_restored_optimizer_moments_take_their_parameters_memory_layout():
     for key in ("exp_avg", "exp_avg_sq"):
         assert weight_state[key].stride() == conv.weight.stride()
         assert torch.equal(weight_state[key], expected[key])
+
+
+def test_seed_rank_gives_each_rank_and_each_resume_step_its_own_stream():
+    import torch
+
+    from latent_gym.training.trainer import seed_rank
+
+    def first_draws(rank: int, step: int) -> torch.Tensor:
+        seed_rank(7, rank, step)
+        return torch.rand(4)
+
+    assert torch.equal(first_draws(0, 0), first_draws(0, 0))  # reproducible
+    assert not torch.equal(first_draws(0, 0), first_draws(1, 0))  # ranks differ
+    assert not torch.equal(first_draws(0, 0), first_draws(0, 12))  # a resume does not replay step 0's order

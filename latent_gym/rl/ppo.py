@@ -68,7 +68,13 @@ class PPOConfig:
     target_kl: float | None = None
     """Stop an update's epochs early once the approximate KL to the rollout policy exceeds 1.5x this (SB3); None: never."""
     log_std_init: float = -1.0
-    """Initial log std of the Gaussian actions (std 0.37 in the [-1, 1] box; std 1 tips the hand over at random)."""
+    """Initial log std of the Gaussian actions (std 0.37 in the [-1, 1] box; std 1 tips the hand over at random);
+    with ``use_sde``, of the weights that map the actor's features to the noise."""
+    use_sde: bool = False
+    """Generalized state-dependent exploration (SB3's gSDE): noise that is a function of the state,
+    held for ``sde_sample_freq`` steps, so a perturbation persists over several steps (a lift)."""
+    sde_sample_freq: int = 4
+    """Steps between resamplings of the gSDE noise weights (-1: once per rollout)."""
     net_arch: tuple[int, ...] = (256, 256)
     """Hidden layers of the actor and, separately, of the critic."""
     max_episode_steps: int = 50
@@ -84,6 +90,15 @@ class PPOConfig:
             check_number(name, getattr(self, name), 0.0)
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
+        if (
+            isinstance(self.sde_sample_freq, bool)
+            or not isinstance(self.sde_sample_freq, int)
+            or self.sde_sample_freq == 0
+            or self.sde_sample_freq < -1
+        ):
+            raise ValueError(
+                f"sde_sample_freq must be -1 (once per rollout) or a positive step count, got {self.sde_sample_freq!r}"
+            )
         if self.target_kl is not None:
             check_number("target_kl", self.target_kl, 0.0)
         if not np.isfinite(self.log_std_init):
@@ -149,7 +164,8 @@ def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decode
     return PPO(
         policy, envs, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda, clip_range=config.clip_range,
-        ent_coef=config.ent_coef, target_kl=config.target_kl, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
+        ent_coef=config.ent_coef, target_kl=config.target_kl, use_sde=config.use_sde, sde_sample_freq=config.sde_sample_freq,
+        policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
     )  # fmt: skip
 
 

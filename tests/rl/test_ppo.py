@@ -70,7 +70,15 @@ def test_latent_vec_env_refuses_a_decoder_that_reads_frames():
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("n_steps", 0), ("gamma", 1.5), ("net_arch", ()), ("log_std_init", float("nan")), ("target_kl", -0.1)]
+    ("field", "value"),
+    [
+        ("n_steps", 0),
+        ("gamma", 1.5),
+        ("net_arch", ()),
+        ("log_std_init", float("nan")),
+        ("target_kl", -0.1),
+        ("sde_sample_freq", 0),
+    ],
 )
 def test_ppo_config_rejects_bad_values_quoting_them(field, value):
     with pytest.raises(ValueError, match=field):
@@ -80,11 +88,12 @@ def test_ppo_config_rejects_bad_values_quoting_them(field, value):
 def test_ppo_config_reaches_the_sb3_agent():
     import dataclasses
 
-    config = dataclasses.replace(TINY, target_kl=0.05, ent_coef=0.01)
+    config = dataclasses.replace(TINY, target_kl=0.05, ent_coef=0.01, use_sde=True, sde_sample_freq=3)
     envs = make_training_env(TASK, config, seed=0)
     try:
         model = make_ppo(envs, config, seed=0)
         assert (model.target_kl, model.ent_coef, model.n_steps) == (0.05, 0.01, config.n_steps)
+        assert model.use_sde and model.sde_sample_freq == 3 and model.policy.use_sde
     finally:
         envs.close()
 

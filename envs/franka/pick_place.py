@@ -78,7 +78,9 @@ class FrankaLiftCubeEnv(_PickTask):
 
     LIFT_HEIGHT = 0.06
     SEAT_MARGIN = 0.005
-    """Metres the cube's centre may sit above the tool's for the hand to count as lifting it."""
+    """Metres the cube's centre may sit above the tool's (towards the hand) in a held grasp."""
+    PAD_HALF_LENGTH = 0.02
+    """Half the finger pads' length (m): a held cube's centre lies at most this far below the tool."""
     object_bodies: ClassVar[tuple[str, ...]] = ("cube",)
 
     def _props(self) -> Props:
@@ -95,18 +97,30 @@ class FrankaLiftCubeEnv(_PickTask):
         # Held, not just high: a cube knocked or squeezed out of the fingers can fly above LIFT_HEIGHT.
         return self.lift() >= self.LIFT_HEIGHT and self.grasping("cube")
 
-    def seated(self) -> bool:
-        """Grasped with its centre no higher than the tool's: the hand carries it. Fingers pressed
-        into the table squeeze a cube up out of their grip (centre ~1 cm above the tool) without
-        lifting the hand; PPO settles there if that height earns lift reward."""
-        return self.grasping("cube") and bool(self._body_xpos("cube")[2] <= self._tool_position()[2] + self.SEAT_MARGIN)
+    def held(self) -> bool:
+        """Grasped between the pads, as the scripted expert holds it: both pads on the cube, the
+        cube keeping them at least 90% of its width apart, and its centre from ``SEAT_MARGIN`` above
+        to ``PAD_HALF_LENGTH`` below the tool along the fingers.
+
+        PPO's other grasps lose the cube when the hand lifts, and a grasp term that paid for them
+        let it settle there: fingertips pinching the cube's top edges (its centre 2.5-4 cm below
+        the tool, pads closed to 1-3.5 cm), or fingers pressed into the table that squeeze the cube
+        about 1 cm up out of their grip (it rose 2.6 cm with the hand on the table).
+        """
+        if not self.grasping("cube") or self.gripper_opening() < 0.9 * 2 * CUBE_HALF:
+            return False
+        position, rotation = self.tool_pose()
+        along_fingers = float(rotation[:, 2] @ (self._body_xpos("cube") - position))  # tool z points down the fingers
+        return -self.SEAT_MARGIN <= along_fingers <= self.PAD_HALF_LENGTH
 
     def _reward(self) -> float:
         if self._is_success():
             return 1.0
-        lifted = unit_clip(self.lift() / self.LIFT_HEIGHT) * self.seated()
+        held = self.held()
         square = 0.5 + 0.5 * square_alignment(self, "cube")  # the reach term, halved at 45 degrees
-        return 0.25 * self.reach_reward(self._body_xpos("cube")) * square + 0.25 * self.grasping("cube") + 0.5 * lifted
+        return 0.25 * self.reach_reward(self._body_xpos("cube")) * square + held * (
+            0.25 + 0.5 * unit_clip(self.lift() / self.LIFT_HEIGHT)
+        )
 
     def _task_info(self) -> dict[str, Any]:
         return {"lift": self.lift()}

@@ -248,25 +248,30 @@ def test_a_cube_high_in_the_air_but_not_held_is_no_success_and_earns_no_lift_rew
     assert reward <= 0.25  # the reach term alone: lifting counts only while grasped
 
 
-def test_lift_reward_counts_a_cube_the_hand_carries_not_one_squeezed_up_out_of_the_fingers(make, monkeypatch):
+def test_lift_cube_pays_grasp_and_lift_only_for_a_cube_held_between_the_pads(make, monkeypatch):
     import mujoco
 
     env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
     env.reset(seed=0)
     base = env.unwrapped
-    monkeypatch.setattr(base, "grasping", lambda body: True)  # both pads on the cube, wherever it is
     cube = np.array([0.5, 0.0, 0.02 + 0.5 * base.LIFT_HEIGHT])  # half-way up: no success yet
     base.set_free_body("cube", cube)
     mujoco.mj_kinematics(base.model, base.data)
+    pointing_down = np.diag([1.0, -1.0, -1.0])  # the tool's z axis runs down the fingers
+    monkeypatch.setattr(base, "grasping", lambda body: True)  # both pads on the cube, wherever it is
 
-    def reward_with_tool_at(dz: float) -> tuple[float, bool]:
-        monkeypatch.setattr(base, "_tool_position", lambda: cube + (0.0, 0.0, dz))
-        return base._reward(), base.seated()
+    def reward_with(cube_below_tool: float, opening: float = 0.04) -> tuple[float, bool]:
+        monkeypatch.setattr(base, "gripper_opening", lambda: opening)
+        tool = cube + (0.0, 0.0, cube_below_tool)
+        monkeypatch.setattr(base, "tool_pose", lambda: (tool, pointing_down))
+        monkeypatch.setattr(base, "_tool_position", lambda: tool)
+        return base._reward(), base.held()
 
-    carried, seated = reward_with_tool_at(0.01)  # the cube sits between the pads, as the expert holds it
-    assert seated and carried > 0.5 + 0.1
-    squeezed, seated = reward_with_tool_at(-0.012)  # centre above the tool: pushed up by the pads
-    assert not seated and squeezed <= 0.5  # the reach and grasp terms only
+    carried, held = reward_with(0.01)  # between the pads, as the expert holds it
+    assert held and carried > 0.25 * 0.9 + 0.25 + 0.5 * 0.5 - 1e-3
+    for grip in (reward_with(-0.012), reward_with(0.03), reward_with(0.01, opening=0.02)):
+        # squeezed up out of the fingers; pinched at the top edges by the fingertips; pads closed past a corner
+        assert grip[1] is False and grip[0] <= 0.25  # the reach term only
 
 
 def test_lift_cube_reach_reward_wants_the_fingers_square_to_the_cube(make):

@@ -145,7 +145,11 @@ def finished(path: Path, args, say: bool = True) -> bool:
     """A run written with the same settings (one with other settings is trained again)."""
     if not path.is_file():
         return False
-    saved = json.loads(path.read_text()).get("settings")
+    from latent_gym.rl.ppo import saved_config_with_defaults
+
+    saved = json.loads(path.read_text()).get("settings") or {}
+    if isinstance(saved.get("ppo"), dict):
+        saved = {**saved, "ppo": saved_config_with_defaults(saved["ppo"])}
     if saved != json.loads(json.dumps(run_settings(args))):
         if say:
             print(f"[rerun] {path}: written with other settings {saved}", flush=True)

@@ -121,6 +121,14 @@ class PPOConfig:
         return kwargs
 
 
+def saved_config_with_defaults(saved: dict) -> dict:
+    """A saved ``PPOConfig`` dict (JSON form) with the fields added since filled in at their defaults,
+    so a run saved before a new field existed still matches a config that leaves it alone."""
+    import json
+
+    return {**json.loads(json.dumps(dataclasses.asdict(PPOConfig()))), **saved}
+
+
 def check_space(space: str) -> None:
     if space not in SPACES:
         raise ValueError(f"space must be one of {SPACES}, got {space!r}")
@@ -342,7 +350,10 @@ def _load_progress(folder, identity: dict, envs, log):
         return None
     folder = Path(folder)
     progress = json.loads((folder / _PROGRESS).read_text())
-    if progress.get("identity") != json.loads(json.dumps(identity)):
+    saved = progress.get("identity") or {}
+    if isinstance(saved.get("config"), dict):
+        saved = {**saved, "config": saved_config_with_defaults(saved["config"])}
+    if saved != json.loads(json.dumps(identity)):
         log(f"  {folder} holds a run with other settings: starting afresh")
         return None
     from stable_baselines3 import PPO

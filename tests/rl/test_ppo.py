@@ -195,6 +195,10 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
         train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2, log=stop_at_64, checkpoint_dir=tmp_path)
     saved = json.loads((tmp_path / "progress.json").read_text())
     assert saved["num_timesteps"] == 32 and saved["curve"]["steps"] == [0, 32]
+    # A run saved before a config field existed resumes under a config that leaves it at its default.
+    for field in ("use_sde", "sde_sample_freq"):
+        del saved["identity"]["config"][field]
+    (tmp_path / "progress.json").write_text(json.dumps(saved))
     lines: list[str] = []
     model, _, curve, _ = train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2,
                                    log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip

@@ -144,6 +144,12 @@ class FrankaTaskEnv(MujocoTaskEnv):
         """Distance between the finger pads in metres (0 closed, 0.08 fully open)."""
         return float(self.data.qpos[self._finger_slice].sum())
 
+    def squeezing(self, margin: float = 0.01) -> bool:
+        """The gripper is commanded at least ``margin`` (m) narrower than it is open: its fingers press on
+        what stops them (a firm grasp), rather than resting against it at the commanded width."""
+        target = 2 * float(self.data.ctrl[self.controller.finger_actuators[0]])  # both fingers track one target
+        return target <= self.gripper_opening() - margin
+
     def grasping(self, body_name: str) -> bool:
         """Both finger pads touch ``body_name`` (from the base's per-step cached contact pairs)."""
         # A plain loop over the (few) contacts is cheaper than building numpy masks every step.

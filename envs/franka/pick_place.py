@@ -98,16 +98,17 @@ class FrankaLiftCubeEnv(_PickTask):
         return self.lift() >= self.LIFT_HEIGHT and self.grasping("cube")
 
     def held(self) -> bool:
-        """Grasped between the pads, as the scripted expert holds it: both pads on the cube, the
-        cube keeping them at least 90% of its width apart, and its centre from ``SEAT_MARGIN`` above
-        to ``PAD_HALF_LENGTH`` below the tool along the fingers.
+        """Grasped between the pads, as the scripted expert holds it: both pads on the cube and
+        squeezing it (:meth:`squeezing`), the cube keeping them at least 90% of its width apart, and
+        its centre from ``SEAT_MARGIN`` above to ``PAD_HALF_LENGTH`` below the tool along the fingers.
 
         PPO's other grasps lose the cube when the hand lifts, and a grasp term that paid for them
         let it settle there: fingertips pinching the cube's top edges (its centre 2.5-4 cm below
-        the tool, pads closed to 1-3.5 cm), or fingers pressed into the table that squeeze the cube
-        about 1 cm up out of their grip (it rose 2.6 cm with the hand on the table).
+        the tool, pads closed to 1-3.5 cm), fingers pressed into the table that squeeze the cube
+        about 1 cm up out of their grip (it rose 2.6 cm with the hand on the table), or pads that
+        rest on the cube while the gripper command flickers around open.
         """
-        if not self.grasping("cube") or self.gripper_opening() < 0.9 * 2 * CUBE_HALF:
+        if not self.grasping("cube") or not self.squeezing() or self.gripper_opening() < 0.9 * 2 * CUBE_HALF:
             return False
         position, rotation = self.tool_pose()
         along_fingers = float(rotation[:, 2] @ (self._body_xpos("cube") - position))  # tool z points down the fingers

@@ -260,8 +260,9 @@ def test_lift_cube_pays_grasp_and_lift_only_for_a_cube_held_between_the_pads(mak
     pointing_down = np.diag([1.0, -1.0, -1.0])  # the tool's z axis runs down the fingers
     monkeypatch.setattr(base, "grasping", lambda body: True)  # both pads on the cube, wherever it is
 
-    def reward_with(cube_below_tool: float, opening: float = 0.04) -> tuple[float, bool]:
+    def reward_with(cube_below_tool: float, opening: float = 0.04, squeezing: bool = True) -> tuple[float, bool]:
         monkeypatch.setattr(base, "gripper_opening", lambda: opening)
+        monkeypatch.setattr(base, "squeezing", lambda margin=0.01: squeezing)
         tool = cube + (0.0, 0.0, cube_below_tool)
         monkeypatch.setattr(base, "tool_pose", lambda: (tool, pointing_down))
         monkeypatch.setattr(base, "_tool_position", lambda: tool)
@@ -269,9 +270,23 @@ def test_lift_cube_pays_grasp_and_lift_only_for_a_cube_held_between_the_pads(mak
 
     carried, held = reward_with(0.01)  # between the pads, as the expert holds it
     assert held and carried > 0.25 * 0.9 + 0.25 + 0.5 * 0.5 - 1e-3
-    for grip in (reward_with(-0.012), reward_with(0.03), reward_with(0.01, opening=0.02)):
-        # squeezed up out of the fingers; pinched at the top edges by the fingertips; pads closed past a corner
+    for grip in (reward_with(-0.012), reward_with(0.03), reward_with(0.01, opening=0.02), reward_with(0.01, squeezing=False)):
+        # squeezed up out of the fingers; pinched at the top edges by the fingertips; pads closed past a
+        # corner; pads resting on the cube with the gripper commanded open
         assert grip[1] is False and grip[0] <= 0.25  # the reach term only
+
+
+def test_squeezing_means_the_gripper_is_commanded_narrower_than_it_is_open(make):
+    env = make("latent_gym/FrankaLiftCube-v0", obs_type="state")
+    env.reset(seed=0)
+    base = env.unwrapped
+    assert not base.squeezing()  # open and commanded open
+    close = np.array([0, 0, 0, 0, 0, 0, 1.0], np.float32)
+    env.step(close)
+    assert base.squeezing() and base.gripper_opening() > 0.01  # closing: the fingers lag the command
+    for _ in range(3):
+        env.step(close)
+    assert not base.squeezing()  # closed on nothing: at the commanded width
 
 
 def test_lift_cube_reach_reward_wants_the_fingers_square_to_the_cube(make):

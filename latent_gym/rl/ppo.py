@@ -79,6 +79,10 @@ class PPOConfig:
     """Hidden layers of the actor and, separately, of the critic."""
     max_episode_steps: int = 50
     """Time limit of training and evaluation episodes (shorter than the registered horizon: more resets, more starts)."""
+    translation_cost: float = 0.0
+    """Weight of ``-||a[:3]||^2`` (the Franka tasks' end-effector translation) added to the training
+    reward: a push the table blocks then costs something, so the policy does not hold one at the
+    action limit, where its noise never tries the opposite way (lifting a cube it holds)."""
     binary_gripper: bool = True
     """Franka tasks: the gripper closes fully for a command above 0 and opens otherwise
     (``EndEffectorControlConfig.binary_gripper``), in every setting alike."""
@@ -86,7 +90,7 @@ class PPOConfig:
     def __post_init__(self) -> None:
         for name in ("num_envs", "n_steps", "batch_size", "n_epochs", "max_episode_steps"):
             check_int(name, getattr(self, name))
-        for name in ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef"):
+        for name in ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "translation_cost"):
             check_number(name, getattr(self, name), 0.0)
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
@@ -146,11 +150,31 @@ def make_training_env(task_id: str, config: PPOConfig, seed: int, decoder=None):
     from latent_gym.rl.vec_env import LatentActionVecEnv
 
     kwargs = config.env_kwargs()
-    venv = DummyVecEnv([lambda: Monitor(gym.make(task_id, **kwargs), info_keywords=("is_success",))] * config.num_envs)
+
+    def make_env():
+        env = gym.make(task_id, **kwargs)
+        if config.translation_cost:
+            env = TranslationCost(env, config.translation_cost)
+        return Monitor(env, info_keywords=("is_success",))
+
+    venv = DummyVecEnv([make_env] * config.num_envs)
     venv.seed(seed)
     if decoder is not None:
         venv = LatentActionVecEnv(venv, decoder)
     return VecNormalize(venv, gamma=config.gamma)
+
+
+class TranslationCost(gym.Wrapper):
+    """Subtract ``weight * ||action[:3]||^2`` from every reward (training envs only; success is untouched)."""
+
+    def __init__(self, env: gym.Env, weight: float):
+        super().__init__(env)
+        self.weight = float(weight)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        translation = np.asarray(action, dtype=np.float64)[:3]
+        return observation, float(reward) - self.weight * float(translation @ translation), terminated, truncated, info
 
 
 def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decoder=None):

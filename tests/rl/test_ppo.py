@@ -209,3 +209,22 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
     _, _, curve, _ = train_ppo(TASK, "physical", 64, config=TINY, eval_every=32, eval_episodes=2,
                                log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip
     assert any("other settings" in line for line in lines) and curve.steps == [0, 32, 64]
+
+
+def test_translation_cost_charges_the_training_reward_for_the_commanded_translation():
+    import dataclasses
+
+    config = dataclasses.replace(TINY, translation_cost=0.1)
+    plain, charged = make_training_env(TASK, TINY, seed=0), make_training_env(TASK, config, seed=0)
+    try:
+        action = np.zeros((TINY.num_envs, 7), np.float32)
+        action[:, 2], action[:, 0] = -1.0, 0.5
+        rewards = []
+        for envs in (plain, charged):
+            envs.reset()
+            envs.step(action)
+            rewards.append(envs.get_original_reward())  # before VecNormalize's scaling
+        assert np.allclose(rewards[0] - rewards[1], 0.1 * (1.0 + 0.25))
+    finally:
+        plain.close()
+        charged.close()

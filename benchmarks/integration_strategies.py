@@ -322,14 +322,15 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(figure)
 
 
-def cells_on_disk(root: Path, args) -> dict:
-    """Every finished, evaluated cell under ``root`` (for --report-only)."""
+def cells_on_disk(root: Path) -> dict:
+    """Every finished, evaluated cell under ``root``, whichever invocation trained it (the report
+    of a run over one family or some seeds still shows the rest)."""
     cells = {}
-    for name in args.families:
-        family = FAMILIES[name]
-        for seed in args.seeds:
-            for strategy in args.strategies:
-                out = root / name / f"seed{seed}" / strategy
+    for name, family in FAMILIES.items():
+        for seed_dir in sorted((root / name).glob("seed*")):
+            seed = int(seed_dir.name.removeprefix("seed"))
+            for strategy in STRATEGY_ORDER:
+                out = seed_dir / strategy
                 infos = {env: out / "eval" / env / "eval_info.json" for env, _ in family.tasks}
                 if _finished(out) and all(path.is_file() for path in infos.values()):
                     extra = json.loads((out / "config.json").read_text())["extra"]
@@ -340,6 +341,22 @@ def cells_on_disk(root: Path, args) -> dict:
     return cells
 
 
+def bare_speeds(root: Path, family: Family | None = None, args=None) -> dict[str, float]:
+    """Bare vector env steps/s per task, kept in ``root/bare_env_steps_per_s.json``; with
+    ``family``, its tasks not measured yet are measured first."""
+    from latent_gym.atomic_files import write_files_together
+
+    path = root / "bare_env_steps_per_s.json"
+    speeds = json.loads(path.read_text()) if path.is_file() else {}
+    missing = [env for env, _ in family.tasks if env not in speeds] if family is not None else []
+    for env in missing:
+        speeds[env] = bare_env_steps_per_s(env, args)
+    if missing:
+        text = json.dumps(speeds, indent=1) + "\n"
+        write_files_together({path: lambda temporary: temporary.write_text(text)})
+    return speeds
+
+
 def main(argv=None) -> None:
     args = parse_args(argv)
     args.command = [word for word in (sys.argv[1:] if argv is None else argv) if word != "--report-only"]
@@ -348,9 +365,8 @@ def main(argv=None) -> None:
 
     torch.set_num_threads(args.threads)
     root = Path(args.work_dir)
-    cells, speeds = {}, {}
     if args.report_only:
-        report(cells_on_disk(root, args), speeds, args)
+        report(cells_on_disk(root), bare_speeds(root), args)
         return
     for name in args.families:  # one family at a time: its table fills before the next one starts
         family = FAMILIES[name]
@@ -359,16 +375,9 @@ def main(argv=None) -> None:
             # upper first: it says early whether the policy stack is competent at all.
             for strategy in sorted(args.strategies, key=lambda cell: cell != "upper"):
                 out = train_strategy(strategy, family, paths, seed, args, root)
-                info = json.loads((out / "config.json").read_text())["extra"]
-                cells[(name, seed, strategy)] = {
-                    "eval": evaluate_policy(out, family, args),
-                    "samples_per_s": info.get("training", {}).get("samples_per_s", float("nan")),
-                }
-                report(cells, speeds, args)
-    for name in args.families:
-        for env, _ in FAMILIES[name].tasks:
-            speeds[env] = bare_env_steps_per_s(env, args)
-    report(cells, speeds, args)
+                evaluate_policy(out, family, args)
+                report(cells_on_disk(root), bare_speeds(root), args)
+        report(cells_on_disk(root), bare_speeds(root, family, args), args)
 
 
 if __name__ == "__main__":

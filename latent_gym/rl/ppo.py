@@ -79,10 +79,12 @@ class PPOConfig:
     """Hidden layers of the actor and, separately, of the critic."""
     max_episode_steps: int = 50
     """Time limit of training and evaluation episodes (shorter than the registered horizon: more resets, more starts)."""
-    translation_cost: float = 0.0
+    translation_cost: float = 0.05
     """Weight of ``-||a[:3]||^2`` (the Franka tasks' end-effector translation) added to the training
     reward: a push the table blocks then costs something, so the policy does not hold one at the
-    action limit, where its noise never tries the opposite way (lifting a cube it holds)."""
+    action limit, where its noise never tries the opposite way. Without it, PPO on LiftCube held the
+    cube it had grasped while pressing down at -0.5 to -1 (2 of 3 seeds, 0% at 1M); with 0.05 those
+    seeds lift by 500k steps. 0: the task reward alone."""
     binary_gripper: bool = True
     """Franka tasks: the gripper closes fully for a command above 0 and opens otherwise
     (``EndEffectorControlConfig.binary_gripper``), in every setting alike."""
@@ -125,12 +127,15 @@ class PPOConfig:
         return kwargs
 
 
-def saved_config_with_defaults(saved: dict) -> dict:
-    """A saved ``PPOConfig`` dict (JSON form) with the fields added since filled in at their defaults,
-    so a run saved before a new field existed still matches a config that leaves it alone."""
-    import json
+FIELDS_ADDED = {"target_kl": None, "use_sde": False, "sde_sample_freq": 4, "translation_cost": 0.0}
+"""``PPOConfig`` fields added after runs were saved, each with the value that reproduces such a run."""
 
-    return {**json.loads(json.dumps(dataclasses.asdict(PPOConfig()))), **saved}
+
+def saved_config_with_defaults(saved: dict) -> dict:
+    """A saved ``PPOConfig`` dict (JSON form) with the fields added since filled in as the run
+    behaved (``FIELDS_ADDED``): it still matches a config that keeps that behaviour, and no longer
+    matches one whose new default changed it."""
+    return {**FIELDS_ADDED, **saved}
 
 
 def check_space(space: str) -> None:

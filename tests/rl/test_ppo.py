@@ -195,10 +195,12 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
         train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2, log=stop_at_64, checkpoint_dir=tmp_path)
     saved = json.loads((tmp_path / "progress.json").read_text())
     assert saved["num_timesteps"] == 32 and saved["curve"]["steps"] == [0, 32]
-    # A run saved before a config field existed resumes under a config that leaves it at its default.
+    # A run saved before a config field existed resumes under a config that keeps its behaviour.
     for field in ("use_sde", "sde_sample_freq"):
         del saved["identity"]["config"][field]
     (tmp_path / "progress.json").write_text(json.dumps(saved))
+    without_cost = json.loads(json.dumps(saved))
+    del without_cost["identity"]["config"]["translation_cost"]  # such a run had none; TINY's default charges 0.05
     lines: list[str] = []
     model, _, curve, _ = train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2,
                                    log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip
@@ -209,13 +211,17 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
     _, _, curve, _ = train_ppo(TASK, "physical", 64, config=TINY, eval_every=32, eval_episodes=2,
                                log=lines.append, checkpoint_dir=tmp_path)  # fmt: skip
     assert any("other settings" in line for line in lines) and curve.steps == [0, 32, 64]
+    (tmp_path / "progress.json").write_text(json.dumps(without_cost))
+    lines.clear()
+    train_ppo(TASK, "physical", 64, config=TINY, eval_every=32, eval_episodes=2, log=lines.append, checkpoint_dir=tmp_path)
+    assert any("other settings" in line for line in lines)
 
 
 def test_translation_cost_charges_the_training_reward_for_the_commanded_translation():
     import dataclasses
 
-    config = dataclasses.replace(TINY, translation_cost=0.1)
-    plain, charged = make_training_env(TASK, TINY, seed=0), make_training_env(TASK, config, seed=0)
+    plain = make_training_env(TASK, dataclasses.replace(TINY, translation_cost=0.0), seed=0)
+    charged = make_training_env(TASK, dataclasses.replace(TINY, translation_cost=0.1), seed=0)
     try:
         action = np.zeros((TINY.num_envs, 7), np.float32)
         action[:, 2], action[:, 0] = -1.0, 0.5

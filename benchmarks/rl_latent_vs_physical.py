@@ -145,11 +145,11 @@ def finished(path: Path, args, say: bool = True) -> bool:
     """A run written with the same settings (one with other settings is trained again)."""
     if not path.is_file():
         return False
-    from latent_gym.rl.ppo import saved_config_with_defaults
+    from latent_gym.rl.ppo import fill_fields_added
 
     saved = json.loads(path.read_text()).get("settings") or {}
     if isinstance(saved.get("ppo"), dict):
-        saved = {**saved, "ppo": saved_config_with_defaults(saved["ppo"])}
+        saved = {**saved, "ppo": fill_fields_added(saved["ppo"])}
     if saved != json.loads(json.dumps(run_settings(args))):
         if say:
             print(f"[rerun] {path}: written with other settings {saved}", flush=True)
@@ -228,10 +228,12 @@ def read_speeds(path: Path) -> dict[tuple[str, str], dict]:
 
 def record_speed(path: Path, task: str, space: str, speed: dict) -> None:
     """Add one throughput to the file, merged with what is on disk now (other processes write it too)."""
+    from latent_gym.atomic_files import write_files_together
+
     speeds = read_speeds(path)
     speeds[(task, space)] = speed
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"|".join(key): value for key, value in speeds.items()}, indent=1))
+    text = json.dumps({"|".join(key): value for key, value in speeds.items()}, indent=1)
+    write_files_together({path: lambda temporary: temporary.write_text(text)})  # a reader never sees half of it
 
 
 # ------------------------------------------------------------------------------ report
@@ -308,7 +310,7 @@ def report(root: Path, args, speeds: dict) -> None:
         "",
         f"Command: `python benchmarks/rl_latent_vs_physical.py {' '.join(args.argv)}`",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, runs one at a time per process (two processes with disjoint --spaces may share the work). "
+        f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, runs one at a time per process (processes with disjoint --spaces or --seeds may share the work). "
         f"{args.steps:,} env steps per run, deterministic evaluation on {args.eval_episodes} fixed seeds every "
         f"{args.eval_every:,} steps. Final success: mean over seeds; interval: 95% Wilson over the pooled final "
         "evaluation episodes. Steps to physical's final: first evaluation where the seed-averaged curve reaches "

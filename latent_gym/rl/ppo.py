@@ -96,15 +96,8 @@ class PPOConfig:
             check_number(name, getattr(self, name), 0.0)
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
-        if (
-            isinstance(self.sde_sample_freq, bool)
-            or not isinstance(self.sde_sample_freq, int)
-            or self.sde_sample_freq == 0
-            or self.sde_sample_freq < -1
-        ):
-            raise ValueError(
-                f"sde_sample_freq must be -1 (once per rollout) or a positive step count, got {self.sde_sample_freq!r}"
-            )
+        if not (type(self.sde_sample_freq) is int and self.sde_sample_freq == -1):  # -1: once per rollout
+            check_int("sde_sample_freq", self.sde_sample_freq)
         if self.target_kl is not None:
             check_number("target_kl", self.target_kl, 0.0)
         if not np.isfinite(self.log_std_init):
@@ -131,7 +124,7 @@ FIELDS_ADDED = {"target_kl": None, "use_sde": False, "sde_sample_freq": 4, "tran
 """``PPOConfig`` fields added after runs were saved, each with the value that reproduces such a run."""
 
 
-def saved_config_with_defaults(saved: dict) -> dict:
+def fill_fields_added(saved: dict) -> dict:
     """A saved ``PPOConfig`` dict (JSON form) with the fields added since filled in as the run
     behaved (``FIELDS_ADDED``): it still matches a config that keeps that behaviour, and no longer
     matches one whose new default changed it."""
@@ -302,15 +295,15 @@ def train_ppo(
     else:
         model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
         curve, bc_info = LearningCurve([], [], eval_episodes), {}
-    if resumed is None and space.startswith("latent-bc"):
-        from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
+        if space.startswith("latent-bc"):
+            from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
 
-        started = time.perf_counter()
-        states, targets, expert_success = collect_latent_demos(task_id, lam, decoder, bc, config.max_episode_steps)
-        mse = pretrain_actor(model, envs, states, targets, bc)
-        bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
-                   "seconds": time.perf_counter() - started}  # fmt: skip
-        log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
+            started = time.perf_counter()
+            states, targets, expert_success = collect_latent_demos(task_id, lam, decoder, bc, config.max_episode_steps)
+            mse = pretrain_actor(model, envs, states, targets, bc)
+            bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
+                       "seconds": time.perf_counter() - started}  # fmt: skip
+            log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
     agent = NormalizedAgent(model, envs)
@@ -381,7 +374,7 @@ def _load_progress(folder, identity: dict, envs, log):
     progress = json.loads((folder / _PROGRESS).read_text())
     saved = progress.get("identity") or {}
     if isinstance(saved.get("config"), dict):
-        saved = {**saved, "config": saved_config_with_defaults(saved["config"])}
+        saved = {**saved, "config": fill_fields_added(saved["config"])}
     if saved != json.loads(json.dumps(identity)):
         log(f"  {folder} holds a run with other settings: starting afresh")
         return None

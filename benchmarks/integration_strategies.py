@@ -14,6 +14,10 @@ small labelled one (``--demos`` per task), LAPO + VAE d_z=32:
 
 Every stage resumes from what it saved (collections, checkpoints, eval_info.json), so a run that
 stops is continued by running the same command again; the tables are rewritten after every cell.
+Each evaluated cell's record (its settings, evaluations and training speed) is written beside the
+tables, under ``--results-dir/<name>_cells/<family>/seed<k>/<strategy>.json``: the records are
+committed, so the table is rebuilt and finished cells are skipped where the work dir is gone (a
+later session, another machine); a record made with other settings is ignored.
 
     python benchmarks/integration_strategies.py                       # seed 0, both families
     python benchmarks/integration_strategies.py --seeds 0 1 2         # the three-seed table
@@ -73,8 +77,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--num-envs", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--name", default="integration_strategies", help="result file stem under benchmarks/results/")
-    parser.add_argument("--report-only", action="store_true", help="rewrite the tables from the cells on disk; train nothing")
+    parser.add_argument("--name", default="integration_strategies", help="result file stem under --results-dir")
+    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="tables, plot and cell records")
+    parser.add_argument("--report-only", action="store_true", help="rewrite the tables from the cell records; train nothing")
     return parser.parse_args(argv)
 
 
@@ -288,12 +293,13 @@ def report(cells: dict, speeds: dict, args) -> None:
         lines += ["", "Bare vector env (random actions, same sub-env count and image size): "
                   + ", ".join(f"{env} {rate:.0f} env-steps/s" for env, rate in speeds.items()) + "."]  # fmt: skip
     lines += ["", f"The paper's ranking: {PAPER_RANKING}.", ""]
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.md").write_text("\n".join(lines))
-    (RESULTS / f"{args.name}.json").write_text(
-        json.dumps({"rows": rows, "bare_env_steps_per_s": speeds, "args": vars(args)}, indent=1)
+    results = args.results_dir
+    results.mkdir(parents=True, exist_ok=True)
+    (results / f"{args.name}.md").write_text("\n".join(lines))
+    (results / f"{args.name}.json").write_text(
+        json.dumps({"rows": rows, "bare_env_steps_per_s": speeds, "args": vars(args)}, indent=1, default=str)
     )
-    plot(rows, RESULTS / f"{args.name}.png")
+    plot(rows, results / f"{args.name}.png")
     print("\n".join(lines), flush=True)
 
 
@@ -322,36 +328,61 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(figure)
 
 
-def cells_on_disk(root: Path) -> dict:
-    """Every finished, evaluated cell under ``root``, whichever invocation trained it (the report
-    of a run over one family or some seeds still shows the rest)."""
+SETTINGS = ("episodes", "demos", "image_size", "lam_steps", "steps", "pretrain_steps", "random_shift", "eval_episodes")
+"""The arguments a cell's result depends on: a record made with others is not this table's."""
+
+
+def cells_dir(args) -> Path:
+    return args.results_dir / f"{args.name}_cells"
+
+
+def cell_path(args, family: str, seed: int, strategy: str) -> Path:
+    return cells_dir(args) / family / f"seed{seed}" / f"{strategy}.json"
+
+
+def record_cell(args, family: Family, seed: int, strategy: str, policy_dir: Path, evals: dict[str, dict]) -> None:
+    """Write one evaluated cell's record (atomically: a stopped run leaves none or all of it)."""
+    from latent_gym.atomic_files import write_files_together
+
+    extra = json.loads((policy_dir / "config.json").read_text())["extra"]
+    record = {
+        "settings": {name: getattr(args, name) for name in SETTINGS}, "eval": evals,
+        "samples_per_s": extra.get("training", {}).get("samples_per_s", float("nan")),
+    }  # fmt: skip
+    path = cell_path(args, family.name, seed, strategy)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(record, indent=1) + "\n"
+    write_files_together({path: lambda temporary: temporary.write_text(text)})
+
+
+def recorded_cells(args) -> dict:
+    """Every cell recorded with these settings, whichever invocation made it (the report of a run
+    over one family or some seeds still shows the rest)."""
+    settings = {name: getattr(args, name) for name in SETTINGS}
     cells = {}
-    for name, family in FAMILIES.items():
-        for seed_dir in sorted((root / name).glob("seed*")):
+    for name in FAMILIES:
+        for seed_dir in sorted((cells_dir(args) / name).glob("seed*")):
             seed = int(seed_dir.name.removeprefix("seed"))
             for strategy in STRATEGY_ORDER:
-                out = seed_dir / strategy
-                infos = {env: out / "eval" / env / "eval_info.json" for env, _ in family.tasks}
-                if _finished(out) and all(path.is_file() for path in infos.values()):
-                    extra = json.loads((out / "config.json").read_text())["extra"]
-                    cells[(name, seed, strategy)] = {
-                        "eval": {env: json.loads(path.read_text()) for env, path in infos.items()},
-                        "samples_per_s": extra.get("training", {}).get("samples_per_s", float("nan")),
-                    }
+                path = seed_dir / f"{strategy}.json"
+                record = json.loads(path.read_text()) if path.is_file() else None
+                if record is not None and record["settings"] == settings:
+                    cells[(name, seed, strategy)] = record
     return cells
 
 
-def bare_speeds(root: Path, family: Family | None = None, args=None) -> dict[str, float]:
-    """Bare vector env steps/s per task, kept in ``root/bare_env_steps_per_s.json``; with
-    ``family``, its tasks not measured yet are measured first."""
+def bare_speeds(args, family: Family | None = None) -> dict[str, float]:
+    """Bare vector env steps/s per task, kept beside the cell records; with ``family``, its tasks
+    not measured yet are measured first."""
     from latent_gym.atomic_files import write_files_together
 
-    path = root / "bare_env_steps_per_s.json"
+    path = cells_dir(args) / "bare_env_steps_per_s.json"
     speeds = json.loads(path.read_text()) if path.is_file() else {}
     missing = [env for env, _ in family.tasks if env not in speeds] if family is not None else []
     for env in missing:
         speeds[env] = bare_env_steps_per_s(env, args)
     if missing:
+        path.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps(speeds, indent=1) + "\n"
         write_files_together({path: lambda temporary: temporary.write_text(text)})
     return speeds
@@ -366,18 +397,21 @@ def main(argv=None) -> None:
     torch.set_num_threads(args.threads)
     root = Path(args.work_dir)
     if args.report_only:
-        report(cells_on_disk(root), bare_speeds(root), args)
+        report(recorded_cells(args), bare_speeds(args), args)
         return
     for name in args.families:  # one family at a time: its table fills before the next one starts
         family = FAMILIES[name]
-        paths = prepare_family(family, args, root)
-        for seed in args.seeds:
-            # upper first: it says early whether the policy stack is competent at all.
-            for strategy in sorted(args.strategies, key=lambda cell: cell != "upper"):
-                out = train_strategy(strategy, family, paths, seed, args, root)
-                evaluate_policy(out, family, args)
-                report(cells_on_disk(root), bare_speeds(root), args)
-        report(cells_on_disk(root), bare_speeds(root, family, args), args)
+        # upper first: it says early whether the policy stack is competent at all.
+        strategies = sorted(args.strategies, key=lambda cell: cell != "upper")
+        recorded = recorded_cells(args)
+        todo = [(seed, cell) for seed in args.seeds for cell in strategies if (name, seed, cell) not in recorded]
+        print(f"[{name}] {len(todo)} cells to train, {len(args.seeds) * len(strategies) - len(todo)} recorded", flush=True)
+        paths = prepare_family(family, args, root) if todo else None
+        for seed, strategy in todo:
+            out = train_strategy(strategy, family, paths, seed, args, root)
+            record_cell(args, family, seed, strategy, out, evaluate_policy(out, family, args))
+            report(recorded_cells(args), bare_speeds(args), args)
+        report(recorded_cells(args), bare_speeds(args, family), args)
 
 
 if __name__ == "__main__":

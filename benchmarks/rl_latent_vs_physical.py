@@ -13,11 +13,12 @@ VecNormalize), settings that differ only in ``--space``:
 The LAM and decoder come from ``latent_gym.pipeline.run_pipeline`` (noisy fast-expert episodes at
 64 px, LAPO + VAE) under ``--work-dir/<task>/pipeline``, or from ``--lam``/``--decoder``. Each
 run evaluates its deterministic policy on the fixed seeds (``latent_gym.evaluation.eval_seeds``)
-before training and every ``--eval-every`` env steps, and writes
-``--work-dir/<task>/<space>/seed<k>.json`` when it ends; a rerun skips the runs already written
-with the same settings (budget, evaluation, PPO, cloning) and trains the others again. A run
-saves its agent after every evaluation under ``--work-dir/<task>/<space>/seed<k>/``, so an
-interrupted one continues from its last evaluation.
+before training and every ``--eval-every`` env steps, and writes its record (curve, settings,
+speed) to ``--results-dir/<name>_runs/<task>/<space>/seed<k>.json`` when it ends: records are
+small and committed with the results, so a later session or another machine (where ``runs/`` is
+gone) rebuilds the table and skips the runs already written with the same settings (budget,
+evaluation, PPO, cloning). A run saves its agent after every evaluation under
+``--work-dir/<task>/<space>/seed<k>/``, so an interrupted one continues from its last evaluation.
 After every run the learning-curve PNG per task and the Markdown table are rewritten under
 ``benchmarks/results/`` (``--name``).
 
@@ -54,7 +55,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--steps", type=int, default=1_000_000, help="env steps of every run")
     parser.add_argument("--eval-every", type=int, default=100_000, help="env steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=30, help="fixed-seed episodes per evaluation")
-    parser.add_argument("--work-dir", default="runs/rl_latent_vs_physical", help="pipelines and per-run results (reused)")
+    parser.add_argument("--work-dir", default="runs/rl_latent_vs_physical", help="pipelines and agent checkpoints (reused)")
     parser.add_argument("--lam", help="LAM checkpoint for every task (default: one pipeline per task)")
     parser.add_argument("--decoder", help="decoder checkpoint for every task (with --lam)")
     parser.add_argument("--pipeline-episodes", type=int, default=60, help="expert episodes of each task's pipeline")
@@ -135,6 +136,11 @@ def run_path(root: Path, task: str, space: str, seed: int) -> Path:
     return root / task / space / f"seed{seed}.json"
 
 
+def records_dir(args) -> Path:
+    """Where the finished runs' records and the throughput timings live (beside the table, committed)."""
+    return Path(args.results_dir) / f"{args.name}_runs"
+
+
 def run_settings(args) -> dict:
     """What a finished run must have been trained with to be reused."""
     return {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
@@ -158,6 +164,7 @@ def finished(path: Path, args, say: bool = True) -> bool:
 
 
 def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path | None, decoder_dir: Path | None) -> dict:
+    """Train one run (checkpoints under ``root``) and write its record under ``records_dir(args)``."""
     from latent_gym.rl.bc import BCConfig
     from latent_gym.rl.ppo import train_ppo
 
@@ -179,9 +186,12 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
         "wall_seconds": time.perf_counter() - started, "ppo": dataclasses.asdict(config),
         "lam": None if lam_dir is None else str(lam_dir), "decoder": None if decoder_dir is None else str(decoder_dir),
     }  # fmt: skip
-    path = run_path(root, task, space, seed)
+    from latent_gym.atomic_files import write_files_together
+
+    path = run_path(records_dir(args), task, space, seed)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(record, indent=1) + "\n")
+    text = json.dumps(record, indent=1) + "\n"
+    write_files_together({path: lambda temporary: temporary.write_text(text)})
     return record
 
 
@@ -221,7 +231,7 @@ def throughput(task: str, space: str, args, decoder_dir: Path | None) -> dict:
 
 
 def read_speeds(path: Path) -> dict[tuple[str, str], dict]:
-    """Throughput per (task, space) as written so far, by this or any process sharing the work dir."""
+    """Throughput per (task, space) as written so far, by this or any process sharing the records."""
     saved = json.loads(path.read_text()) if path.is_file() else {}
     return {tuple(key.split("|")): value for key, value in saved.items()}
 
@@ -304,7 +314,7 @@ def task_note(task: str, by_space: dict[str, list[dict]]) -> str:
     return f"- {task}: " + ("; ".join(parts) if parts else "physical only") + "."
 
 
-def report(root: Path, args, speeds: dict) -> None:
+def report(args, speeds: dict) -> None:
     lines = [
         f"# PPO in the latent vs the physical action space ({time.strftime('%Y-%m-%d')})",
         "",
@@ -334,7 +344,9 @@ def report(root: Path, args, speeds: dict) -> None:
         by_space = {}
         for space in SPACES:  # every setting on disk: processes with disjoint --spaces share one report
             records = [
-                json.loads(p.read_text()) for seed in seeds if finished(p := run_path(root, task, space, seed), args, say=False)
+                json.loads(p.read_text())
+                for seed in seeds
+                if finished(p := run_path(records_dir(args), task, space, seed), args, say=False)
             ]
             if records:
                 by_space[space] = records
@@ -370,8 +382,8 @@ def main(argv=None) -> None:
         args.threads
     )  # before the pipeline: torch's default oversubscribes a shared CPU (7 vs 110 LAM samples/s)
     root = Path(args.work_dir)
-    Path(args.results_dir).mkdir(parents=True, exist_ok=True)
-    speeds_path = root / "throughput.json"
+    records_dir(args).mkdir(parents=True, exist_ok=True)
+    speeds_path = records_dir(args) / "throughput.json"
     for spec in [] if args.report_only else args.tasks:
         task, seeds = task_seeds(spec)
         lam_dir = decoder_dir = None
@@ -387,12 +399,12 @@ def main(argv=None) -> None:
             if args.seeds is not None and seed not in args.seeds:
                 continue
             for space in args.spaces:
-                if finished(run_path(root, task, space, seed), args):
+                if finished(run_path(records_dir(args), task, space, seed), args):
                     print(f"[skip] {task} {space} seed {seed}: done", flush=True)
                     continue
                 train_run(task, space, seed, args, root, lam_dir, decoder_dir)
-                report(root, args, read_speeds(speeds_path))
-    report(root, args, read_speeds(speeds_path))
+                report(args, read_speeds(speeds_path))
+    report(args, read_speeds(speeds_path))
     print(f"wrote {Path(args.results_dir) / (args.name + '.md')}", flush=True)
 
 

@@ -25,21 +25,23 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
     work, results = tmp_path / "work", tmp_path / "results"
     first = run_benchmark(work, results)
     for space in ("physical", "latent", "latent-bc"):
-        record = json.loads((work / "FrankaLiftCube" / space / "seed0.json").read_text())
+        record = json.loads((results / "tiny_runs" / "FrankaLiftCube" / space / "seed0.json").read_text())
+        assert (work / "FrankaLiftCube" / space / "seed0").is_dir()  # the agent's checkpoints stay in the work dir
         assert record["curve"]["steps"] == [0, 32, 64] and record["train_steps_per_s"] > 0
         assert f"[train] FrankaLiftCube {space} seed 0" in first.stdout
     table = (results / "tiny.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| FrankaLiftCube |")]
     assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]
     assert (results / "tiny_FrankaLiftCube.png").stat().st_size > 0
-    assert set(json.loads((work / "throughput.json").read_text())) == {
+    assert set(json.loads((results / "tiny_runs" / "throughput.json").read_text())) == {
         f"FrankaLiftCube|{s}" for s in ("physical", "latent", "latent-bc")
     }
     again = run_benchmark(work, results)
     assert "[train]" not in again.stdout and again.stdout.count("[skip]") == 3
-    # One process of several (disjoint --spaces) still reports every setting on disk.
+    # One process of several (disjoint --spaces) still reports every setting on disk, and the records
+    # alone rebuild the table where the work dir (checkpoints, pipelines) is gone.
     (results / "tiny.md").unlink()
-    only = run_benchmark(work, results, "--spaces", "physical", "--report-only")
+    only = run_benchmark(tmp_path / "gone", results, "--spaces", "physical", "--report-only")
     assert "[train]" not in only.stdout and "[throughput]" not in only.stdout
     rows = [line for line in (results / "tiny.md").read_text().splitlines() if line.startswith("| FrankaLiftCube |")]
     assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]
@@ -49,8 +51,9 @@ def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
     work, results = tmp_path / "work", tmp_path / "results"
     extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95"]
     run_benchmark(work, results, *extra)
-    assert sorted(p.name for p in (work / "FrankaLiftCube" / "physical").glob("*.json")) == ["seed1.json"]
-    settings = json.loads((work / "FrankaLiftCube" / "physical" / "seed1.json").read_text())["settings"]["ppo"]
+    records = results / "tiny_runs" / "FrankaLiftCube" / "physical"
+    assert sorted(p.name for p in records.glob("*.json")) == ["seed1.json"]
+    settings = json.loads((records / "seed1.json").read_text())["settings"]["ppo"]
     assert (settings["target_kl"], settings["gamma"]) == (0.05, 0.95)
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     bad = subprocess.run([sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--ppo", "gama=0.9"],

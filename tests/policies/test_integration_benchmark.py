@@ -1,0 +1,45 @@
+"""Subprocess smoke run of benchmarks/integration_strategies.py on tiny data: cells are recorded
+beside the tables and a later run without the work dir skips them and rebuilds the table."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "integration_strategies.py"
+TINY = ["--families", "franka", "--strategies", "scratch", "upper", "--episodes", "2", "--demos", "1",
+        "--image-size", "16", "--lam-steps", "2", "--steps", "2", "--pretrain-steps", "2", "--eval-episodes", "1",
+        "--num-envs", "1", "--threads", "1", "--name", "tiny"]  # fmt: skip
+
+
+def run_benchmark(work: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra]
+    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    return result
+
+
+def table_rows(results: Path) -> list[tuple[str, str]]:
+    lines = (results / "tiny.md").read_text().splitlines()
+    return [(cells[2], cells[3]) for line in lines if (cells := [c.strip() for c in line.split("|")])[1:2] == ["franka"]]
+
+
+def test_cells_are_recorded_and_a_run_without_the_work_dir_skips_them(tmp_path):
+    results = tmp_path / "results"
+    first = run_benchmark(tmp_path / "work", results)
+    assert "[train] franka seed 0 scratch" in first.stdout and "[train] franka seed 0 upper" in first.stdout
+    record = json.loads((results / "tiny_cells" / "franka" / "seed0" / "scratch.json").read_text())
+    assert record["settings"]["steps"] == 2 and record["samples_per_s"] > 0
+    assert set(record["eval"]) == {"FrankaLiftCube", "FrankaOpenDrawer"}
+    assert all(len(info["per_episode"]) == 1 for info in record["eval"].values())
+    expected = {(task, strategy) for task in ("FrankaLiftCube", "FrankaOpenDrawer") for strategy in ("scratch", "upper")}
+    assert set(table_rows(results)) == expected
+    (results / "tiny.md").unlink()
+    again = run_benchmark(tmp_path / "gone", results)
+    assert "[train]" not in again.stdout and "[collect]" not in again.stdout
+    assert "0 cells to train, 2 recorded" in again.stdout and set(table_rows(results)) == expected
+    # Records made with other settings are not this table's.
+    run_benchmark(tmp_path / "gone", results, "--steps", "3", "--report-only")
+    assert table_rows(results) == []

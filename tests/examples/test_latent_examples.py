@@ -1,12 +1,12 @@
 """Subprocess smoke runs of examples/ppo_latent.py and examples/sac_latent.py with tiny budgets."""
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from fakes.scripts import run_script
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 TINY_PIPELINE = ["--pipeline.episodes", "2", "--pipeline.image-size", "16", "--pipeline.steps", "2",
@@ -17,12 +17,7 @@ SAC_FLAGS = ["--eval-episodes", "1", "--obs-type", "state", "--image-size", "16"
 
 
 def run_example(script: str, *flags: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    result = subprocess.run(
-        [sys.executable, str(EXAMPLES / script), *flags], capture_output=True, text=True, env=env, timeout=300
-    )
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
-    return result
+    return run_script(EXAMPLES / script, *flags, timeout=300)
 
 
 def check_outputs(out: Path, result: subprocess.CompletedProcess) -> dict:
@@ -61,9 +56,7 @@ def test_ppo_in_the_physical_space_needs_no_latent_space(tmp_path):
 
 
 def test_ppo_rejects_an_unknown_space(tmp_path):
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    result = subprocess.run([sys.executable, str(EXAMPLES / "ppo_latent.py"), "--space", "joints", "--out", str(tmp_path)],
-                            capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+    result = run_script(EXAMPLES / "ppo_latent.py", "--space", "joints", "--out", str(tmp_path), timeout=120, check=False)
     assert result.returncode == 2 and "space must be one of" in result.stderr
 
 

@@ -12,6 +12,7 @@ ini option). Subprocess tests reach the registered ids as ``fakes.envs:FakePixel
   small enough to train in a test).
 - :mod:`fakes.data`: recorded or in-memory datasets of moving squares.
 - :mod:`fakes.policies`: ``tiny_policy`` and ``tiny_stage`` (a real policy small enough to train in a test).
+- :mod:`fakes.scripts`: ``run_script`` (an example or benchmark in a child Python).
 """
 
 from fakes.data import (

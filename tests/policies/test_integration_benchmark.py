@@ -2,10 +2,10 @@
 beside the tables and a later run without the work dir skips them and rebuilds the table."""
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
+
+from fakes.scripts import run_script
 
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "integration_strategies.py"
 TINY = ["--families", "franka", "--strategies", "scratch", "upper", "--episodes", "2", "--demos", "1",
@@ -14,11 +14,7 @@ TINY = ["--families", "franka", "--strategies", "scratch", "upper", "--episodes"
 
 
 def run_benchmark(work: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra]
-    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
-    return result
+    return run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra, timeout=900)
 
 
 def table_rows(results: Path) -> list[tuple[str, str]]:

@@ -1,10 +1,10 @@
 """Subprocess smoke run of benchmarks/rl_latent_vs_physical.py: all three spaces, a tiny budget, then a resume."""
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
+
+from fakes.scripts import run_script
 
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "rl_latent_vs_physical.py"
 TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "8",
@@ -14,11 +14,7 @@ TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "-
 
 
 def run_benchmark(work: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    command = [sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra]
-    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
-    return result
+    return run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--results-dir", str(results), *extra)
 
 
 def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
@@ -55,7 +51,5 @@ def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
     assert sorted(p.name for p in records.glob("*.json")) == ["seed1.json"]
     settings = json.loads((records / "seed1.json").read_text())["settings"]["ppo"]
     assert (settings["target_kl"], settings["gamma"]) == (0.05, 0.95)
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    bad = subprocess.run([sys.executable, str(BENCHMARK), *TINY, "--work-dir", str(work), "--ppo", "gama=0.9"],
-                         capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+    bad = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--ppo", "gama=0.9", timeout=120, check=False)
     assert bad.returncode != 0 and "gama" in bad.stderr and "gamma" in bad.stderr

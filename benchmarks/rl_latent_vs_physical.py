@@ -63,6 +63,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--pipeline-image-size", type=int, default=64, help="frame side of each pipeline's recordings and LAM")
     parser.add_argument("--pipeline-decoder-steps", type=int, default=1000, help="decoder fitting steps of each pipeline")
     parser.add_argument("--bc-episodes", type=int, default=50, help="IDM-labelled expert episodes of latent-bc")
+    parser.add_argument("--bc-critic-warmup", type=int, default=0,
+                        help="env steps at the start of latent-bc's PPO that train only the critic")  # fmt: skip
     parser.add_argument("--n-steps", type=int, help="PPO rollout steps per sub-env (default: PPOConfig's)")
     parser.add_argument("--batch-size", type=int, help="PPO minibatch (default: PPOConfig's)")
     parser.add_argument("--max-episode-steps", type=int, help="episode time limit (default: PPOConfig's)")
@@ -144,7 +146,8 @@ def records_dir(args) -> Path:
 def run_settings(args) -> dict:
     """What a finished run must have been trained with to be reused."""
     return {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-            "ppo": dataclasses.asdict(ppo_config(args)), "bc_episodes": args.bc_episodes}  # fmt: skip
+            "ppo": dataclasses.asdict(ppo_config(args)), "bc_episodes": args.bc_episodes,
+            "bc_critic_warmup": args.bc_critic_warmup}  # fmt: skip
 
 
 def finished(path: Path, args, say: bool = True) -> bool:
@@ -155,7 +158,7 @@ def finished(path: Path, args, say: bool = True) -> bool:
 
     saved = json.loads(path.read_text()).get("settings") or {}
     if isinstance(saved.get("ppo"), dict):
-        saved = {**saved, "ppo": fill_fields_added(saved["ppo"])}
+        saved = {"bc_critic_warmup": 0, **saved, "ppo": fill_fields_added(saved["ppo"])}  # a setting added later
     if saved != json.loads(json.dumps(run_settings(args))):
         if say:
             print(f"[rerun] {path}: written with other settings {saved}", flush=True)
@@ -174,7 +177,7 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
         from latent_gym.lam import load
 
         lam, decoder = load(lam_dir), load_decoder(decoder_dir)
-    config, bc = ppo_config(args), BCConfig(episodes=args.bc_episodes)
+    config, bc = ppo_config(args), BCConfig(episodes=args.bc_episodes, critic_warmup=args.bc_critic_warmup)
     print(f"[train] {task} {space} seed {seed}: {args.steps:,} env steps", flush=True)
     started = time.perf_counter()
     model, _, curve, bc_info = train_ppo(f"latent_gym/{task}-v0", space, args.steps, seed, config, lam, decoder, bc,

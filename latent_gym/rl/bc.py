@@ -36,6 +36,10 @@ class BCConfig:
     """Adam learning rate of the regression."""
     log_std: float = -1.0
     """Log std of the Gaussian actions PPO starts from (std 0.37 keeps the cloned behaviour visible)."""
+    critic_warmup: int = 0
+    """Env steps at the start of PPO during which only the critic learns: the cloned actor waits
+    for a value function of its own behaviour instead of following the untrained critic's
+    advantages (one such update took a LiftCube clone from 8/30 to 2/30)."""
     seed: int = 50_000
     """First expert seed (apart from the evaluation seeds and the pipeline's recordings)."""
 
@@ -44,12 +48,23 @@ class BCConfig:
 
         for name in ("episodes", "steps", "batch_size"):
             check_int(name, getattr(self, name))
+        check_int("critic_warmup", self.critic_warmup, 0)
         check_number("noise", self.noise, 0.0)
         check_number("learning_rate", self.learning_rate, 0.0)
         if self.expert_style not in EXPERT_STYLES:
             raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
         if not np.isfinite(self.log_std):
             raise ValueError(f"log_std must be finite, got {self.log_std!r}")
+
+
+FIELDS_ADDED = {"critic_warmup": 0}
+"""``BCConfig`` fields added after runs were saved, each with the value that reproduces such a run
+(see :func:`latent_gym.rl.ppo.fill_fields_added`)."""
+
+
+def actor_parameters(policy) -> list:
+    """The parameters that shape the actor's action distribution (not the critic's)."""
+    return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
 
 
 def collect_latent_demos(

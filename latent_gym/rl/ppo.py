@@ -124,11 +124,11 @@ FIELDS_ADDED = {"target_kl": None, "use_sde": False, "sde_sample_freq": 4, "tran
 """``PPOConfig`` fields added after runs were saved, each with the value that reproduces such a run."""
 
 
-def fill_fields_added(saved: dict) -> dict:
-    """A saved ``PPOConfig`` dict (JSON form) with the fields added since filled in as the run
-    behaved (``FIELDS_ADDED``): it still matches a config that keeps that behaviour, and no longer
-    matches one whose new default changed it."""
-    return {**FIELDS_ADDED, **saved}
+def fill_fields_added(saved: dict, added: dict | None = None) -> dict:
+    """A saved config dict (JSON form) with the fields added since filled in as the run behaved
+    (``added``, default ``PPOConfig``'s ``FIELDS_ADDED``): it still matches a config that keeps
+    that behaviour, and no longer matches one whose new default changed it."""
+    return {**(FIELDS_ADDED if added is None else added), **saved}
 
 
 def check_space(space: str) -> None:
@@ -321,7 +321,18 @@ def train_ppo(
         if checkpoint_dir is not None:
             _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
 
+    warmup = bc.critic_warmup if bc is not None and space.startswith("latent-bc") else 0
+
     class EvaluateEvery(BaseCallback):
+        def _on_rollout_end(self) -> None:  # SB3 calls it between collecting a rollout and training on it
+            if warmup:
+                from latent_gym.rl.bc import actor_parameters
+
+                for parameter in actor_parameters(self.model.policy):
+                    parameter.requires_grad_(
+                        self.num_timesteps > warmup
+                    )  # rollouts within the warm-up: no gradient, Adam skips it
+
         def _on_step(self) -> bool:
             if self.num_timesteps >= len(curve.steps) * eval_every:
                 evaluate(self.num_timesteps)
@@ -375,6 +386,10 @@ def _load_progress(folder, identity: dict, envs, log):
     saved = progress.get("identity") or {}
     if isinstance(saved.get("config"), dict):
         saved = {**saved, "config": fill_fields_added(saved["config"])}
+    if isinstance(saved.get("bc"), dict):
+        from latent_gym.rl.bc import FIELDS_ADDED as BC_FIELDS_ADDED
+
+        saved = {**saved, "bc": fill_fields_added(saved["bc"], BC_FIELDS_ADDED)}
     if saved != json.loads(json.dumps(identity)):
         log(f"  {folder} holds a run with other settings: starting afresh")
         return None

@@ -234,3 +234,35 @@ def test_translation_cost_charges_the_training_reward_for_the_commanded_translat
     finally:
         plain.close()
         charged.close()
+
+
+def test_critic_warmup_keeps_the_cloned_actor_while_the_critic_learns(monkeypatch):
+    import copy
+
+    from latent_gym.rl import bc as bc_module
+
+    cloned = []
+
+    def pretrain_and_keep(model, *args):
+        mse = pretrain_actor(model, *args)
+        cloned.append(copy.deepcopy(model.policy))  # the agent as cloned, before any PPO update
+        return mse
+
+    monkeypatch.setattr(bc_module, "pretrain_actor", pretrain_and_keep)
+    lam, decoder = FakeLAM(image_size=16), make_decoder()
+
+    def run(warmup: int):
+        bc = BCConfig(episodes=1, steps=5, critic_warmup=warmup)
+        return train_ppo(TASK, "latent-bc", 64, config=TINY, lam=lam, decoder=decoder, bc=bc, eval_every=64,
+                         eval_episodes=1, log=lambda line: None)[0].policy  # fmt: skip
+
+    warm, plain = run(64), run(0)
+
+    def same(a, b) -> list[bool]:
+        return [torch.equal(x, y) for x, y in zip(a, b, strict=True)]
+
+    assert all(same(bc_module.actor_parameters(warm), bc_module.actor_parameters(cloned[0])))
+    assert not all(same(warm.value_net.parameters(), cloned[0].value_net.parameters()))  # the critic learned
+    assert not all(same(bc_module.actor_parameters(plain), bc_module.actor_parameters(cloned[1])))
+    with pytest.raises(ValueError, match="critic_warmup"):
+        BCConfig(critic_warmup=-1)

@@ -24,7 +24,7 @@ After every run the learning-curve PNG per task and the Markdown table are rewri
 
     python benchmarks/rl_latent_vs_physical.py                    # LiftCube x 3 seeds, OpenDrawer x 1
     python benchmarks/rl_latent_vs_physical.py --tasks FrankaLiftCube:1 --steps 20000 --eval-every 10000 \\
-        --eval-episodes 4 --pipeline-episodes 4 --pipeline-steps 20 --bc-episodes 3 --name quick --work-dir runs/quick
+        --eval-episodes 4 --pipeline-episodes 4 --pipeline-steps 20 --bc episodes=3 --name quick --work-dir runs/quick
 """
 
 from __future__ import annotations
@@ -62,9 +62,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--pipeline-steps", type=int, default=1500, help="LAM training steps of each pipeline")
     parser.add_argument("--pipeline-image-size", type=int, default=64, help="frame side of each pipeline's recordings and LAM")
     parser.add_argument("--pipeline-decoder-steps", type=int, default=1000, help="decoder fitting steps of each pipeline")
-    parser.add_argument("--bc-episodes", type=int, default=50, help="IDM-labelled expert episodes of latent-bc")
-    parser.add_argument("--bc-critic-warmup", type=int, default=0,
-                        help="env steps at the start of latent-bc's PPO that train only the critic")  # fmt: skip
+    parser.add_argument("--bc", nargs="+", default=[], metavar="FIELD=VALUE",
+                        help="latent-bc's BCConfig fields, e.g. episodes=600 log_std=-3 critic_warmup=50000")  # fmt: skip
     parser.add_argument("--n-steps", type=int, help="PPO rollout steps per sub-env (default: PPOConfig's)")
     parser.add_argument("--batch-size", type=int, help="PPO minibatch (default: PPOConfig's)")
     parser.add_argument("--max-episode-steps", type=int, help="episode time limit (default: PPOConfig's)")
@@ -119,19 +118,31 @@ def decoder_report(decoder_dir: Path) -> dict:
 
 
 # ------------------------------------------------------------------------------ runs
+def with_overrides(config, flag: str, items: list[str], fields: dict | None = None):
+    """``config`` with ``fields`` and the ``FIELD=VALUE`` items of ``flag`` (JSON values) replaced."""
+    fields = dict(fields or {})
+    known = {field.name for field in dataclasses.fields(config)}
+    for item in items:
+        name, _, value = item.partition("=")
+        if name not in known or not value:
+            raise SystemExit(f"{flag} {item!r}: expected FIELD=VALUE with FIELD one of {sorted(known)}")
+        fields[name] = json.loads(value)  # numbers, true/false, null
+    return dataclasses.replace(config, **fields)
+
+
 def ppo_config(args):
-    """``PPOConfig`` with the flags that override it (tiny budgets of a smoke run)."""
+    """``PPOConfig`` with the flags that override it (tiny budgets of a smoke run, ``--ppo``)."""
     from latent_gym.rl.ppo import PPOConfig
 
     fields = {"n_steps": args.n_steps, "batch_size": args.batch_size, "max_episode_steps": args.max_episode_steps}
-    fields = {k: v for k, v in fields.items() if v is not None}
-    known = {field.name for field in dataclasses.fields(PPOConfig)}
-    for item in args.ppo:
-        name, _, value = item.partition("=")
-        if name not in known or not value:
-            raise SystemExit(f"--ppo {item!r}: expected FIELD=VALUE with FIELD one of {sorted(known)}")
-        fields[name] = json.loads(value)  # numbers, true/false, null
-    return dataclasses.replace(PPOConfig(), **fields)
+    return with_overrides(PPOConfig(), "--ppo", args.ppo, {k: v for k, v in fields.items() if v is not None})
+
+
+def bc_config(args):
+    """latent-bc's ``BCConfig`` with ``--bc``'s fields."""
+    from latent_gym.rl.bc import BCConfig
+
+    return with_overrides(BCConfig(), "--bc", args.bc)
 
 
 def run_path(root: Path, task: str, space: str, seed: int) -> Path:
@@ -146,19 +157,24 @@ def records_dir(args) -> Path:
 def run_settings(args) -> dict:
     """What a finished run must have been trained with to be reused."""
     return {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-            "ppo": dataclasses.asdict(ppo_config(args)), "bc_episodes": args.bc_episodes,
-            "bc_critic_warmup": args.bc_critic_warmup}  # fmt: skip
+            "ppo": dataclasses.asdict(ppo_config(args)), "bc": dataclasses.asdict(bc_config(args))}  # fmt: skip
 
 
 def finished(path: Path, args, say: bool = True) -> bool:
     """A run written with the same settings (one with other settings is trained again)."""
     if not path.is_file():
         return False
+    from latent_gym.rl import bc
     from latent_gym.rl.ppo import fill_fields_added
 
     saved = json.loads(path.read_text()).get("settings") or {}
     if isinstance(saved.get("ppo"), dict):
-        saved = {"bc_critic_warmup": 0, **saved, "ppo": fill_fields_added(saved["ppo"])}  # a setting added later
+        saved = {**saved, "ppo": fill_fields_added(saved["ppo"])}
+    if "bc_episodes" in saved:  # written before --bc: the default BCConfig but for its episodes
+        legacy = {**dataclasses.asdict(bc.BCConfig()), **bc.FIELDS_ADDED, "episodes": saved.pop("bc_episodes")}
+        saved = {**saved, "bc": legacy}
+    elif isinstance(saved.get("bc"), dict):
+        saved = {**saved, "bc": fill_fields_added(saved["bc"], bc.FIELDS_ADDED)}
     if saved != json.loads(json.dumps(run_settings(args))):
         if say:
             print(f"[rerun] {path}: written with other settings {saved}", flush=True)
@@ -168,7 +184,6 @@ def finished(path: Path, args, say: bool = True) -> bool:
 
 def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path | None, decoder_dir: Path | None) -> dict:
     """Train one run (checkpoints under ``root``) and write its record under ``records_dir(args)``."""
-    from latent_gym.rl.bc import BCConfig
     from latent_gym.rl.ppo import train_ppo
 
     lam = decoder = None
@@ -177,7 +192,7 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
         from latent_gym.lam import load
 
         lam, decoder = load(lam_dir), load_decoder(decoder_dir)
-    config, bc = ppo_config(args), BCConfig(episodes=args.bc_episodes, critic_warmup=args.bc_critic_warmup)
+    config, bc = ppo_config(args), bc_config(args)
     print(f"[train] {task} {space} seed {seed}: {args.steps:,} env steps", flush=True)
     started = time.perf_counter()
     model, _, curve, bc_info = train_ppo(f"latent_gym/{task}-v0", space, args.steps, seed, config, lam, decoder, bc,

@@ -9,7 +9,7 @@ from fakes.scripts import run_script
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "rl_latent_vs_physical.py"
 TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "8",
         "--batch-size", "16", "--max-episode-steps", "8", "--pipeline-episodes", "2", "--pipeline-steps", "2",
-        "--pipeline-image-size", "16", "--pipeline-decoder-steps", "10", "--bc-episodes", "1", "--throughput-steps", "8",
+        "--pipeline-image-size", "16", "--pipeline-decoder-steps", "10", "--bc", "episodes=1", "--throughput-steps", "8",
         "--name", "tiny"]  # fmt: skip
 
 
@@ -45,11 +45,32 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
 
 def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
     work, results = tmp_path / "work", tmp_path / "results"
-    extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95"]
+    extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95",
+             "--bc", "log_std=-2.5"]  # fmt: skip
     run_benchmark(work, results, *extra)
     records = results / "tiny_runs" / "FrankaLiftCube" / "physical"
     assert sorted(p.name for p in records.glob("*.json")) == ["seed1.json"]
-    settings = json.loads((records / "seed1.json").read_text())["settings"]["ppo"]
-    assert (settings["target_kl"], settings["gamma"]) == (0.05, 0.95)
+    settings = json.loads((records / "seed1.json").read_text())["settings"]
+    assert (settings["ppo"]["target_kl"], settings["ppo"]["gamma"], settings["bc"]["log_std"]) == (0.05, 0.95, -2.5)
     bad = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--ppo", "gama=0.9", timeout=120, check=False)
     assert bad.returncode != 0 and "gama" in bad.stderr and "gamma" in bad.stderr
+    bad = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--bc", "episode=3", timeout=120, check=False)
+    assert bad.returncode != 0 and "episode=3" in bad.stderr and "episodes" in bad.stderr
+
+
+def test_a_record_written_before_the_bc_flag_matches_the_default_cloning_with_its_episodes(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rl_benchmark", BENCHMARK)
+    benchmark = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(benchmark)
+    args = benchmark.parse_args([*TINY, "--results-dir", str(tmp_path)])
+    settings = benchmark.run_settings(args)
+    legacy = {key: value for key, value in settings.items() if key != "bc"}
+    path = tmp_path / "seed0.json"
+    path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 1}}))
+    assert benchmark.finished(path, args)
+    path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 50}}))
+    assert not benchmark.finished(path, args, say=False)
+    path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 1}}))
+    assert not benchmark.finished(path, benchmark.parse_args([*TINY, "--bc", "episodes=1", "critic_warmup=10"]), say=False)

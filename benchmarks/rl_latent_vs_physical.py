@@ -138,11 +138,17 @@ def ppo_config(args):
     return with_overrides(PPOConfig(), "--ppo", args.ppo, {k: v for k, v in fields.items() if v is not None})
 
 
+BENCHMARK_BC = {"episodes": 600, "log_std": -3.0, "critic_warmup": 50_000}
+"""latent-bc's cloning here, where ``BCConfig``'s defaults differ: on LiftCube 50 fast-expert
+episodes (~900 states) clone to 0/30, 600 to 8/30; the clone acting with log std -1 over 32 latent
+dimensions solves 0/30, with -3 7/30 (stochastic, 30 fixed seeds)."""
+
+
 def bc_config(args):
-    """latent-bc's ``BCConfig`` with ``--bc``'s fields."""
+    """latent-bc's ``BCConfig``: ``BENCHMARK_BC`` with ``--bc``'s fields."""
     from latent_gym.rl.bc import BCConfig
 
-    return with_overrides(BCConfig(), "--bc", args.bc)
+    return with_overrides(BCConfig(), "--bc", args.bc, BENCHMARK_BC)
 
 
 def run_path(root: Path, task: str, space: str, seed: int) -> Path:
@@ -154,13 +160,17 @@ def records_dir(args) -> Path:
     return Path(args.results_dir) / f"{args.name}_runs"
 
 
-def run_settings(args) -> dict:
-    """What a finished run must have been trained with to be reused."""
-    return {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-            "ppo": dataclasses.asdict(ppo_config(args)), "bc": dataclasses.asdict(bc_config(args))}  # fmt: skip
+def run_settings(args, space: str) -> dict:
+    """What a finished run in ``space`` must have been trained with to be reused (the cloning only
+    for the settings that clone)."""
+    settings = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
+                "ppo": dataclasses.asdict(ppo_config(args))}  # fmt: skip
+    if space.startswith("latent-bc"):
+        settings["bc"] = dataclasses.asdict(bc_config(args))
+    return settings
 
 
-def finished(path: Path, args, say: bool = True) -> bool:
+def finished(path: Path, args, space: str, say: bool = True) -> bool:
     """A run written with the same settings (one with other settings is trained again)."""
     if not path.is_file():
         return False
@@ -170,12 +180,12 @@ def finished(path: Path, args, say: bool = True) -> bool:
     saved = json.loads(path.read_text()).get("settings") or {}
     if isinstance(saved.get("ppo"), dict):
         saved = {**saved, "ppo": fill_fields_added(saved["ppo"])}
-    if "bc_episodes" in saved:  # written before --bc: the default BCConfig but for its episodes
-        legacy = {**dataclasses.asdict(bc.BCConfig()), **bc.FIELDS_ADDED, "episodes": saved.pop("bc_episodes")}
-        saved = {**saved, "bc": legacy}
+    episodes = saved.pop("bc_episodes", None)  # written before --bc: BCConfig's defaults but for the episodes
+    if episodes is not None and space.startswith("latent-bc"):
+        saved["bc"] = {**dataclasses.asdict(bc.BCConfig()), **bc.FIELDS_ADDED, "episodes": episodes}
     elif isinstance(saved.get("bc"), dict):
         saved = {**saved, "bc": fill_fields_added(saved["bc"], bc.FIELDS_ADDED)}
-    if saved != json.loads(json.dumps(run_settings(args))):
+    if saved != json.loads(json.dumps(run_settings(args, space))):
         if say:
             print(f"[rerun] {path}: written with other settings {saved}", flush=True)
         return False
@@ -199,7 +209,7 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
                                          args.eval_every, args.eval_episodes,
                                          checkpoint_dir=run_path(root, task, space, seed).with_suffix(""))  # fmt: skip
     record = {
-        "task": task, "space": space, "seed": seed, "settings": run_settings(args), "curve": curve.as_dict(), "bc": bc_info,
+        "task": task, "space": space, "seed": seed, "settings": run_settings(args, space), "curve": curve.as_dict(), "bc": bc_info,
         "train_steps_per_s": model.num_timesteps / max(curve.train_seconds, 1e-9),
         "wall_seconds": time.perf_counter() - started, "ppo": dataclasses.asdict(config),
         "lam": None if lam_dir is None else str(lam_dir), "decoder": None if decoder_dir is None else str(decoder_dir),
@@ -364,7 +374,7 @@ def report(args, speeds: dict) -> None:
             records = [
                 json.loads(p.read_text())
                 for seed in seeds
-                if finished(p := run_path(records_dir(args), task, space, seed), args, say=False)
+                if finished(p := run_path(records_dir(args), task, space, seed), args, space, say=False)
             ]
             if records:
                 by_space[space] = records
@@ -417,7 +427,7 @@ def main(argv=None) -> None:
             if args.seeds is not None and seed not in args.seeds:
                 continue
             for space in args.spaces:
-                if finished(run_path(records_dir(args), task, space, seed), args):
+                if finished(run_path(records_dir(args), task, space, seed), args, space):
                     print(f"[skip] {task} {space} seed {seed}: done", flush=True)
                     continue
                 train_run(task, space, seed, args, root, lam_dir, decoder_dir)

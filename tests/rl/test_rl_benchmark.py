@@ -25,6 +25,8 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
         assert (work / "FrankaLiftCube" / space / "seed0").is_dir()  # the agent's checkpoints stay in the work dir
         assert record["curve"]["steps"] == [0, 32, 64] and record["train_steps_per_s"] > 0
         assert f"[train] FrankaLiftCube {space} seed 0" in first.stdout
+    cloning = record["settings"]["bc"]  # latent-bc's: the benchmark's cloning with --bc's episodes
+    assert (cloning["episodes"], cloning["log_std"], cloning["critic_warmup"]) == (1, -3.0, 50_000)
     table = (results / "tiny.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| FrankaLiftCube |")]
     assert [row.split("|")[2].strip() for row in rows] == ["physical", "latent", "latent-bc"]
@@ -45,32 +47,29 @@ def test_benchmark_writes_curves_and_table_and_skips_finished_runs(tmp_path):
 
 def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
     work, results = tmp_path / "work", tmp_path / "results"
-    extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95",
-             "--bc", "log_std=-2.5"]  # fmt: skip
+    extra = ["--spaces", "physical", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "--ppo", "target_kl=0.05", "gamma=0.95"]
     run_benchmark(work, results, *extra)
     records = results / "tiny_runs" / "FrankaLiftCube" / "physical"
     assert sorted(p.name for p in records.glob("*.json")) == ["seed1.json"]
     settings = json.loads((records / "seed1.json").read_text())["settings"]
-    assert (settings["ppo"]["target_kl"], settings["ppo"]["gamma"], settings["bc"]["log_std"]) == (0.05, 0.95, -2.5)
+    assert (settings["ppo"]["target_kl"], settings["ppo"]["gamma"]) == (0.05, 0.95) and "bc" not in settings
     bad = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--ppo", "gama=0.9", timeout=120, check=False)
     assert bad.returncode != 0 and "gama" in bad.stderr and "gamma" in bad.stderr
     bad = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--bc", "episode=3", timeout=120, check=False)
     assert bad.returncode != 0 and "episode=3" in bad.stderr and "episodes" in bad.stderr
 
 
-def test_a_record_written_before_the_bc_flag_matches_the_default_cloning_with_its_episodes(tmp_path):
+def test_records_written_before_the_bc_flag_match_as_they_were_trained(tmp_path):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("rl_benchmark", BENCHMARK)
     benchmark = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(benchmark)
     args = benchmark.parse_args([*TINY, "--results-dir", str(tmp_path)])
-    settings = benchmark.run_settings(args)
-    legacy = {key: value for key, value in settings.items() if key != "bc"}
+    legacy = {key: value for key, value in benchmark.run_settings(args, "latent-bc").items() if key != "bc"}
     path = tmp_path / "seed0.json"
-    path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 1}}))
-    assert benchmark.finished(path, args)
     path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 50}}))
-    assert not benchmark.finished(path, args, say=False)
-    path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 1}}))
-    assert not benchmark.finished(path, benchmark.parse_args([*TINY, "--bc", "episodes=1", "critic_warmup=10"]), say=False)
+    assert benchmark.finished(path, args, "physical") and benchmark.finished(path, args, "latent")  # they clone nothing
+    assert not benchmark.finished(path, args, "latent-bc", say=False)  # it cloned 50 episodes as BCConfig's defaults
+    as_then = benchmark.parse_args([*TINY, "--bc", "episodes=50", "log_std=-1", "critic_warmup=0"])
+    assert benchmark.finished(path, as_then, "latent-bc")

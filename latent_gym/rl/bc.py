@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from latent_gym.config_checks import check_int, check_number
 
@@ -40,6 +41,10 @@ class BCConfig:
     """Env steps at the start of PPO during which only the critic learns: the cloned actor waits
     for a value function of its own behaviour instead of following the untrained critic's
     advantages (one such update took a LiftCube clone from 8/30 to 2/30)."""
+    fixed_obs_statistics: bool = True
+    """Keep the observation normalization of the demonstration states during PPO. Updated from
+    the agent's own rollouts it shifts the cloned actor's inputs: a LiftCube clone whose weights
+    were frozen fell from 8/30 to 0/30 in 50k steps of that drift alone."""
     seed: int = 50_000
     """First expert seed (apart from the evaluation seeds and the pipeline's recordings)."""
 
@@ -57,9 +62,16 @@ class BCConfig:
             raise ValueError(f"log_std must be finite, got {self.log_std!r}")
 
 
-FIELDS_ADDED = {"critic_warmup": 0}
+FIELDS_ADDED = {"critic_warmup": 0, "fixed_obs_statistics": False}
 """``BCConfig`` fields added after runs were saved, each with the value that reproduces such a run
 (see :func:`latent_gym.rl.ppo.fill_fields_added`)."""
+
+
+class FixedStatistics(RunningMeanStd):
+    """Running statistics that no longer update (VecNormalize still normalizes with them)."""
+
+    def update(self, arr: np.ndarray) -> None:
+        pass
 
 
 def actor_parameters(policy) -> list:
@@ -107,17 +119,18 @@ def collect_latent_demos(
 def pretrain_actor(model, vec_normalize, states: np.ndarray, targets: np.ndarray, config: BCConfig) -> float:
     """Fit the PPO actor's mean to ``targets`` on ``states``; returns the final training MSE.
 
-    ``vec_normalize``'s observation statistics start from the demonstration states (then keep
-    updating during PPO, as in the other settings), and the regression sees the states
-    normalized with them, exactly as the policy will. The action log std is set to
+    ``vec_normalize``'s observation statistics start from the demonstration states (and stay
+    there with ``config.fixed_obs_statistics``, else keep updating during PPO as in the other
+    settings), and the regression sees the states normalized with them, exactly as the policy will. The action log std is set to
     ``config.log_std``; the critic is left as initialized. With a
     :class:`~latent_gym.rl.policies.DecodedActorPolicy` the regression fits its latent layer (the
     decoder copy keeps its fitted weights until PPO trains it).
     """
     import torch
 
-    rms = vec_normalize.obs_rms
+    rms = (FixedStatistics if config.fixed_obs_statistics else RunningMeanStd)(shape=states.shape[1:])
     rms.mean, rms.var, rms.count = states.mean(0), states.var(0), float(len(states))
+    vec_normalize.obs_rms = rms
     inputs = torch.as_tensor(vec_normalize.normalize_obs(states), dtype=torch.float32)
     labels = torch.as_tensor(targets, dtype=torch.float32)
     policy = model.policy

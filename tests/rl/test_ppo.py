@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -121,6 +123,12 @@ def test_demos_are_idm_labelled_states_and_cloning_fits_the_actor():
         constant = float(((targets - targets.mean(0)) ** 2).mean())
         assert mse < 0.5 * constant, (mse, constant)  # better than predicting the mean latent
         assert torch.allclose(model.policy.log_std.detach(), torch.full((FakeLAM.latent_dim,), -1.5))
+        envs.reset()
+        envs.step(np.zeros((TINY.num_envs, FakeLAM.latent_dim), np.float32))
+        np.testing.assert_allclose(envs.obs_rms.mean, states.mean(0))  # fixed: PPO's rollouts do not move it
+        pretrain_actor(model, envs, states, targets, dataclasses.replace(config, fixed_obs_statistics=False))
+        envs.step(np.zeros((TINY.num_envs, FakeLAM.latent_dim), np.float32))
+        assert not np.allclose(envs.obs_rms.mean, states.mean(0))
     finally:
         envs.close()
 

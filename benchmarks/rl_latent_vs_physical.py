@@ -360,7 +360,8 @@ def report(args, speeds: dict) -> None:
             if args.lam
             else f"one pipeline per task ({args.pipeline_episodes} noisy fast-expert "
             f"episodes at {args.pipeline_image_size} px, LAPO + VAE d_z 32, {args.pipeline_steps} LAM steps, MLP decoder)."
-        ),
+        )
+        + f" latent-bc's cloning (`latent_gym.rl.BCConfig`): {dataclasses.asdict(bc_config(args))}.",
         "",
         "| task | space | seeds | final success | 95% interval | per seed | steps to physical's final | "
         "train env steps/s | env-only steps/s | decoding share |",

@@ -159,7 +159,7 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     from latent_gym.policies import PolicyConfig, StageConfig, TrainPolicyConfig, train_policy
 
     runs = root / family.name / f"seed{seed}"
-    out = runs / name
+    out, cell = runs / name, name
     shift = 0 if name.endswith(NO_SHIFT_SUFFIX) else args.random_shift
     name = name.removesuffix(NO_SHIFT_SUFFIX)
     stage = StageConfig(steps=args.steps, seed=seed, random_shift=shift, num_threads=args.threads, show_progress=False)
@@ -184,7 +184,7 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
         policy=policy, stage=stage, pretrain=pretrain,
     )  # fmt: skip
     if not _finished(out):
-        print(f"[train] {family.name} seed {seed} {name}", flush=True)
+        print(f"[train] {family.name} seed {seed} {cell}", flush=True)
     result = train_policy(config)
     if not result.final.finished:
         raise SystemExit(f"{out} stopped before its last step; rerun to resume")

@@ -71,5 +71,5 @@ def test_records_written_before_the_bc_flag_match_as_they_were_trained(tmp_path)
     path.write_text(json.dumps({"settings": {**legacy, "bc_episodes": 50}}))
     assert benchmark.finished(path, args, "physical") and benchmark.finished(path, args, "latent")  # they clone nothing
     assert not benchmark.finished(path, args, "latent-bc", say=False)  # it cloned 50 episodes as BCConfig's defaults
-    as_then = benchmark.parse_args([*TINY, "--bc", "episodes=50", "log_std=-1", "critic_warmup=0"])
+    as_then = benchmark.parse_args([*TINY, "--bc", "episodes=50", "log_std=-1", "critic_warmup=0", "fixed_obs_statistics=false"])
     assert benchmark.finished(path, as_then, "latent-bc")

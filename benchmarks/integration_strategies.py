@@ -332,6 +332,10 @@ SETTINGS = ("episodes", "demos", "image_size", "lam_steps", "steps", "pretrain_s
 """The arguments a cell's result depends on: a record made with others is not this table's."""
 
 
+def cell_settings(args) -> dict:
+    return {name: getattr(args, name) for name in SETTINGS}
+
+
 def cells_dir(args) -> Path:
     return args.results_dir / f"{args.name}_cells"
 
@@ -342,23 +346,20 @@ def cell_path(args, family: str, seed: int, strategy: str) -> Path:
 
 def record_cell(args, family: Family, seed: int, strategy: str, policy_dir: Path, evals: dict[str, dict]) -> None:
     """Write one evaluated cell's record (atomically: a stopped run leaves none or all of it)."""
-    from latent_gym.atomic_files import write_files_together
+    from latent_gym.atomic_files import write_json
 
     extra = json.loads((policy_dir / "config.json").read_text())["extra"]
     record = {
-        "settings": {name: getattr(args, name) for name in SETTINGS}, "eval": evals,
+        "settings": cell_settings(args), "eval": evals,
         "samples_per_s": extra.get("training", {}).get("samples_per_s", float("nan")),
     }  # fmt: skip
-    path = cell_path(args, family.name, seed, strategy)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(record, indent=1) + "\n"
-    write_files_together({path: lambda temporary: temporary.write_text(text)})
+    write_json(cell_path(args, family.name, seed, strategy), record)
 
 
 def recorded_cells(args) -> dict:
     """Every cell recorded with these settings, whichever invocation made it (the report of a run
     over one family or some seeds still shows the rest)."""
-    settings = {name: getattr(args, name) for name in SETTINGS}
+    settings = cell_settings(args)
     cells = {}
     for name in FAMILIES:
         for seed_dir in sorted((cells_dir(args) / name).glob("seed*")):
@@ -374,7 +375,7 @@ def recorded_cells(args) -> dict:
 def bare_speeds(args, family: Family | None = None) -> dict[str, float]:
     """Bare vector env steps/s per task, kept beside the cell records; with ``family``, its tasks
     not measured yet are measured first."""
-    from latent_gym.atomic_files import write_files_together
+    from latent_gym.atomic_files import write_json
 
     path = cells_dir(args) / "bare_env_steps_per_s.json"
     speeds = json.loads(path.read_text()) if path.is_file() else {}
@@ -382,9 +383,7 @@ def bare_speeds(args, family: Family | None = None) -> dict[str, float]:
     for env in missing:
         speeds[env] = bare_env_steps_per_s(env, args)
     if missing:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(speeds, indent=1) + "\n"
-        write_files_together({path: lambda temporary: temporary.write_text(text)})
+        write_json(path, speeds)
     return speeds
 
 

@@ -160,6 +160,10 @@ def records_dir(args) -> Path:
     return Path(args.results_dir) / f"{args.name}_runs"
 
 
+def record_path(args, task: str, space: str, seed: int) -> Path:
+    return run_path(records_dir(args), task, space, seed)
+
+
 def run_settings(args, space: str) -> dict:
     """What a finished run in ``space`` must have been trained with to be reused (the cloning only
     for the settings that clone)."""
@@ -214,12 +218,9 @@ def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path 
         "wall_seconds": time.perf_counter() - started, "ppo": dataclasses.asdict(config),
         "lam": None if lam_dir is None else str(lam_dir), "decoder": None if decoder_dir is None else str(decoder_dir),
     }  # fmt: skip
-    from latent_gym.atomic_files import write_files_together
+    from latent_gym.atomic_files import write_json
 
-    path = run_path(records_dir(args), task, space, seed)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(record, indent=1) + "\n"
-    write_files_together({path: lambda temporary: temporary.write_text(text)})
+    write_json(record_path(args, task, space, seed), record)
     return record
 
 
@@ -266,12 +267,11 @@ def read_speeds(path: Path) -> dict[tuple[str, str], dict]:
 
 def record_speed(path: Path, task: str, space: str, speed: dict) -> None:
     """Add one throughput to the file, merged with what is on disk now (other processes write it too)."""
-    from latent_gym.atomic_files import write_files_together
+    from latent_gym.atomic_files import write_json
 
     speeds = read_speeds(path)
     speeds[(task, space)] = speed
-    text = json.dumps({"|".join(key): value for key, value in speeds.items()}, indent=1)
-    write_files_together({path: lambda temporary: temporary.write_text(text)})  # a reader never sees half of it
+    write_json(path, {"|".join(key): value for key, value in speeds.items()})  # a reader never sees half of it
 
 
 # ------------------------------------------------------------------------------ report
@@ -375,7 +375,7 @@ def report(args, speeds: dict) -> None:
             records = [
                 json.loads(p.read_text())
                 for seed in seeds
-                if finished(p := run_path(records_dir(args), task, space, seed), args, space, say=False)
+                if finished(p := record_path(args, task, space, seed), args, space, say=False)
             ]
             if records:
                 by_space[space] = records
@@ -428,7 +428,7 @@ def main(argv=None) -> None:
             if args.seeds is not None and seed not in args.seeds:
                 continue
             for space in args.spaces:
-                if finished(run_path(records_dir(args), task, space, seed), args, space):
+                if finished(record_path(args, task, space, seed), args, space):
                     print(f"[skip] {task} {space} seed {seed}: done", flush=True)
                     continue
                 train_run(task, space, seed, args, root, lam_dir, decoder_dir)

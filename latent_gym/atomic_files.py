@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from collections.abc import Callable
@@ -17,13 +18,14 @@ def write_files_together(writers: dict[Path, Writer]) -> None:
     A writer that fails (a full disk, an unwritable folder, a bad value) leaves the final names
     as they were and removes the temporaries. Put the file that readers check first (a config
     or manifest) last, so a crash between two renames is caught by a mismatch, not a torn pair.
+    Temporaries carry the process id: processes writing the same file do not share one.
     """
     staged: list[tuple[Path, Path]] = []
     try:
         for path, write in writers.items():
             path = Path(path)
             path.parent.mkdir(parents=True, exist_ok=True)
-            temporary = path.with_name(f".{path.name}.tmp")
+            temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
             staged.append((temporary, path))
             write(temporary)
         for temporary, path in staged:
@@ -32,6 +34,12 @@ def write_files_together(writers: dict[Path, Writer]) -> None:
         for temporary, _ in staged:
             temporary.unlink(missing_ok=True)
         raise
+
+
+def write_json(path: Path, document, indent: int = 1) -> None:
+    """``document`` as indented JSON (and a final newline) in ``path``, written whole or not at all."""
+    text = json.dumps(document, indent=indent) + "\n"
+    write_files_together({Path(path): lambda temporary: temporary.write_text(text)})
 
 
 def check_writable(path: str | os.PathLike, name: str) -> None:

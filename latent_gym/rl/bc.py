@@ -121,8 +121,8 @@ def pretrain_actor(model, vec_normalize, states: np.ndarray, targets: np.ndarray
 
     ``vec_normalize``'s observation statistics start from the demonstration states (and stay
     there with ``config.fixed_obs_statistics``, else keep updating during PPO as in the other
-    settings), and the regression sees the states normalized with them, exactly as the policy will. The action log std is set to
-    ``config.log_std``; the critic is left as initialized. With a
+    settings), and the regression sees the states normalized with them, exactly as the policy
+    will. The action log std is set to ``config.log_std``; the critic is left as initialized. With a
     :class:`~latent_gym.rl.policies.DecodedActorPolicy` the regression fits its latent layer (the
     decoder copy keeps its fitted weights until PPO trains it).
     """

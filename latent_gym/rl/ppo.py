@@ -328,10 +328,9 @@ def train_ppo(
             if warmup:
                 from latent_gym.rl.bc import actor_parameters
 
+                # Rollouts within the warm-up give the actor no gradient, and Adam skips it.
                 for parameter in actor_parameters(self.model.policy):
-                    parameter.requires_grad_(
-                        self.num_timesteps > warmup
-                    )  # rollouts within the warm-up: no gradient, Adam skips it
+                    parameter.requires_grad_(self.num_timesteps > warmup)
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= len(curve.steps) * eval_every:

@@ -6,6 +6,10 @@
    the unit-box action an agent in the latent space would take.
 2. :func:`pretrain_actor` regresses those unit latents on the (normalized) states with the PPO
    actor's own mean network, so PPO fine-tunes the cloned policy through the same frozen decoder.
+3. With ``regularization_steps`` the same regression (:class:`CloneRegression`) keeps running
+   for a few steps after every PPO update, its learning rate falling to zero over
+   ``regularization_timesteps``: the demonstrations pull on the actor while PPO improves it, as
+   in DAPG's behaviour-cloning term (here alternated with the PPO update, not added to its loss).
 """
 
 from __future__ import annotations
@@ -45,6 +49,10 @@ class BCConfig:
     """Keep the observation normalization of the demonstration states during PPO. Updated from
     the agent's own rollouts it shifts the cloned actor's inputs: a LiftCube clone whose weights
     were frozen fell from 8/30 to 0/30 in 50k steps of that drift alone."""
+    regularization_steps: int = 0
+    """Regression steps on the demonstrations after every PPO update (0: PPO alone moves the actor)."""
+    regularization_timesteps: int = 200_000
+    """Env steps over which the regression's learning rate falls linearly from ``learning_rate`` to 0."""
     seed: int = 50_000
     """First expert seed (apart from the evaluation seeds and the pipeline's recordings)."""
 
@@ -53,7 +61,9 @@ class BCConfig:
 
         for name in ("episodes", "steps", "batch_size"):
             check_int(name, getattr(self, name))
-        check_int("critic_warmup", self.critic_warmup, 0)
+        for name in ("critic_warmup", "regularization_steps"):
+            check_int(name, getattr(self, name), 0)
+        check_int("regularization_timesteps", self.regularization_timesteps)
         check_number("noise", self.noise, 0.0)
         check_number("learning_rate", self.learning_rate, 0.0)
         if self.expert_style not in EXPERT_STYLES:
@@ -62,7 +72,7 @@ class BCConfig:
             raise ValueError(f"log_std must be finite, got {self.log_std!r}")
 
 
-FIELDS_ADDED = {"critic_warmup": 0, "fixed_obs_statistics": False}
+FIELDS_ADDED = {"critic_warmup": 0, "fixed_obs_statistics": False, "regularization_steps": 0, "regularization_timesteps": 200_000}
 """``BCConfig`` fields added after runs were saved, each with the value that reproduces such a run
 (see :func:`latent_gym.rl.ppo.fill_fields_added`)."""
 
@@ -116,39 +126,78 @@ def collect_latent_demos(
     return np.concatenate(states), np.concatenate(units), successes / config.episodes
 
 
+class CloneRegression:
+    """The PPO actor's mean regressed on the demonstrations: unit latents on the states, normalized
+    with ``vec_normalize``'s statistics at every call (the inputs the policy sees then).
+
+    With a :class:`~latent_gym.rl.policies.DecodedActorPolicy` it fits the latent layer below the
+    decoder copy (the decoder keeps its weights until PPO trains it).
+    """
+
+    def __init__(self, policy, vec_normalize, states: np.ndarray, targets: np.ndarray, config: BCConfig):
+        import torch
+
+        self.policy, self.vec_normalize, self.states = policy, vec_normalize, states
+        self.labels = torch.as_tensor(targets, dtype=torch.float32)
+        self.online = callable(getattr(policy, "latent_mean", None))
+        head = policy.action_net[0] if self.online else policy.action_net
+        self.optimizer = torch.optim.Adam([*policy.mlp_extractor.policy_net.parameters(), *head.parameters()],
+                                          lr=config.learning_rate)  # fmt: skip
+        self.generator = torch.Generator().manual_seed(config.seed)
+        self.batch_size = min(config.batch_size, len(states))
+
+    def latent_mean(self, inputs):
+        policy = self.policy
+        return policy.latent_mean(inputs) if self.online else policy.get_distribution(inputs).distribution.mean
+
+    def inputs(self):
+        import torch
+
+        return torch.as_tensor(self.vec_normalize.normalize_obs(self.states), dtype=torch.float32)
+
+    def fit(self, steps: int, learning_rate: float | None = None) -> None:
+        """``steps`` Adam steps on random minibatches (at ``learning_rate`` if given)."""
+        import torch
+
+        if learning_rate is not None:
+            for group in self.optimizer.param_groups:
+                group["lr"] = learning_rate
+        inputs = self.inputs()
+        for _ in range(steps):
+            batch = torch.randint(len(inputs), (self.batch_size,), generator=self.generator)
+            loss = torch.nn.functional.mse_loss(self.latent_mean(inputs[batch]), self.labels[batch])
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+
+    def mse(self) -> float:
+        """The actor mean's MSE over every demonstration."""
+        import torch
+
+        with torch.no_grad():
+            return float(torch.nn.functional.mse_loss(self.latent_mean(self.inputs()), self.labels))
+
+
+def regularization_rate(config: BCConfig, num_timesteps: int) -> float:
+    """The regression's learning rate after ``num_timesteps`` env steps of PPO (0 once it is over)."""
+    return config.learning_rate * max(0.0, 1.0 - num_timesteps / config.regularization_timesteps)
+
+
 def pretrain_actor(model, vec_normalize, states: np.ndarray, targets: np.ndarray, config: BCConfig) -> float:
     """Fit the PPO actor's mean to ``targets`` on ``states``; returns the final training MSE.
 
     ``vec_normalize``'s observation statistics start from the demonstration states (and stay
     there with ``config.fixed_obs_statistics``, else keep updating during PPO as in the other
     settings), and the regression sees the states normalized with them, exactly as the policy
-    will. The action log std is set to ``config.log_std``; the critic is left as initialized. With a
-    :class:`~latent_gym.rl.policies.DecodedActorPolicy` the regression fits its latent layer (the
-    decoder copy keeps its fitted weights until PPO trains it).
+    will. The action log std is set to ``config.log_std``; the critic is left as initialized.
     """
     import torch
 
     rms = (FixedStatistics if config.fixed_obs_statistics else RunningMeanStd)(shape=states.shape[1:])
     rms.mean, rms.var, rms.count = states.mean(0), states.var(0), float(len(states))
     vec_normalize.obs_rms = rms
-    inputs = torch.as_tensor(vec_normalize.normalize_obs(states), dtype=torch.float32)
-    labels = torch.as_tensor(targets, dtype=torch.float32)
-    policy = model.policy
-    online = callable(getattr(policy, "latent_mean", None))  # DecodedActorPolicy: fit its latent layer, not the decoder
-
-    def latent_mean(obs):
-        return policy.latent_mean(obs) if online else policy.get_distribution(obs).distribution.mean
-
-    head = policy.action_net[0] if online else policy.action_net
-    optimizer = torch.optim.Adam([*policy.mlp_extractor.policy_net.parameters(), *head.parameters()], lr=config.learning_rate)
-    generator = torch.Generator().manual_seed(config.seed)
-    for _ in range(config.steps):
-        batch = torch.randint(len(inputs), (min(config.batch_size, len(inputs)),), generator=generator)
-        loss = torch.nn.functional.mse_loss(latent_mean(inputs[batch]), labels[batch])
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
+    regression = CloneRegression(model.policy, vec_normalize, states, targets, config)
+    regression.fit(config.steps)
     with torch.no_grad():
-        policy.log_std.fill_(config.log_std)
-        final = torch.nn.functional.mse_loss(latent_mean(inputs), labels)
-    return float(final)
+        model.policy.log_std.fill_(config.log_std)
+    return regression.mse()

@@ -290,20 +290,27 @@ def train_ppo(
                 "config": dataclasses.asdict(config), "bc": None if bc is None else dataclasses.asdict(bc),
                 "eval_every": eval_every, "eval_episodes": eval_episodes}  # fmt: skip
     resumed = _load_progress(checkpoint_dir, identity, envs, log)
+    cloning = space.startswith("latent-bc")
+    demos = None
     if resumed is not None:
         model, envs, curve, bc_info = resumed
+        if cloning and bc.regularization_steps:
+            demos = _load_demos(checkpoint_dir)
     else:
         model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
         curve, bc_info = LearningCurve([], [], eval_episodes), {}
-        if space.startswith("latent-bc"):
-            from latent_gym.rl.bc import collect_latent_demos, pretrain_actor
+        if cloning:
+            from latent_gym.rl.bc import pretrain_actor
 
             started = time.perf_counter()
-            states, targets, expert_success = collect_latent_demos(task_id, lam, decoder, bc, config.max_episode_steps)
+            demos = _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
+            states, targets, expert_success = demos
             mse = pretrain_actor(model, envs, states, targets, bc)
             bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
                        "seconds": time.perf_counter() - started}  # fmt: skip
             log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
+    if demos is None and cloning and bc.regularization_steps:  # saved before the demos were kept: label them again
+        demos = _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
     agent = NormalizedAgent(model, envs)
@@ -321,9 +328,24 @@ def train_ppo(
         if checkpoint_dir is not None:
             _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
 
-    warmup = bc.critic_warmup if bc is not None and space.startswith("latent-bc") else 0
+    warmup = bc.critic_warmup if cloning else 0
+    regression = None
+    if demos is not None:
+        from latent_gym.rl.bc import CloneRegression, regularization_rate
+
+        regression = CloneRegression(model.policy, envs, demos[0], demos[1], bc)
 
     class EvaluateEvery(BaseCallback):
+        regularized_at = model.num_timesteps
+
+        def _on_rollout_start(self) -> None:  # SB3 calls it after every update (and before the first rollout)
+            steps = self.num_timesteps
+            if regression is not None and steps > max(warmup, self.regularized_at):
+                rate = regularization_rate(bc, steps)
+                if rate > 0:
+                    regression.fit(bc.regularization_steps, rate)
+                self.regularized_at = steps
+
         def _on_rollout_end(self) -> None:  # SB3 calls it between collecting a rollout and training on it
             if warmup:
                 from latent_gym.rl.bc import actor_parameters
@@ -371,6 +393,39 @@ def _save_progress(folder, identity: dict, model, envs, curve: LearningCurve, bc
         folder / "vecnormalize.pkl": lambda path: envs.save(str(path)),
         folder / _PROGRESS: lambda path: path.write_text(json.dumps(progress, indent=1)),
     })  # fmt: skip
+
+
+_DEMOS = "demos.npz"
+
+
+def _collect_demos(task_id: str, lam, decoder, bc, config: PPOConfig, folder) -> tuple[np.ndarray, np.ndarray, float]:
+    """The cloning's labelled states (:func:`~latent_gym.rl.bc.collect_latent_demos`), kept in
+    ``folder`` when the run regularizes towards them, so that a resumed run has them again."""
+    from latent_gym.rl.bc import collect_latent_demos
+
+    states, targets, expert_success = collect_latent_demos(task_id, lam, decoder, bc, config.max_episode_steps)
+    if folder is not None and bc.regularization_steps:
+        from pathlib import Path
+
+        from latent_gym.atomic_files import write_files_together
+
+        def save(path) -> None:
+            with open(path, "wb") as handle:  # a handle: numpy would add ".npz" to a temporary name
+                np.savez(handle, states=states, targets=targets, expert_success=expert_success)
+
+        write_files_together({Path(folder) / _DEMOS: save})
+    return states, targets, expert_success
+
+
+def _load_demos(folder):
+    """The demonstrations a run saved beside its checkpoint, else None."""
+    from pathlib import Path
+
+    path = Path(folder) / _DEMOS
+    if not path.is_file():
+        return None
+    with np.load(path) as saved:
+        return saved["states"], saved["targets"], float(saved["expert_success"])
 
 
 def _load_progress(folder, identity: dict, envs, log):

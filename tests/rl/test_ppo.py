@@ -274,3 +274,49 @@ def test_critic_warmup_keeps_the_cloned_actor_while_the_critic_learns(monkeypatc
     assert not all(same(bc_module.actor_parameters(plain), bc_module.actor_parameters(cloned[1])))
     with pytest.raises(ValueError, match="critic_warmup"):
         BCConfig(critic_warmup=-1)
+
+
+def test_regularization_keeps_the_actor_nearer_the_demonstrations_and_resumes_with_them(tmp_path, monkeypatch):
+    from latent_gym.rl import bc as bc_module
+
+    lam, decoder = FakeLAM(image_size=16), make_decoder()
+    demos = collect_latent_demos(TASK, lam, decoder, BCConfig(episodes=1), max_episode_steps=TINY.max_episode_steps)
+
+    def demo_mse(steps: int, checkpoint_dir=None, log=lambda line: None) -> float:
+        bc = BCConfig(episodes=1, steps=5, learning_rate=3e-3, regularization_steps=steps, regularization_timesteps=10_000)
+        model, envs, _, _ = train_ppo(TASK, "latent-bc", 96, config=TINY, lam=lam, decoder=decoder, bc=bc, eval_every=32,
+                                      eval_episodes=1, log=log, checkpoint_dir=checkpoint_dir)  # fmt: skip
+        return bc_module.CloneRegression(model.policy, envs, demos[0], demos[1], bc).mse()
+
+    assert demo_mse(30) < 0.8 * demo_mse(0)
+
+    class Interrupted(Exception):
+        pass
+
+    def stop_at_64(line: str) -> None:
+        if "64 steps: eval" in line:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        demo_mse(30, tmp_path, stop_at_64)
+    with np.load(tmp_path / "demos.npz") as saved:
+        np.testing.assert_array_equal(saved["states"], demos[0])
+
+    def no_labelling(*args, **kwargs):
+        raise AssertionError("a resumed run labels its demonstrations again")
+
+    monkeypatch.setattr(bc_module, "collect_latent_demos", no_labelling)
+    lines: list[str] = []
+    demo_mse(30, tmp_path, lines.append)
+    assert any("resumed" in line for line in lines)
+
+
+def test_regularization_rate_falls_linearly_to_zero_and_bad_steps_are_refused():
+    from latent_gym.rl.bc import regularization_rate
+
+    config = BCConfig(learning_rate=1e-3, regularization_steps=4, regularization_timesteps=1000)
+    assert [regularization_rate(config, steps) for steps in (0, 500, 1000, 2000)] == pytest.approx([1e-3, 5e-4, 0, 0])
+    with pytest.raises(ValueError, match="regularization_steps"):
+        BCConfig(regularization_steps=-1)
+    with pytest.raises(ValueError, match="regularization_timesteps"):
+        BCConfig(regularization_timesteps=0)

@@ -36,10 +36,14 @@ def write_files_together(writers: dict[Path, Writer]) -> None:
         raise
 
 
+def write_text(path: Path, text: str) -> None:
+    """``text`` in ``path``, written whole or not at all."""
+    write_files_together({Path(path): lambda temporary: temporary.write_text(text)})
+
+
 def write_json(path: Path, document, indent: int = 1) -> None:
     """``document`` as indented JSON (and a final newline) in ``path``, written whole or not at all."""
-    text = json.dumps(document, indent=indent) + "\n"
-    write_files_together({Path(path): lambda temporary: temporary.write_text(text)})
+    write_text(path, json.dumps(document, indent=indent) + "\n")
 
 
 def check_writable(path: str | os.PathLike, name: str) -> None:

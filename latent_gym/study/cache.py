@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from latent_gym.atomic_files import write_text
 from latent_gym.study.plan import Stage
 
 STAGES_DIR = "stages"
@@ -53,9 +54,7 @@ def output_dir(root: str | os.PathLike, stage: Stage) -> Path:
 
 
 def _write_json(path: Path, document: dict) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(document, indent=1, sort_keys=True, default=str))
-    os.replace(temporary, path)
+    write_text(path, json.dumps(document, indent=1, sort_keys=True, default=str))
 
 
 def read_record(root: str | os.PathLike, stage: Stage | dict) -> dict | None:

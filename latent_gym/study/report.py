@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from latent_gym.atomic_files import write_text
 from latent_gym.study import paper
 from latent_gym.study.results import CONFIG_KEYS, LAM_KEYS, by_configuration, cell_rows, write_csv
 from latent_gym.study.runner import read_plan, read_spec, spec_summary
@@ -620,7 +621,5 @@ def write_report(root: str | os.PathLike) -> Path:
         *_cost(plan, root),
     ]
     path = root / REPORT_FILE
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text("\n".join(lines) + "\n")
-    os.replace(temporary, path)
+    write_text(path, "\n".join(lines) + "\n")
     return path

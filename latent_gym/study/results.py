@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from latent_gym.atomic_files import write_files_together
 from latent_gym.study.cache import read_record
 from latent_gym.study.plan import stage_closure
 from latent_gym.study.runner import read_plan
@@ -170,17 +171,19 @@ def write_csv(rows: list[dict], path: Path) -> None:
     import csv
 
     tasks = sorted({task for row in rows for task in row["tasks"]})
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(temporary, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow([*CSV_COLUMNS, *(f"success[{task}]" for task in tasks)])
-        for row in rows:
-            values = []
-            for column in CSV_COLUMNS:
-                value = row[column]
-                values.append("" if isinstance(value, float) and math.isnan(value) else value)
-            for task in tasks:
-                entry = row["tasks"].get(task)
-                values.append("" if entry is None else entry["n_success"] / max(entry["n_episodes"], 1))
-            writer.writerow(values)
-    os.replace(temporary, path)
+
+    def write(temporary: Path) -> None:
+        with open(temporary, "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow([*CSV_COLUMNS, *(f"success[{task}]" for task in tasks)])
+            for row in rows:
+                values = []
+                for column in CSV_COLUMNS:
+                    value = row[column]
+                    values.append("" if isinstance(value, float) and math.isnan(value) else value)
+                for task in tasks:
+                    entry = row["tasks"].get(task)
+                    values.append("" if entry is None else entry["n_success"] / max(entry["n_episodes"], 1))
+                writer.writerow(values)
+
+    write_files_together({path: write})

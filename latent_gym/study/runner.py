@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from latent_gym.atomic_files import write_files_together
 from latent_gym.study.backends import make_backend, run_stages
 from latent_gym.study.plan import Plan, build_plan, parse_shard
 from latent_gym.study.spec import StudySpec, load_spec, spec_from_text
@@ -46,7 +47,7 @@ class StudyRun:
 
 
 def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
-    """``spec.toml`` and ``plan.json`` (each written to a temporary name, then renamed)."""
+    """``spec.toml`` and ``plan.json``, written together (the plan last)."""
     root.mkdir(parents=True, exist_ok=True)
     document = {
         "name": spec.name,
@@ -55,10 +56,11 @@ def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
         "cells": [dataclasses.asdict(cell) for cell in plan.cells],
         "stages": {key: stage.to_dict() for key, stage in plan.stages.items()},
     }
-    for name, text in ((SPEC_FILE, spec.text), (PLAN_FILE, json.dumps(document, indent=1))):
-        temporary = root / f".{name}.{os.getpid()}.tmp"
-        temporary.write_text(text)
-        os.replace(temporary, root / name)
+    plan_text = json.dumps(document, indent=1)
+    write_files_together({
+        root / SPEC_FILE: lambda path: path.write_text(spec.text),
+        root / PLAN_FILE: lambda path: path.write_text(plan_text),
+    })  # fmt: skip
 
 
 def spec_summary(spec: StudySpec) -> dict:

@@ -189,15 +189,18 @@ def test_binary_gripper_reaches_the_training_and_evaluation_envs():
     assert "control" not in dataclasses.replace(TINY, binary_gripper=False).env_kwargs()
 
 
+class Interrupted(Exception):
+    pass
+
+
+def stop_at_64(line: str) -> None:
+    """A training log that interrupts the run when it reports the evaluation at 64 steps."""
+    if "64 steps: eval" in line:
+        raise Interrupted
+
+
 def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path):
     import json
-
-    class Interrupted(Exception):
-        pass
-
-    def stop_at_64(line: str) -> None:
-        if "64 steps: eval" in line:
-            raise Interrupted
 
     with pytest.raises(Interrupted):
         train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2, log=stop_at_64, checkpoint_dir=tmp_path)
@@ -289,13 +292,6 @@ def test_regularization_keeps_the_actor_nearer_the_demonstrations_and_resumes_wi
         return bc_module.CloneRegression(model.policy, envs, demos[0], demos[1], bc).mse()
 
     assert demo_mse(30) < 0.8 * demo_mse(0)
-
-    class Interrupted(Exception):
-        pass
-
-    def stop_at_64(line: str) -> None:
-        if "64 steps: eval" in line:
-            raise Interrupted
 
     with pytest.raises(Interrupted):
         demo_mse(30, tmp_path, stop_at_64)

@@ -30,7 +30,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -265,7 +264,7 @@ def report(cells: dict, speeds: dict, args) -> None:
     lines = [
         "# Integration strategies: closed-loop success",
         "",
-        f"`python benchmarks/integration_strategies.py {' '.join(args.command)}` "
+        f"{table_commands(args, cells)} "
         f"({args.episodes} action-free episodes and {args.demos} labelled demos per task, fast scripted experts, "
         f"{args.image_size} px front view; LAPO + VAE d_z=32 LAM ({args.lam_steps} steps); Stage II / JAP "
         f"{args.pretrain_steps} steps, final stages {args.steps} steps, batch 64, random shift {args.random_shift} px; "
@@ -293,14 +292,27 @@ def report(cells: dict, speeds: dict, args) -> None:
         lines += ["", "Bare vector env (random actions, same sub-env count and image size): "
                   + ", ".join(f"{env} {rate:.0f} env-steps/s" for env, rate in speeds.items()) + "."]  # fmt: skip
     lines += ["", f"The paper's ranking: {PAPER_RANKING}.", ""]
+    from latent_gym.atomic_files import write_text
+
     results = args.results_dir
-    results.mkdir(parents=True, exist_ok=True)
-    (results / f"{args.name}.md").write_text("\n".join(lines))
-    (results / f"{args.name}.json").write_text(
-        json.dumps({"rows": rows, "bare_env_steps_per_s": speeds, "args": vars(args)}, indent=1, default=str)
-    )
+    write_text(results / f"{args.name}.md", "\n".join(lines))
+    arguments = {name: value for name, value in vars(args).items() if name != "results_dir"}  # no machine's path
+    document = {"rows": rows, "bare_env_steps_per_s": speeds, "args": arguments}
+    write_text(results / f"{args.name}.json", json.dumps(document, indent=1, default=str) + "\n")
     plot(rows, results / f"{args.name}.png")
     print("\n".join(lines), flush=True)
+
+
+def table_commands(args, cells: dict) -> str:
+    """The commands that train every cell in ``cells``, one per family (its seeds, and the settings
+    that differ from the defaults), whichever invocations made them."""
+    defaults = vars(parse_args([]))
+    settings = [f"--{name.replace('_', '-')} {getattr(args, name)}" for name in SETTINGS if getattr(args, name) != defaults[name]]
+    commands = []
+    for family in sorted({family for family, _, _ in cells}):
+        seeds = " ".join(map(str, sorted({seed for name, seed, _ in cells if name == family})))
+        commands.append(f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds} {' '.join(settings)}`")
+    return " and ".join(commands) or "`python benchmarks/integration_strategies.py`"
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -389,7 +401,6 @@ def bare_speeds(args, family: Family | None = None) -> dict[str, float]:
 
 def main(argv=None) -> None:
     args = parse_args(argv)
-    args.command = [word for word in (sys.argv[1:] if argv is None else argv) if word != "--report-only"]
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch
 

@@ -58,6 +58,7 @@ FAMILIES = {
     "aloha": Family("aloha", (("AlohaPressStapler", 0),), chunk_size=16, action_steps=8),
 }
 DEMO_SEED_OFFSET = 10_000
+DEFAULT_NAME = "integration_strategies"
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -76,7 +77,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--num-envs", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--name", default="integration_strategies", help="result file stem under --results-dir")
+    parser.add_argument(
+        "--name", default=DEFAULT_NAME, help="result file stem under --results-dir (another name trains its own policies)"
+    )
     parser.add_argument("--results-dir", type=Path, default=RESULTS, help="tables, plot and cell records")
     parser.add_argument("--report-only", action="store_true", help="rewrite the tables from the cell records; train nothing")
     return parser.parse_args(argv)
@@ -157,7 +160,7 @@ def annotate(lam: Path, videos: Path, out: Path) -> Path:
 def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int, args, root: Path) -> Path:
     from latent_gym.policies import PolicyConfig, StageConfig, TrainPolicyConfig, train_policy
 
-    runs = root / family.name / f"seed{seed}"
+    runs = policies_dir(family, seed, args, root)
     out, cell = runs / name, name
     shift = 0 if name.endswith(NO_SHIFT_SUFFIX) else args.random_shift
     name = name.removesuffix(NO_SHIFT_SUFFIX)
@@ -188,6 +191,13 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     if not result.final.finished:
         raise SystemExit(f"{out} stopped before its last step; rerun to resume")
     return out
+
+
+def policies_dir(family: Family, seed: int, args, root: Path) -> Path:
+    """A seed's policies, beside the family's LAM; a table of another ``--name`` (other final-stage
+    steps, say) trains its own, so it neither resumes nor overwrites these."""
+    base = root / family.name if args.name == DEFAULT_NAME else root / family.name / args.name
+    return base / f"seed{seed}"
 
 
 def _finished(out: Path) -> bool:

@@ -14,3 +14,14 @@ def run_script(script: Path, *args: str, timeout: int = 600, check: bool = True)
     if check:
         assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
     return result
+
+
+def load_script(script: Path, name: str):
+    """The script imported as module ``name`` (its functions, without running its main)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, script)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module

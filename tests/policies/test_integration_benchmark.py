@@ -5,7 +5,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from fakes.scripts import run_script
+from fakes.scripts import load_script, run_script
 
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "integration_strategies.py"
 TINY = ["--families", "franka", "--strategies", "scratch", "upper", "--episodes", "2", "--demos", "1",
@@ -41,3 +41,11 @@ def test_cells_are_recorded_and_a_run_without_the_work_dir_skips_them(tmp_path):
     # Records made with other settings are not this table's.
     run_benchmark(tmp_path / "gone", results, "--steps", "3", "--report-only")
     assert table_rows(results) == []
+
+
+def test_a_table_of_another_name_trains_its_own_policies(tmp_path):
+    benchmark = load_script(BENCHMARK, "integration_benchmark")
+    family = benchmark.FAMILIES["franka"]
+    default, other = (benchmark.parse_args(["--name", name]) for name in ("integration_strategies", "longer"))
+    assert benchmark.policies_dir(family, 1, default, tmp_path) == tmp_path / "franka" / "seed1"
+    assert benchmark.policies_dir(family, 1, other, tmp_path) == tmp_path / "franka" / "longer" / "seed1"

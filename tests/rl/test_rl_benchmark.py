@@ -4,7 +4,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from fakes.scripts import run_script
+from fakes.scripts import load_script, run_script
 
 BENCHMARK = Path(__file__).parents[2] / "benchmarks" / "rl_latent_vs_physical.py"
 TINY = ["--tasks", "FrankaLiftCube:1", "--steps", "64", "--eval-every", "32", "--eval-episodes", "2", "--n-steps", "8",
@@ -60,11 +60,7 @@ def test_ppo_overrides_and_seed_selection_reach_the_saved_runs(tmp_path):
 
 
 def test_records_written_before_the_bc_flag_match_as_they_were_trained(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("rl_benchmark", BENCHMARK)
-    benchmark = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(benchmark)
+    benchmark = load_script(BENCHMARK, "rl_benchmark")
     args = benchmark.parse_args([*TINY, "--results-dir", str(tmp_path)])
     legacy = {key: value for key, value in benchmark.run_settings(args, "latent-bc").items() if key != "bc"}
     path = tmp_path / "seed0.json"

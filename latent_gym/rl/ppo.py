@@ -266,6 +266,7 @@ def train_ppo(
     With ``checkpoint_dir`` the agent, its VecNormalize statistics and the curve so far are saved
     there after every evaluation, and a run started again with the same arguments continues from
     the last one (the remaining steps, not bit-identical: SB3 saves no RNG or rollout state).
+    A run with ``bc.regularization_steps`` also keeps its demonstrations there (``demos.npz``).
     """
     import time
 

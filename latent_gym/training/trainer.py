@@ -293,6 +293,14 @@ class Trainer:
 
     def _fit(self, context: DistContext, stops: StopRequests) -> TrainResult:
         run = self._start_run(context)
+        finished = next((r for r in reversed(run.history) if r["split"] == "val" and r["step"] == self.config.steps), None)
+        if run.step >= self.config.steps and finished is not None:
+            # A finished run resumed: nothing to train, and nothing rewritten (other processes may read it).
+            if run.progress is not None:
+                run.progress.close()
+            final_validation = {k: v for k, v in finished.items() if k not in ("split", "step")}
+            return TrainResult(step=run.step, stop_reason="completed", out=self.config.out_path,
+                               final_validation=final_validation, history=run.history)  # fmt: skip
         try:
             stop_reason = self._train(run, stops)
         finally:

@@ -86,6 +86,22 @@ def test_resumed_run_equals_an_uninterrupted_one(square_data, tmp_path):
     assert train_steps == sorted(train_steps)
 
 
+def test_resuming_a_finished_run_rewrites_nothing(square_data, tmp_path):
+    first = train(config(square_data, tmp_path, steps=12), TINY_LAM)
+
+    def contents() -> dict:
+        return {path.name: path.read_bytes() for path in tmp_path.iterdir()}
+
+    def checkpoint_times() -> dict:  # the checkpoint itself is not written again
+        return {path.name: path.stat().st_mtime_ns for path in tmp_path.glob("*") if path.name != "metrics.jsonl"}
+
+    files, times = contents(), checkpoint_times()
+    again = train(config(square_data, tmp_path, steps=12, resume=True), TINY_LAM)
+    assert again.step == 12 and again.stop_reason == "completed"
+    assert again.final_validation == first.final_validation
+    assert contents() == files and checkpoint_times() == times
+
+
 def test_output_folder_with_a_checkpoint_needs_resume(square_data, tmp_path):
     train(config(square_data, tmp_path, steps=4, val_every=0), TINY_LAM)
     with pytest.raises(ValueError, match="already holds a checkpoint"):

@@ -318,10 +318,18 @@ def table_commands(args, cells: dict) -> str:
     that differ from the defaults), whichever invocations made them."""
     defaults = vars(parse_args([]))
     settings = [f"--{name.replace('_', '-')} {getattr(args, name)}" for name in SETTINGS if getattr(args, name) != defaults[name]]
+    if args.name != DEFAULT_NAME:
+        settings.insert(0, f"--name {args.name}")
     commands = []
     for family in sorted({family for family, _, _ in cells}):
         seeds = " ".join(map(str, sorted({seed for name, seed, _ in cells if name == family})))
-        commands.append(f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds} {' '.join(settings)}`")
+        strategies = {strategy for name, _, strategy in cells if name == family}
+        subset = (
+            "" if strategies == set(STRATEGY_ORDER) else f" --strategies {' '.join(sorted(strategies, key=STRATEGY_ORDER.index))}"
+        )
+        commands.append(
+            f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds}{subset} {' '.join(settings)}`"
+        )
     return " and ".join(commands) or "`python benchmarks/integration_strategies.py`"
 
 

@@ -342,11 +342,27 @@ def task_note(task: str, by_space: dict[str, list[dict]]) -> str:
     return f"- {task}: " + ("; ".join(parts) if parts else "physical only") + "."
 
 
+PARTITION_FLAGS = ("--tasks", "--spaces", "--seeds", "--threads")
+"""Flags that choose which runs a process trains, not how they are trained."""
+
+
+def settings_flags(argv: list[str]) -> list[str]:
+    """``argv`` without the partition flags (and their values): the settings the runs share."""
+    kept, skipping = [], False
+    for word in argv:
+        if word.startswith("--"):
+            skipping = word in PARTITION_FLAGS
+        if not skipping:
+            kept.append(word)
+    return kept
+
+
 def report(args, speeds: dict) -> None:
     lines = [
         f"# PPO in the latent vs the physical action space ({time.strftime('%Y-%m-%d')})",
         "",
-        f"Command: `python benchmarks/rl_latent_vs_physical.py {' '.join(args.argv)}`",
+        f"Command: `{' '.join(['python benchmarks/rl_latent_vs_physical.py', *settings_flags(args.argv)])}` (processes "
+        "may split its runs with `--tasks`, `--spaces` and `--seeds`; the rows hold the runs recorded with its settings)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, runs one at a time per process (processes with disjoint --spaces or --seeds may share the work). "
         f"{args.steps:,} env steps per run, deterministic evaluation on {args.eval_episodes} fixed seeds every "

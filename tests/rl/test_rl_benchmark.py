@@ -69,3 +69,10 @@ def test_records_written_before_the_bc_flag_match_as_they_were_trained(tmp_path)
     assert not benchmark.finished(path, args, "latent-bc", say=False)  # it cloned 50 episodes as BCConfig's defaults
     as_then = benchmark.parse_args([*TINY, "--bc", "episodes=50", "log_std=-1", "critic_warmup=0", "fixed_obs_statistics=false"])
     assert benchmark.finished(path, as_then, "latent-bc")
+
+
+def test_the_table_command_keeps_the_settings_and_drops_how_processes_split_the_runs():
+    benchmark = load_script(BENCHMARK, "rl_benchmark")
+    argv = ["--spaces", "latent", "physical", "--steps", "500", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "2",
+            "--bc", "episodes=600", "log_std=-3", "--threads", "1", "--name", "x"]  # fmt: skip
+    assert benchmark.settings_flags(argv) == ["--steps", "500", "--bc", "episodes=600", "log_std=-3", "--name", "x"]

@@ -37,7 +37,8 @@ def test_cells_are_recorded_and_a_run_without_the_work_dir_skips_them(tmp_path):
     assert "[train]" not in again.stdout and "[collect]" not in again.stdout
     assert "0 cells to train, 2 recorded" in again.stdout and set(table_rows(results)) == expected
     # The table names the command that trains its cells, not the invocation that rebuilt it.
-    assert "--families franka --seeds 0 --episodes 2 --demos 1 --image-size 16" in (results / "tiny.md").read_text()
+    command = "--families franka --seeds 0 --strategies scratch upper --name tiny --episodes 2 --demos 1 --image-size 16"
+    assert command in (results / "tiny.md").read_text()
     # Records made with other settings are not this table's.
     run_benchmark(tmp_path / "gone", results, "--steps", "3", "--report-only")
     assert table_rows(results) == []

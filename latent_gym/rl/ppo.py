@@ -295,8 +295,6 @@ def train_ppo(
     demos = None
     if resumed is not None:
         model, envs, curve, bc_info = resumed
-        if cloning and bc.regularization_steps:
-            demos = _load_demos(checkpoint_dir)
     else:
         model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
         curve, bc_info = LearningCurve([], [], eval_episodes), {}
@@ -310,8 +308,6 @@ def train_ppo(
             bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
                        "seconds": time.perf_counter() - started}  # fmt: skip
             log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
-    if demos is None and cloning and bc.regularization_steps:  # saved before the demos were kept: label them again
-        demos = _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
     agent = NormalizedAgent(model, envs)
@@ -331,9 +327,11 @@ def train_ppo(
 
     warmup = bc.critic_warmup if cloning else 0
     regression = None
-    if demos is not None:
+    if cloning and bc.regularization_steps:
         from latent_gym.rl.bc import CloneRegression, regularization_rate
 
+        # A resumed run reads the demonstrations it saved (labels them again if it saved none).
+        demos = demos or _load_demos(checkpoint_dir) or _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
         regression = CloneRegression(model.policy, envs, demos[0], demos[1], bc)
 
     class EvaluateEvery(BaseCallback):

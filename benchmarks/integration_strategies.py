@@ -74,6 +74,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--steps", type=int, default=3000, help="steps of every final stage")
     parser.add_argument("--pretrain-steps", type=int, default=3000, help="steps of Stage II and of the JAP model")
     parser.add_argument("--random-shift", type=int, default=4, help="augmentation in pixels (0: off, as in the paper)")
+    parser.add_argument(
+        "--proprio", action="store_true", help="policies read the proprioceptive state beside the front view (the paper: view only)"
+    )
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--num-envs", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
@@ -87,13 +90,15 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 # ---------------------------------------------------------------------------------- data
 def collect(env: str, out: Path, episodes: int, seed: int, strip: bool, image_size: int) -> None:
+    """Record one set; the state vectors are kept too, so a ``--proprio`` table shares the data."""
     from latent_gym.data import CollectConfig
     from latent_gym.data import collect as run_collect
     from latent_gym.data.sharding import read_collection
 
     config = CollectConfig(
         env_id=f"latent_gym/{env}-v0", out=str(out), episodes=episodes, seed=seed, expert_style="fast",
-        image_size=image_size, strip_actions=strip, resume=read_collection(out) is not None, show_progress=False,
+        image_size=image_size, strip_actions=strip, record_state=True, resume=read_collection(out) is not None,
+        show_progress=False,
     )  # fmt: skip
     result = run_collect(config)
     print(f"  {out}: {result.total} episodes ({result.recorded} new)", flush=True)
@@ -169,8 +174,9 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
         steps=args.pretrain_steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
     )
     policy = PolicyConfig(
-        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution, image_size=args.image_size
-    )
+        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution,
+        image_size=args.image_size, proprio_dim=state_size(family) if args.proprio else 0,
+    )  # fmt: skip
     strategy, demos, pretrained = name, paths["demos"], None
     if name == "upper":
         strategy, demos = "scratch", paths["all"]
@@ -191,6 +197,21 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     if not result.final.finished:
         raise SystemExit(f"{out} stopped before its last step; rerun to resume")
     return out
+
+
+def state_size(family: Family) -> int:
+    """Length of the proprioceptive state of the family's tasks (one size for all of them)."""
+    import gymnasium as gym
+
+    import latent_gym.envs  # noqa: F401  (registers the tasks)
+
+    sizes = set()
+    for env, _ in family.tasks:
+        space = gym.make(f"latent_gym/{env}-v0", obs_type="pixels_state").observation_space
+        sizes.add(int(space["state"].shape[0]))
+    if len(sizes) != 1:
+        raise ValueError(f"the {family.name} tasks have states of different sizes {sorted(sizes)}")
+    return sizes.pop()
 
 
 def policies_dir(family: Family, seed: int, args, root: Path) -> Path:
@@ -276,7 +297,7 @@ def report(cells: dict, speeds: dict, args) -> None:
         "",
         f"{table_commands(args, cells)} "
         f"({args.episodes} action-free episodes and {args.demos} labelled demos per task, fast scripted experts, "
-        f"{args.image_size} px front view; LAPO + VAE d_z=32 LAM ({args.lam_steps} steps); Stage II / JAP "
+        f"{args.image_size} px front view{' and the proprioceptive state' if args.proprio else ''}; LAPO + VAE d_z=32 LAM ({args.lam_steps} steps); Stage II / JAP "
         f"{args.pretrain_steps} steps, final stages {args.steps} steps, batch 64, random shift {args.random_shift} px; "
         f"{args.eval_episodes} evaluation episodes per task and seed from seed 1,000,000). `upper` is scratch trained on "
         "every episode with its labels.",
@@ -317,7 +338,7 @@ def table_commands(args, cells: dict) -> str:
     """The commands that train every cell in ``cells``, one per family (its seeds, and the settings
     that differ from the defaults), whichever invocations made them."""
     defaults = vars(parse_args([]))
-    settings = [f"--{name.replace('_', '-')} {getattr(args, name)}" for name in SETTINGS if getattr(args, name) != defaults[name]]
+    settings = [flag(name, getattr(args, name)) for name in SETTINGS if getattr(args, name) != defaults[name]]
     if args.name != DEFAULT_NAME:
         settings.insert(0, f"--name {args.name}")
     commands = []
@@ -331,6 +352,12 @@ def table_commands(args, cells: dict) -> str:
             f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds}{subset} {' '.join(settings)}`"
         )
     return " and ".join(commands) or "`python benchmarks/integration_strategies.py`"
+
+
+def flag(name: str, value) -> str:
+    """The command-line form of one setting (a switch is named alone)."""
+    option = f"--{name.replace('_', '-')}"
+    return option if value is True else f"{option} {value}"
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -358,7 +385,7 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(figure)
 
 
-SETTINGS = ("episodes", "demos", "image_size", "lam_steps", "steps", "pretrain_steps", "random_shift", "eval_episodes")
+SETTINGS = ("episodes", "demos", "image_size", "lam_steps", "steps", "pretrain_steps", "random_shift", "eval_episodes", "proprio")
 """The arguments a cell's result depends on: a record made with others is not this table's."""
 
 
@@ -390,6 +417,7 @@ def recorded_cells(args) -> dict:
     """Every cell recorded with these settings, whichever invocation made it (the report of a run
     over one family or some seeds still shows the rest)."""
     settings = cell_settings(args)
+    defaults = cell_settings(parse_args([]))  # a setting added later: older records were made with its default
     cells = {}
     for name in FAMILIES:
         for seed_dir in sorted((cells_dir(args) / name).glob("seed*")):
@@ -397,7 +425,7 @@ def recorded_cells(args) -> dict:
             for strategy in STRATEGY_ORDER:
                 path = seed_dir / f"{strategy}.json"
                 record = json.loads(path.read_text()) if path.is_file() else None
-                if record is not None and record["settings"] == settings:
+                if record is not None and {**defaults, **record["settings"]} == settings:
                     cells[(name, seed, strategy)] = record
     return cells
 

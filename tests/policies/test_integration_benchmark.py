@@ -50,3 +50,25 @@ def test_a_table_of_another_name_trains_its_own_policies(tmp_path):
     default, other = (benchmark.parse_args(["--name", name]) for name in ("integration_strategies", "longer"))
     assert benchmark.policies_dir(family, 1, default, tmp_path) == tmp_path / "franka" / "seed1"
     assert benchmark.policies_dir(family, 1, other, tmp_path) == tmp_path / "franka" / "longer" / "seed1"
+
+
+def test_a_setting_added_later_reads_older_records_as_made_with_its_default(tmp_path):
+    benchmark = load_script(BENCHMARK, "integration_benchmark")
+    view_only, proprio = (benchmark.parse_args(["--results-dir", str(tmp_path), *extra]) for extra in ([], ["--proprio"]))
+    older = {key: value for key, value in benchmark.cell_settings(view_only).items() if key != "proprio"}
+    path = benchmark.cell_path(view_only, "aloha", 0, "upper")
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"settings": older, "eval": {}, "samples_per_s": 1.0}))
+    assert list(benchmark.recorded_cells(view_only)) == [("aloha", 0, "upper")]
+    assert benchmark.recorded_cells(proprio) == {}
+    command = benchmark.table_commands(proprio, {("aloha", 0, "upper"): {}})
+    assert "--strategies upper --proprio" in command and "--proprio True" not in command
+
+
+def test_the_proprio_policies_read_the_state_of_the_family_tasks():
+    import gymnasium as gym
+
+    benchmark = load_script(BENCHMARK, "integration_benchmark")
+    size = benchmark.state_size(benchmark.FAMILIES["aloha"])
+    observation = gym.make("latent_gym/AlohaPressStapler-v0", obs_type="pixels_state", image_size=16).observation_space
+    assert size == observation["state"].shape[0] > 0

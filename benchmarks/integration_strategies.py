@@ -75,7 +75,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--pretrain-steps", type=int, default=3000, help="steps of Stage II and of the JAP model")
     parser.add_argument("--random-shift", type=int, default=4, help="augmentation in pixels (0: off, as in the paper)")
     parser.add_argument(
-        "--proprio", action="store_true", help="policies read the proprioceptive state beside the front view (the paper: view only)"
+        "--proprio",
+        action="store_true",
+        help="policies read the proprioceptive state beside the front view (the paper: view only)",
     )
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--num-envs", type=int, default=2)

@@ -35,7 +35,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
-STRATEGY_ORDER = ("scratch", "dap", "lap", "jap", "jap-dap", "jap-lap", "upper", "scratch-noshift", "upper-noshift")
+STRATEGY_ORDER = (
+    "scratch", "dap", "lap", "jap", "jap-dap", "jap-lap", "upper", "scratch-noshift", "jap-noshift", "upper-noshift"
+)  # fmt: skip
+DEFAULT_STRATEGIES = tuple(name for name in STRATEGY_ORDER if name != "jap-noshift")
+"""What a run trains unless told; ``jap-noshift`` asks whether JAP's lead holds without the shift."""
 NO_SHIFT_SUFFIX = "-noshift"
 """Cells trained without the random-shift augmentation (the paper's setting)."""
 PAPER_RANKING = "JAP family (JAP, JAP-DAP, JAP-LAP) > LAP > DAP (the paper's Fig. on action heads)"
@@ -66,7 +70,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--work-dir", default="runs/bench_is", help="collections, models and evaluations (reused)")
     parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="training seeds")
-    parser.add_argument("--strategies", nargs="+", default=list(STRATEGY_ORDER), choices=list(STRATEGY_ORDER))
+    parser.add_argument("--strategies", nargs="+", default=list(DEFAULT_STRATEGIES), choices=list(STRATEGY_ORDER))
     parser.add_argument("--episodes", type=int, default=200, help="action-free episodes per task")
     parser.add_argument("--demos", type=int, default=10, help="labelled demos per task")
     parser.add_argument("--image-size", type=int, default=64)
@@ -348,7 +352,9 @@ def table_commands(args, cells: dict) -> str:
         seeds = " ".join(map(str, sorted({seed for name, seed, _ in cells if name == family})))
         strategies = {strategy for name, _, strategy in cells if name == family}
         subset = (
-            "" if strategies == set(STRATEGY_ORDER) else f" --strategies {' '.join(sorted(strategies, key=STRATEGY_ORDER.index))}"
+            ""
+            if strategies == set(DEFAULT_STRATEGIES)
+            else f" --strategies {' '.join(sorted(strategies, key=STRATEGY_ORDER.index))}"
         )
         commands.append(
             f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds}{subset} {' '.join(settings)}`"

@@ -63,6 +63,10 @@ def test_a_setting_added_later_reads_older_records_as_made_with_its_default(tmp_
     assert benchmark.recorded_cells(proprio) == {}
     command = benchmark.table_commands(proprio, {("aloha", 0, "upper"): {}})
     assert "--strategies upper --proprio" in command and "--proprio True" not in command
+    every_default = {("aloha", 0, strategy): {} for strategy in benchmark.DEFAULT_STRATEGIES}
+    assert "--strategies" not in benchmark.table_commands(view_only, every_default)
+    with_jap_noshift = {**every_default, ("aloha", 0, "jap-noshift"): {}}
+    assert "upper scratch-noshift jap-noshift upper-noshift" in benchmark.table_commands(view_only, with_jap_noshift)
 
 
 def test_the_proprio_policies_read_the_state_of_the_family_tasks():

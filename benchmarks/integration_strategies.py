@@ -180,9 +180,8 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
         steps=args.pretrain_steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
     )
     policy = PolicyConfig(
-        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution,
-        image_size=args.image_size, proprio_dim=state_size(family) if args.proprio else 0,
-    )  # fmt: skip
+        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution, image_size=args.image_size
+    )
     strategy, demos, pretrained = name, paths["demos"], None
     if name == "upper":
         strategy, demos = "scratch", paths["all"]
@@ -195,7 +194,7 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     config = TrainPolicyConfig(
         strategy=strategy, demos=str(demos), out=str(out), videos=str(paths["annotated"]) if uses_videos else None,
         lam=str(paths["lam"]) if uses_videos else None, pretrained=None if pretrained is None else str(pretrained),
-        policy=policy, stage=stage, pretrain=pretrain,
+        policy=policy, stage=stage, pretrain=pretrain, proprio=args.proprio,
     )  # fmt: skip
     if not _finished(out):
         print(f"[train] {family.name} seed {seed} {cell}", flush=True)
@@ -203,21 +202,6 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     if not result.final.finished:
         raise SystemExit(f"{out} stopped before its last step; rerun to resume")
     return out
-
-
-def state_size(family: Family) -> int:
-    """Length of the proprioceptive state of the family's tasks (one size for all of them)."""
-    import gymnasium as gym
-
-    import latent_gym.envs  # noqa: F401  (registers the tasks)
-
-    sizes = set()
-    for env, _ in family.tasks:
-        space = gym.make(f"latent_gym/{env}-v0", obs_type="pixels_state").observation_space
-        sizes.add(int(space["state"].shape[0]))
-    if len(sizes) != 1:
-        raise ValueError(f"the {family.name} tasks have states of different sizes {sorted(sizes)}")
-    return sizes.pop()
 
 
 def policies_dir(family: Family, seed: int, args, root: Path) -> Path:

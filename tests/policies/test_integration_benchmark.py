@@ -69,10 +69,15 @@ def test_a_setting_added_later_reads_older_records_as_made_with_its_default(tmp_
     assert "upper scratch-noshift jap-noshift upper-noshift" in benchmark.table_commands(view_only, with_jap_noshift)
 
 
-def test_the_proprio_policies_read_the_state_of_the_family_tasks():
+def test_proprio_policies_are_trained_and_evaluated_on_the_state(tmp_path):
     import gymnasium as gym
 
-    benchmark = load_script(BENCHMARK, "integration_benchmark")
-    size = benchmark.state_size(benchmark.FAMILIES["aloha"])
-    observation = gym.make("latent_gym/AlohaPressStapler-v0", obs_type="pixels_state", image_size=16).observation_space
-    assert size == observation["state"].shape[0] > 0
+    import latent_gym.envs  # noqa: F401  (registers the tasks)
+
+    results = tmp_path / "results"
+    run_benchmark(tmp_path / "work", results, "--proprio", "--strategies", "scratch")
+    config = json.loads((tmp_path / "work" / "franka" / "tiny" / "seed0" / "scratch" / "config.json").read_text())
+    state = gym.make("latent_gym/FrankaLiftCube-v0", obs_type="pixels_state", image_size=16).observation_space["state"]
+    assert config["config"]["proprio_dim"] == state.shape[0] > 0
+    record = json.loads((results / "tiny_cells" / "franka" / "seed0" / "scratch.json").read_text())
+    assert {info["env_kwargs"]["obs_type"] for info in record["eval"].values()} == {"pixels_state"}

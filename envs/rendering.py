@@ -10,12 +10,19 @@ create/draw/close, so renderers of every library interleave in any order.
 EGL state also does not survive ``fork``: a child forked after this process created an EGL
 context hangs forever on its first draw (Mesa's render threads are not forked). Renderers made
 in such a child raise :class:`InheritedGLContextError` instead of hanging.
+
+A renderer still alive at interpreter exit would be freed during module teardown, when MuJoCo's
+GL modules have already lost their globals (``AttributeError: 'NoneType' object has no attribute
+'eglGetCurrentContext'``), or after MuJoCo's own atexit ``eglTerminate`` (``EGLError``). Owners
+registered with :func:`release_at_exit` are closed by an atexit hook that runs before both.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
+import weakref
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -38,13 +45,56 @@ def egl_initialized() -> bool:
 
 _forked_after_egl = False
 
+_released_at_exit: weakref.WeakSet = weakref.WeakSet()
+"""Live owners of GL contexts to close at exit; weak, so envs dropped without ``close()`` still go."""
+
 
 def _note_fork_in_child() -> None:
     global _forked_after_egl
     _forked_after_egl = _forked_after_egl or egl_initialized()
+    if _forked_after_egl:
+        # The parent's EGL contexts are not usable here; closing them at exit could hang.
+        _released_at_exit.clear()
 
 
 os.register_at_fork(after_in_child=_note_fork_in_child)
+
+
+_exit_hook_follows_egl_display: bool | None = None
+"""None until the exit hook is registered; then whether EGL's display existed at registration."""
+
+
+def release_at_exit(owner) -> None:
+    """Call ``owner.close()`` at interpreter exit if it is still alive then.
+
+    Call it once ``owner``'s GL context exists: MuJoCo registers its atexit ``eglTerminate`` when
+    the process's first EGL context is made, and atexit runs the latest registration first, so the
+    hook is registered again once after that (at most twice a process: atexit's unregister scans,
+    and never shrinks, its list).
+    """
+    global _exit_hook_follows_egl_display
+    _released_at_exit.add(owner)
+    if _exit_hook_follows_egl_display is None or (not _exit_hook_follows_egl_display and egl_initialized()):
+        atexit.unregister(_close_released_at_exit)
+        atexit.register(_close_released_at_exit)
+        _exit_hook_follows_egl_display = egl_initialized()
+
+
+def forget_at_exit(owner) -> None:
+    """Undo :func:`release_at_exit` (``owner`` was closed explicitly)."""
+    _released_at_exit.discard(owner)
+
+
+def _close_released_at_exit() -> None:
+    first_error = None
+    for owner in list(_released_at_exit):
+        try:
+            owner.close()
+        except Exception as error:  # close the others too, then report the first failure
+            first_error = first_error or error
+    _released_at_exit.clear()
+    if first_error is not None:
+        raise first_error
 
 
 def check_gl_usable() -> None:
@@ -117,6 +167,7 @@ class TaskRenderer:
         check_gl_usable()
         with restored_gl_context():
             self._renderer = mujoco.Renderer(model, height=size, width=size)
+        release_at_exit(self)
 
     def render(self, data: mujoco.MjData, camera: str | int) -> np.ndarray:
         """``camera``'s view of ``data`` as an HxWx3 uint8 image (top row first)."""
@@ -132,8 +183,16 @@ class TaskRenderer:
                 mujoco.mjr_uploadTexture(model, self._renderer._mjr_context, texture)
 
     def close(self) -> None:
+        forget_at_exit(self)
         with restored_gl_context(closing=self._renderer):
             self._renderer.close()
+
+
+def gymnasium_mujoco_renderer(env):
+    """The Gymnasium ``MujocoRenderer`` that draws ``env`` (Meta-World, FrankaKitchen), or None."""
+    base = env.unwrapped
+    # FrankaKitchen keeps its MujocoRenderer on the robot env it wraps.
+    return getattr(base, "mujoco_renderer", None) or getattr(getattr(base, "robot_env", None), "mujoco_renderer", None)
 
 
 def gymnasium_render(env) -> np.ndarray:
@@ -143,10 +202,7 @@ def gymnasium_render(env) -> np.ndarray:
     makes it current again first, whatever drew in between.
     """
     check_gl_usable()
-    base = env.unwrapped
-    # FrankaKitchen keeps its MujocoRenderer on the robot env it wraps.
-    renderer = getattr(base, "mujoco_renderer", None) or getattr(getattr(base, "robot_env", None), "mujoco_renderer", None)
-    viewer = getattr(renderer, "viewer", None)
+    viewer = getattr(gymnasium_mujoco_renderer(env), "viewer", None)
     if viewer is not None and hasattr(viewer, "make_context_current"):
         viewer.make_context_current()
     return env.render()

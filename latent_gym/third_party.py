@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from latent_gym.envs.rendering import gymnasium_render
+from latent_gym.envs.rendering import forget_at_exit, gymnasium_mujoco_renderer, gymnasium_render, release_at_exit
 from latent_gym.frames import resize_frames
 
 
@@ -66,9 +66,16 @@ class SquarePixelObservation(gym.Wrapper):
         pixels = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         self.observation_space = spaces.Dict({"pixels": pixels, "state": state_space})
         self._last_frame: np.ndarray | None = None
+        self._gl_owner = None
 
     def _observe(self, obs) -> dict:
         self._last_frame = resize_frames(np.ascontiguousarray(self._frame(obs)), self.image_size)[0]
+        if self._gl_owner is None:
+            # Gymnasium's renderer makes its GL context on the first frame; freeing it during interpreter
+            # teardown prints EGL tracebacks, so close it at exit (see latent_gym.envs.rendering).
+            self._gl_owner = gymnasium_mujoco_renderer(self.env)
+            if self._gl_owner is not None:
+                release_at_exit(self._gl_owner)
         return {"pixels": self._last_frame, "state": self._state(obs)}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -82,6 +89,11 @@ class SquarePixelObservation(gym.Wrapper):
     def render(self):
         """The current square frame (what ``obs["pixels"]`` holds)."""
         return self._last_frame
+
+    def close(self):
+        if self._gl_owner is not None:
+            forget_at_exit(self._gl_owner)
+        super().close()
 
 
 def make_metaworld(task: str = "pick-place-v3", image_size: int = 64, camera: str = "corner", seed: int = 0) -> gym.Env:

@@ -1,6 +1,7 @@
 """Renderers of several libraries in one process, and rendering across fork (envs/rendering.py)."""
 
 import functools
+import os
 import subprocess
 import sys
 import textwrap
@@ -196,3 +197,92 @@ def test_render_then_make_latent_vec_env_async_finishes(tmp_path):
     """,
     )
     assert "OK (2, 16, 16, 3) 1" in result.stdout, result.stderr[-2000:]
+
+
+BACKENDS = ("egl", "osmesa", "glfw")
+
+
+def backend_env(backend: str) -> dict[str, str]:
+    env = {**os.environ, "MUJOCO_GL": backend}
+    # MuJoCo's EGL module set this in the test process; a child on another backend must pick its own.
+    env.pop("PYOPENGL_PLATFORM", None)
+    return env
+
+
+@functools.cache
+def backend_unusable(backend: str) -> str | None:
+    """Why a bare mujoco.Renderer cannot draw with ``backend`` here (None: it can)."""
+    probe = "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8).close()"
+    result = subprocess.run([sys.executable, "-c", probe], env=backend_env(backend), capture_output=True, text=True, timeout=60)
+    if result.returncode == 0:
+        return None
+    errors = [line.strip() for line in result.stderr.splitlines() if "Error:" in line]
+    return (errors or result.stderr.strip().splitlines() or ["no output"])[0][:300]
+
+
+def exit_without_close(backend: str, script: str) -> subprocess.CompletedProcess:
+    """Run ``script`` (which leaves its envs open) with ``backend``; skip where that backend cannot draw."""
+    reason = backend_unusable(backend)
+    if reason:
+        pytest.skip(f"MUJOCO_GL={backend} cannot render here: {reason}")
+    return subprocess.run([sys.executable, "-W", "ignore", "-c", script], env=backend_env(backend),
+                          capture_output=True, text=True, timeout=240)  # fmt: skip
+
+
+LATENT_CHECKPOINTS = """
+    from latent_gym.decoders import DecoderConfig, LatentActionDecoder, save_decoder
+    from latent_gym.lam import LAMConfig, build, save
+    lam = save(build(LAMConfig(latent_dim=4, image_size=16, width=4, depth=2)), folder + "/lam")
+    decoder = save_decoder(LatentActionDecoder(DecoderConfig(latent_dim=4, action_dim=7, kind="linear")), folder + "/decoder")
+"""
+
+NEVER_CLOSED = {
+    # Each case runs alone: a vector env's own __del__ closes its sub-envs early enough, and that
+    # also hid the failure of the other envs in the same script.
+    "franka_and_aloha": f"""
+    franka = gym.make("{OURS}", image_size=16)
+    franka.reset(seed=0)
+    aloha = gym.make("latent_gym/AlohaTransferCube-v0", image_size=16)
+    aloha.reset(seed=0)
+    closed_twice = gym.make("{OURS}", image_size=16)
+    closed_twice.reset(seed=0)
+    closed_twice.close()
+    closed_twice.close()
+    """,
+    "latent_scored": LATENT_CHECKPOINTS
+    + """
+    scored = gym.make("latent_gym/Latent-FrankaLiftCube-v0", lam=str(lam), decoder=str(decoder), score=True, image_size=16)
+    scored.reset(seed=0)
+    scored.step(np.zeros(4, dtype=np.float32))
+    """,
+    "sync_vector": f"""
+    vector = gym.vector.SyncVectorEnv([lambda: gym.make("{OURS}", image_size=16)] * 2)
+    vector.reset(seed=0)
+    """,
+}
+
+
+@pytest.mark.parametrize("case", NEVER_CLOSED)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_envs_never_closed_exit_without_gl_errors(backend, case, tmp_path):
+    header = f"import gymnasium as gym, numpy as np, latent_gym\nfolder = {str(tmp_path)!r}\n"
+    script = header + textwrap.dedent(NEVER_CLOSED[case]) + "print('OK')\n"
+    result = exit_without_close(backend, script)
+    assert (result.returncode, result.stdout, result.stderr) == (0, "OK\n", "")
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_third_party_adapters_never_closed_exit_without_gl_errors(backend):
+    result = exit_without_close(
+        backend,
+        textwrap.dedent("""
+        from latent_gym.third_party import make_third_party_env
+        suites = [make_third_party_env(suite, image_size=16) for suite in ("metaworld", "franka_kitchen")]
+        for env in suites:
+            env.reset(seed=0)
+        print("OK")
+        """),
+    )
+    # gymnasium-robotics prints a notice about its Adroit envs to stderr on import: not ours to silence.
+    assert (result.returncode, result.stdout) == (0, "OK\n"), result.stderr[-3000:]
+    assert "Exception ignored" not in result.stderr and "Traceback" not in result.stderr, result.stderr[-3000:]

@@ -1,20 +1,22 @@
 """How much AnnotateLatentActions + ScoreLatentActions add to an env's step time.
 
 Stacks: the bare env; + AnnotateLatentActions; + ScoreLatentActions scoring every step
-(``per_step=True``); + deferred scoring (the default: batches of ``batch_steps`` and episode
-ends), inline and in a worker thread (``background=True``). Target (issue 10): annotate +
-deferred score costs at most 1.15 x (env step + the LAM's batched IDM + FDM + gains time per
-pair, measured alone in the same run), i.e. scoring costs what the model costs and no more. The
-LAM is the default small one (``LAMConfig()``, untrained weights: the timing does not depend on
-training) or --lam DIR.
+(``per_step=True``); + deferred scoring (batches of ``batch_steps`` and episode ends) inline
+(``background=False``); + ScoreLatentActions with no options, the default (deferred, in a worker
+thread). Target (issues 10 and 27): annotate + the default score costs at most 1.15 x (env step +
+the LAM's batched IDM + FDM + gains time per pair, measured alone in the same run), i.e. scoring
+costs what the model costs and no more. The timed steps of a scoring stack end with a timed
+``flush()``, so work still queued or running in the thread is paid for. The LAM is the default
+small one (``LAMConfig()``, untrained weights: the timing does not depend on training) or --lam DIR.
 
     python benchmarks/wrapper_overhead.py                      # default task, 8 sub-envs
     python benchmarks/wrapper_overhead.py --env latent_gym/AlohaTransferCube-v0 --steps 100
     python benchmarks/wrapper_overhead.py --device cuda        # the LAM on a GPU
     python benchmarks/wrapper_overhead.py --lam-width 8        # a 0.12 M-parameter LAM
 
-Prints a Markdown table (also written next to --json as .md): milliseconds per (vector) step of the bare env, with annotation, and
-with annotation + scoring (which reuses the annotator's latents), and the overhead in percent.
+Prints a Markdown table (also written next to --json as .md): milliseconds per (vector) step of the
+bare env, with annotation, and with annotation + each scoring mode (which reuses the annotator's
+latents), the LAM alone per pair, the budget and whether the default mode is within it.
 """
 
 from __future__ import annotations
@@ -45,6 +47,16 @@ def default_env_id() -> str:
     return f"latent_gym/{tasks[0][0]}"
 
 
+def default_mode() -> str:
+    """What ``ScoreLatentActions(env, lam)`` does with no options, read from its options' defaults."""
+    from latent_gym.wrappers._scoring import ScoreOptions
+
+    options = ScoreOptions()
+    if options.per_step:
+        return "per step"
+    return f"deferred, {'worker thread' if options.background else 'inline'}, batches of {options.batch_steps}"
+
+
 def make_lam(directory: str | None, image_size: int, width: int | None, device: str):
     from latent_gym.lam import LAMConfig, build, load
 
@@ -53,9 +65,10 @@ def make_lam(directory: str | None, image_size: int, width: int | None, device: 
     return build(LAMConfig(image_size=image_size, width=width)).to(device).eval()
 
 
-def timed_steps(env, steps: int, vector: bool, seed: int = 0) -> float:
+def timed_steps(env, steps: int, vector: bool, seed: int = 0, drain=None) -> tuple[float, float]:
     """Mean seconds per step over ``steps`` steps of random actions (resets not timed for a
-    single env; a vector env autoresets inside its steps, as it would in training)."""
+    single env; a vector env autoresets inside its steps, as it would in training), ``drain()``
+    (the scoring of what the steps left waiting) included, and the share of that drain."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
     for _ in range(3):  # warm-up: renderer contexts, first LAM calls
@@ -70,7 +83,12 @@ def timed_steps(env, steps: int, vector: bool, seed: int = 0) -> float:
         total += time.perf_counter() - start
         if not vector and (terminated or truncated):
             env.reset()
-    return total / steps
+    drained = 0.0
+    if drain is not None:
+        start = time.perf_counter()
+        drain()
+        drained = time.perf_counter() - start
+    return (total + drained) / steps, drained / steps
 
 
 def lam_seconds_per_pair(lam, rounds: int, batch: int = LAM_BATCH) -> float:
@@ -106,17 +124,21 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
         "env": lambda env: env,
         "annotate": lambda env: AnnotateLatentActions(env, lam),
         "annotate+score per step": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, per_step=True),
-        "annotate+score deferred": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
-        "annotate+score deferred, thread": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, background=True),
+        "annotate+score deferred inline": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam, background=False),
+        "annotate+score default": lambda env: ScoreLatentActions(AnnotateLatentActions(env, lam), lam),
     }
     samples: dict[str, list[float]] = {name: [] for name in (*stacks, "lam per pair")}
     for round_index in range(rounds):
         for name, wrap in stacks.items():
             env = wrap(make_env())
+            drain = env.flush if isinstance(env, ScoreLatentActions) else None
             try:
-                samples[name].append(timed_steps(env, steps, vector, seed=round_index))
+                per_step, drained = timed_steps(env, steps, vector, seed=round_index, drain=drain)
             finally:
                 env.close()
+            samples[name].append(per_step)
+            if drain is not None:
+                samples.setdefault(f"{name}, final flush", []).append(drained)
         # The LAM alone takes its turn too, so the budget sees the same load as the stacks.
         samples["lam per pair"].append(lam_seconds_per_pair(lam, rounds=3))
     return {name: statistics.median(values) for name, values in samples.items()}
@@ -159,15 +181,18 @@ def main() -> None:
         )
 
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
+    mode = default_mode()
     lines = [
         f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
         f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
         f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds",
         "",
         f"LAM alone: batched IDM + FDM + gains at batch {LAM_BATCH}, timed in each round beside the stacks. "
-        f"Budget = {TARGET_RATIO} x (env step + LAM per pair x pairs per step).",
+        f'Budget = {TARGET_RATIO} x (env step + LAM per pair x pairs per step). "default" is `ScoreLatentActions(env, lam)` '
+        f"with no options: {mode}; the scoring stacks' timing includes a final `flush()` of what their steps left unscored.",
         "",
-        "| Setting (ms per step) | env | + annotate | + annotate + score per step | + annotate + score deferred | deferred, thread | LAM alone per pair | budget | best deferred within budget |",
+        f"| Setting (ms per step) | env | + annotate | + annotate + score per step | + annotate + score deferred inline "
+        f"(`background=False`) | + annotate + score **default** ({mode}) | LAM alone per pair | budget | default within budget |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     figures = {}
@@ -175,23 +200,24 @@ def main() -> None:
         pairs = args.num_envs if name != "single env" else 1
         per_pair = times["lam per pair"]
         budget = TARGET_RATIO * (times["env"] + pairs * per_pair)
-        best = min(times["annotate+score deferred"], times["annotate+score deferred, thread"])
+        # The budget judges the path users get without options, not the best one they could pick.
+        within = times["annotate+score default"] <= budget
         figures[name] = {
             **{key: value * 1e3 for key, value in times.items()},
             "budget": budget * 1e3,
-            "within_budget": best <= budget,
+            "default_within_budget": within,
         }
         cells = " | ".join(
             f"{times[key] * 1e3:.2f}"
-            for key in (
-                "env",
-                "annotate",
-                "annotate+score per step",
-                "annotate+score deferred",
-                "annotate+score deferred, thread",
-            )
+            for key in ("env", "annotate", "annotate+score per step", "annotate+score deferred inline", "annotate+score default")
         )
-        lines.append(f"| {name} | {cells} | {per_pair * 1e3:.2f} | {budget * 1e3:.2f} | {'yes' if best <= budget else 'no'} |")
+        lines.append(f"| {name} | {cells} | {per_pair * 1e3:.2f} | {budget * 1e3:.2f} | {'yes' if within else 'no'} |")
+    flushes = "; ".join(
+        f"{name}: inline {times['annotate+score deferred inline, final flush'] * 1e3:.2f}, "
+        f"default {times['annotate+score default, final flush'] * 1e3:.2f}"
+        for name, times in rows.items()
+    )
+    lines += ["", f"Of which the final flush, ms per step: {flushes}."]
     print("\n".join(lines))
     if args.json:
         with open(args.json, "w") as handle:
@@ -202,6 +228,7 @@ def main() -> None:
                     "threads": args.threads,
                     "device": args.device,
                     "rounds": args.rounds,
+                    "default_mode": mode,
                     "lam_parameters": sum(p.numel() for p in lam.parameters()),
                     "rows_ms": figures,
                 },

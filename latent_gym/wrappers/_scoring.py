@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections import deque
-from concurrent.futures import Future
+from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import wait as wait_for
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,9 +135,11 @@ class ScoreOptions:
     batch_steps: int = 64
     """Deferred scoring: score the kept transitions once this many are waiting (and at every
     episode end)."""
-    background: bool = False
+    background: bool | None = None
     """Deferred scoring: run the batches in a worker thread, overlapping the next env steps
-    (torch releases the GIL); episode ends wait for it."""
+    (torch releases the GIL while it computes); episode ends wait for it. False scores each batch
+    inline, in the step that fills it. None (the default) means True when deferred and False with
+    ``per_step``. Both give identical metrics: the batches are the same and are recorded in order."""
     sample_fraction: float = 1.0
     """Deferred scoring: score a seeded random share of the steps (1.0: all). Episode summaries
     then carry a 95% interval of the pooled gains from the sampling."""
@@ -156,10 +159,14 @@ class ScoreOptions:
             raise ValueError(f"batch_steps must be a positive integer, got {self.batch_steps!r}")
         if not (isinstance(self.sample_fraction, (int, float)) and 0 < self.sample_fraction <= 1):
             raise ValueError(f"sample_fraction must be in (0, 1], got {self.sample_fraction!r}")
+        if self.background is not None and not isinstance(self.background, (bool, np.bool_)):
+            raise ValueError(f"background must be True, False or None (the default), got {self.background!r}")
         if self.per_step and (self.sample_fraction < 1 or self.background):
             raise ValueError(
                 "sample_fraction and background are options of deferred scoring; per_step=True scores every step inline"
             )
+        # Frozen: resolve the default once, so readers see the mode in use.
+        object.__setattr__(self, "background", (not self.per_step) if self.background is None else bool(self.background))
 
 
 class ScoreBook:
@@ -239,12 +246,18 @@ class DeferredTransitions:
     Frames are kept at the LAM's image size; a batch is scored once ``batch_steps`` wait, and
     whatever waits when :meth:`flush` is called (episode ends, resets, probe fits), in a worker
     thread with ``background``. Results go into the :class:`ScoreBook` by sub-env and episode id,
-    so they land in the episode that made them.
+    in the order the batches were made, so they land in the episode that made them and both modes
+    give the same numbers.
+
+    The worker is a ``ThreadPoolExecutor`` thread, not a daemon: at interpreter exit Python joins
+    it (after its batch in flight) before finalizing, where a daemon thread would be stopped
+    inside torch. Its thread starts with the first batch and ends at :meth:`close`, or once this
+    object is garbage-collected. At most one batch is in flight: the step that fills the next one
+    waits for it, which bounds the memory kept and the wait at exit, and costs no throughput (the
+    worker is then the bottleneck anyway).
     """
 
     def __init__(self, lam, options: ScoreOptions):
-        from concurrent.futures import ThreadPoolExecutor
-
         self.lam, self.batch_steps, self.sample_fraction = lam, options.batch_steps, options.sample_fraction
         self.rng = np.random.default_rng(options.sample_seed)
         self._executor = ThreadPoolExecutor(1, thread_name_prefix="score-latent-actions") if options.background else None
@@ -286,6 +299,8 @@ class DeferredTransitions:
         if self._executor is None:
             result = score_transitions(self.lam, obs, following, latents=latents)
         else:
+            if self._running:
+                wait_for([self._running[-1][0]])  # one batch in flight (its error, if any, is raised by collect)
             result = self._executor.submit(score_transitions, self.lam, obs, following, latents=latents)
         self._running.append((result, env_indices, episode_ids, actions))
 
@@ -293,11 +308,11 @@ class DeferredTransitions:
         """Record the finished batches into ``book`` (all of them, waiting, with ``wait``)."""
         while self._running:
             result, env_indices, episode_ids, actions = self._running[0]
-            if isinstance(result, Future):  # a background batch
-                if not (wait or result.done()):
-                    return
+            if isinstance(result, Future) and not (wait or result.done()):  # a background batch still running
+                return
+            self._running.popleft()  # before result(): a failed batch raises once, not at every later step
+            if isinstance(result, Future):
                 result = result.result()
-            self._running.popleft()
             book.record(env_indices, episode_ids, result.gains, result.latents, actions)
 
     def flush(self, book: ScoreBook) -> None:
@@ -306,5 +321,8 @@ class DeferredTransitions:
         self.collect(book, wait=True)
 
     def close(self) -> None:
+        """Stop the worker thread (waiting for a batch it is running); what is not recorded yet is dropped."""
         if self._executor is not None:
-            self._executor.shutdown(wait=True)
+            self._executor.shutdown(wait=True, cancel_futures=True)
+        self._waiting, self._waiting_count = [], 0
+        self._running.clear()

@@ -2,7 +2,8 @@
 
 For each transition the LAM infers z_t = IDM(o_t, o_t+1), predicts o_t+1 with its FDM and the
 wrapper scores the SSIM gain and MSE gain of that prediction (see :mod:`latent_gym.metrics.gains`),
-in batches off the step path by default, or at every step (``per_step=True``).
+in batches off the step path by default (in a worker thread: ``background``), or at every step
+(``per_step=True``).
 At the end of an episode the gains are aggregated in ``info["lam_metrics"]`` (pooled, with the
 per-pair mean and median beside it), the way ``RecordEpisodeStatistics`` reports returns. The
 (z_t, a_t) pairs are kept so the linear and MLP action probes can be fitted and reported on
@@ -59,6 +60,8 @@ class _Scoring:
         self._tracker = TransitionTracker(self.frame_source, lam.image_size, num_envs, mode, wrapper=self._wrapper_name(vector))
         self._book = ScoreBook(num_envs, options)
         self.per_step = options.per_step
+        self.background = options.background
+        """True when deferred batches are scored in the worker thread (the default with deferred scoring)."""
         self._deferred = None if options.per_step else DeferredTransitions(lam, options)
         action_space = env.single_action_space if vector else env.action_space
         self._collects_actions = isinstance(action_space, spaces.Box)
@@ -87,10 +90,12 @@ class _Scoring:
         """Fit the linear and MLP probes on the collected pairs; held-out MSE of each."""
         if not self._collects_actions:
             raise ValueError(f"probes regress physical actions from a Box action space; this env's is {self.env.action_space}")
-        self._flush()
+        self.flush()
         return self._book.fit_probes()
 
-    def _flush(self) -> None:
+    def flush(self) -> None:
+        """Score the transitions kept so far and record them now (episode ends, resets and
+        :meth:`fit_probes` do this themselves; the wrapper overhead benchmark times it)."""
         if self._deferred is not None:
             self._deferred.flush(self._book)
 
@@ -101,10 +106,12 @@ class _Scoring:
         self._deferred.collect(self._book)
 
     def _finish_episodes(self, done: np.ndarray) -> dict[int, dict]:
-        self._flush()
+        self.flush()
         return self._book.finish(done)
 
     def close(self):
+        """Stop the scoring thread, then close the env. Unscored transitions of an unfinished
+        episode are dropped; an unclosed wrapper's thread ends at exit or garbage collection."""
         if self._deferred is not None:
             self._deferred.close()
         super().close()
@@ -121,12 +128,14 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
             :meth:`fit_probes`), ``max_probe_pairs`` (100000), ``probe_val_fraction`` (0.2),
             ``probe_seed`` (0), ``buffer_length`` (100), ``pixels_key`` ("pixels"), ``camera``,
             and the scoring mode: ``per_step`` (False), ``batch_steps`` (64), ``background``
-            (False), ``sample_fraction`` (1.0), ``sample_seed`` (0).
+            (True when deferred), ``sample_fraction`` (1.0), ``sample_seed`` (0).
 
     By default scoring is deferred: the wrapper keeps the transitions' frames and scores them
-    in batches of ``batch_steps`` and at every episode end (in a worker thread that overlaps the
-    next env steps with ``background=True``), off the step path; step infos are the env's own
-    (an inner AnnotateLatentActions still adds ``"latent_action"``, which is then reused). With
+    in batches of ``batch_steps`` and at every episode end, off the step path, in a worker thread
+    that overlaps the next env steps (``background=False`` scores each batch inline instead, with
+    identical results); step infos are the env's own (an inner AnnotateLatentActions still adds
+    ``"latent_action"``, which is then reused). An error of the LAM in a batch is raised by a
+    later step, at the latest by the episode's last. :meth:`close` stops the thread. With
     ``sample_fraction`` < 1 a seeded share of the steps is scored and the episode summary adds
     ``"sampled_steps"`` and 95% intervals ``"ssim_gain_interval"``, ``"mse_gain_interval"``.
     With ``per_step=True`` every step is scored as it happens and its info gets
@@ -154,7 +163,7 @@ class ScoreLatentActions(_Scoring, gym.Wrapper):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
-        self._flush()  # an episode cut short by reset(): its scored pairs still serve the probes
+        self.flush()  # an episode cut short by reset(): its scored pairs still serve the probes
         self._tracker.reset(obs)
         self._book.clear(np.ones(1, dtype=bool))
         return obs, info

@@ -1,4 +1,5 @@
 import math
+import threading
 
 import cv2
 import gymnasium as gym
@@ -266,13 +267,26 @@ def test_a_lam_on_cuda_scores_like_the_same_lam_on_cpu(tiny_lam):
     import copy
 
     cuda_lam = copy.deepcopy(tiny_lam).to("cuda")
+
+    def make(lam, **options):
+        return ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), lam), lam, **options)
+
     actions = action_sequence(5, 1)[:, 0]
-    _, on_cpu = run_episode(ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam), actions)
-    _, on_gpu = run_episode(ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), cuda_lam), cuda_lam), actions)
+    _, on_cpu = run_episode(make(tiny_lam, per_step=True), actions)
+    _, on_gpu = run_episode(make(cuda_lam, per_step=True), actions)
     for cpu_info, gpu_info in zip(on_cpu, on_gpu):
         np.testing.assert_allclose(gpu_info["latent_action"], cpu_info["latent_action"], atol=1e-4)
         for key in ("ssim_gain", "mse_gain"):
             np.testing.assert_allclose(gpu_info["lam_step_metrics"][key], cpu_info["lam_step_metrics"][key], atol=1e-4)
+    # The default mode runs the CUDA LAM in the worker thread.
+    cpu_default, gpu_default = make(tiny_lam, batch_steps=2), make(cuda_lam, batch_steps=2)
+    try:
+        for cpu_summary, gpu_summary in zip(episode_summaries(cpu_default, 2, 5), episode_summaries(gpu_default, 2, 5)):
+            for key in ("ssim_gain", "mse_gain"):
+                np.testing.assert_allclose(gpu_summary[key], cpu_summary[key], atol=1e-4)
+    finally:
+        cpu_default.close()
+        gpu_default.close()
 
 
 class ProtocolModule(torch.nn.Module):
@@ -524,8 +538,159 @@ def test_sampled_deferred_scoring_reports_an_interval_around_the_full_figure():
         ({"batch_steps": 0}, "batch_steps"),
         ({"sample_fraction": 0.0}, "sample_fraction"),
         ({"per_step": True, "sample_fraction": 0.5}, "deferred scoring"),
+        ({"per_step": True, "background": True}, "deferred scoring"),
+        ({"background": "yes"}, "background must be"),
     ],
 )
 def test_bad_scoring_modes_are_named(options, problem):
     with pytest.raises(ValueError, match=problem):
         ScoreLatentActions(PatchEnv(), FakeLAM(), **options)
+
+
+# ------------------------------------------------------------ the worker thread (the default)
+class ThreadRecordingLAM(FakeLAM):
+    """A FakeLAM that records the thread of each FDM call."""
+
+    def __init__(self):
+        super().__init__()
+        self.predict_threads: list[threading.Thread] = []
+
+    def predict(self, obs, z):
+        self.predict_threads.append(threading.current_thread())
+        return super().predict(obs, z)
+
+
+def test_the_default_scores_deferred_batches_in_a_worker_thread():
+    lam = ThreadRecordingLAM()
+    env = ScoreLatentActions(PatchEnv(episode_length=6), lam, batch_steps=4)
+    assert env.background and not env.per_step
+    assert ScoreLatentActions(PatchEnv(), FakeLAM(), per_step=True).background is False
+    assert ScoreLatentActions(PatchEnv(), FakeLAM(), background=False).background is False
+    envs = gym.vector.SyncVectorEnv([lambda: PatchEnv() for _ in range(2)])
+    assert vector.ScoreLatentActions(envs, FakeLAM()).background
+    envs.close()
+    try:
+        episode_summaries(env, 2, 6)
+    finally:
+        env.close()
+    assert len(lam.predict_threads) == 4  # 2 episodes of 6 steps: one full batch of 4 and the end of each
+    assert all(thread is not threading.main_thread() for thread in lam.predict_threads)
+    assert {thread.name.split("_")[0] for thread in lam.predict_threads} == {"score-latent-actions"}
+
+    inline = ThreadRecordingLAM()
+    episode_summaries(ScoreLatentActions(PatchEnv(episode_length=6), inline, batch_steps=4, background=False), 2, 6)
+    assert inline.predict_threads == [threading.main_thread()] * 4
+
+
+def assert_identical_summaries(first: list[dict], second: list[dict]) -> None:
+    assert [list(s) for s in first] == [list(s) for s in second]
+    for a, b in zip(first, second):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)  # exactly, NaN == NaN
+
+
+@pytest.mark.parametrize("batch_steps", [1, 3, 64])
+@pytest.mark.parametrize("options", [{}, {"sample_fraction": 0.5, "probe_every": 2}])
+def test_thread_and_inline_deferred_scoring_give_identical_metrics(batch_steps, options):
+    thread = ScoreLatentActions(PatchEnv(episode_length=7), FakeLAM(), batch_steps=batch_steps, **options)
+    inline = ScoreLatentActions(PatchEnv(episode_length=7), FakeLAM(), batch_steps=batch_steps, background=False, **options)
+    try:
+        assert_identical_summaries(episode_summaries(thread, 4, 7), episode_summaries(inline, 4, 7))
+        assert_identical_summaries(list(thread.metrics_queue), list(inline.metrics_queue))
+        assert thread.fit_probes() == inline.fit_probes()
+    finally:
+        thread.close()
+
+
+def test_thread_and_inline_deferred_vector_scoring_give_identical_metrics():
+    def run(**mode):
+        return run_vector(
+            lambda envs: vector.ScoreLatentActions(envs, FakeLAM(), batch_steps=5, probe_every=3, **mode),
+            gym.vector.SyncVectorEnv,
+            num_envs=3,
+            episode_length=4,
+            steps=14,
+        )
+
+    (thread_env, _, thread_infos), (inline_env, _, inline_infos) = run(), run(background=False)
+    assert thread_env.background and not inline_env.background
+    ends = [(t, i) for t, i in zip(thread_infos, inline_infos) if "lam_metrics" in t or "lam_metrics" in i]
+    assert len(ends) == 3
+    for thread_info, inline_info in ends:
+        np.testing.assert_array_equal(thread_info["_lam_metrics"], inline_info["_lam_metrics"])
+        assert list(thread_info["lam_metrics"]) == list(inline_info["lam_metrics"])
+        for key, values in thread_info["lam_metrics"].items():
+            np.testing.assert_array_equal(values, inline_info["lam_metrics"][key], err_msg=key)
+    assert "linear_probe" in ends[-1][0]["lam_metrics"]
+    assert thread_env.fit_probes() == inline_env.fit_probes()
+    thread_env.close()
+
+
+def test_thread_and_inline_give_identical_metrics_with_a_real_lam(tiny_lam):
+    def make(**options):
+        return ScoreLatentActions(AnnotateLatentActions(PatchEnv(episode_length=5), tiny_lam), tiny_lam, batch_steps=3, **options)
+
+    thread, inline = make(), make(background=False)
+    try:
+        assert_identical_summaries(episode_summaries(thread, 2, 5), episode_summaries(inline, 2, 5))
+    finally:
+        thread.close()
+
+
+def test_close_stops_the_worker_thread():
+    lam = ThreadRecordingLAM()
+    env = ScoreLatentActions(PatchEnv(episode_length=50), lam, batch_steps=2)
+    env.reset(seed=0)
+    for action in action_sequence(5, 1)[:, 0]:  # two batches, one transition left waiting
+        env.step(action)
+    (worker,) = set(lam.predict_threads)
+    assert worker.is_alive()
+    env.close()
+    assert not worker.is_alive()
+    env.close()  # twice is fine
+
+
+def test_an_error_of_the_lam_in_the_worker_is_raised_by_the_episode_end():
+    env = ScoreLatentActions(PatchEnv(episode_length=3), BrokenFDM(lambda p: p * np.nan), batch_steps=64)
+    env.reset(seed=0)
+    try:
+        for _ in range(2):
+            env.step(np.ones(2, np.float32))
+        with pytest.raises(ValueError, match="NaN or infinite pixels"):
+            env.step(np.ones(2, np.float32))
+    finally:
+        env.close()
+
+
+UNCLOSED_SCORER = """
+import threading
+
+from fakes import PatchEnv, action_sequence
+from latent_gym.lam import LAMConfig, build
+from latent_gym.wrappers import ScoreLatentActions
+
+lam = build(LAMConfig(paradigm="lapo", regularizer="ae", latent_dim=4, image_size=16, width=4, depth=2)).eval()
+env = ScoreLatentActions(PatchEnv(episode_length=100), lam, batch_steps=4)
+env.reset(seed=0)
+for action in action_sequence(9, 1)[:, 0]:  # the last batch is submitted by the 8th step
+    env.step(action)
+assert any(thread.name.startswith("score-latent-actions") for thread in threading.enumerate())
+print("stepped", flush=True)
+# no env.close(): the interpreter must still exit promptly and quietly
+"""
+
+
+def test_an_unclosed_scorer_exits_promptly_with_empty_stderr():
+    import subprocess
+    import sys
+    import time
+
+    from fakes import child_env
+
+    start = time.perf_counter()
+    result = subprocess.run([sys.executable, "-c", UNCLOSED_SCORER], capture_output=True, text=True, env=child_env(), timeout=300)
+    elapsed = time.perf_counter() - start
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    assert result.stdout == "stepped\n"
+    assert elapsed < 120, f"{elapsed:.1f} s"  # imports included, on a loaded 2-core machine

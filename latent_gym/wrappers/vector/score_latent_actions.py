@@ -16,7 +16,7 @@ from latent_gym.wrappers.transitions import masked_array, reset_mask
 class ScoreLatentActions(_Scoring, VectorWrapper):
     """:class:`latent_gym.wrappers.ScoreLatentActions` for vector envs, batching the LAM across sub-envs.
 
-    Same arguments. Per step, ``info["lam_step_metrics"]`` holds (num_envs,) arrays and
+    Same arguments and the same default mode (deferred, in a worker thread). Per step, ``info["lam_step_metrics"]`` holds (num_envs,) arrays and
     ``info["_lam_step_metrics"]`` marks the sub-envs that made a real transition (the reset
     step after a done under ``AutoresetMode.NEXT_STEP`` is not one and is never scored).
     ``info["lam_metrics"]`` holds (num_envs,) arrays for the sub-envs whose episode ended,
@@ -31,7 +31,7 @@ class ScoreLatentActions(_Scoring, VectorWrapper):
     def reset(self, *, seed=None, options: dict | None = None):
         mask = reset_mask(options, self.num_envs)
         obs, info = self.env.reset(seed=seed, options=options)
-        self._flush()
+        self.flush()
         self._tracker.reset(obs, mask)
         self._book.clear(mask)
         return obs, info

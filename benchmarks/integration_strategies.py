@@ -198,9 +198,7 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     )  # fmt: skip
     if not _finished(out):
         print(f"[train] {family.name} seed {seed} {cell}", flush=True)
-    result = train_policy(config)
-    if not result.final.finished:
-        raise SystemExit(f"{out} stopped before its last step; rerun to resume")
+    train_policy(config)  # a stop signal raises latent_gym.stops.Stopped: the cell is not recorded
     return out
 
 
@@ -463,4 +461,6 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from latent_gym.stops import run_until_stopped
+
+    raise SystemExit(run_until_stopped("integration_strategies.py", main))

@@ -454,4 +454,6 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from latent_gym.stops import run_until_stopped
+
+    raise SystemExit(run_until_stopped("rl_latent_vs_physical.py", main))

@@ -26,6 +26,7 @@ import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- i
 from latent_gym.cli import parse_script_args
 from latent_gym.pipeline import PipelineConfig, run_pipeline
 from latent_gym.rl import FLAGS, TINY_PIPELINE, BCConfig, PPOConfig, check_space, save_training_report, train_ppo
+from latent_gym.stops import run_until_stopped
 
 
 @dataclass
@@ -94,4 +95,5 @@ def main(args: Args) -> float:
 
 
 if __name__ == "__main__":
-    main(parse_script_args(Args, flags=FLAGS))
+    args = parse_script_args(Args, flags=FLAGS)
+    raise SystemExit(run_until_stopped(Path(__file__).name, lambda: main(args)))

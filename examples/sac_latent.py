@@ -10,6 +10,7 @@ Same pipeline as examples/ppo_latent.py with an off-policy agent: latent actions
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 from stable_baselines3 import SAC
@@ -19,6 +20,7 @@ from stable_baselines3.common.logger import configure
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
 from latent_gym.cli import parse_script_args
 from latent_gym.rl import FLAGS, LatentRLArgs, SuccessRateCallback, finish_training, latent_env_kwargs
+from latent_gym.stops import run_until_stopped
 
 
 @dataclass
@@ -54,4 +56,5 @@ def main(args: Args) -> float:
 
 
 if __name__ == "__main__":
-    main(parse_script_args(Args, flags=FLAGS))
+    args = parse_script_args(Args, flags=FLAGS)
+    raise SystemExit(run_until_stopped(Path(__file__).name, lambda: main(args)))

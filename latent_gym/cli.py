@@ -11,7 +11,8 @@ dataclass and the help text from the field docstrings. A command module holds
 
 Errors exit one way everywhere: a parse error (tyro's message) or a bad value (a config's
 validation, or one of :func:`known_errors` raised by the command) exits with status 2, a bad
-value as one line ``latent-gym <command>: error: <what is wrong>``.
+value as one line ``latent-gym <command>: error: <what is wrong>``. A stop signal (SIGINT,
+SIGTERM) ends any command with one line and status 128 + its number (:mod:`latent_gym.stops`).
 """
 
 from __future__ import annotations
@@ -165,8 +166,14 @@ def main(argv: list[str] | None = None) -> int:
     if command not in SUBCOMMANDS:
         print(f"{usage()}\n\nlatent-gym: error: unknown command {command!r}", file=sys.stderr)
         return 2
+    from latent_gym.stops import run_until_stopped
+
     module = importlib.import_module(f"latent_gym.commands.{SUBCOMMANDS[command][0]}")
     prog = f"latent-gym {command}"
+    return run_until_stopped(prog, lambda: _run_command(module, rest, prog))
+
+
+def _run_command(module, rest: list[str], prog: str) -> int:
     try:
         if hasattr(module, "parse"):
             config = module.parse(rest, prog)

@@ -113,11 +113,13 @@ def make_latent_env(
             that reads o_t, or annotation/scoring, with ``obs_type="state"`` gets
             ``render_mode="rgb_array"`` so frames exist.
     """
+    from latent_gym.envs.registration import check_env_kwargs, make_env
     from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
+    check_env_kwargs(task_id, task_kwargs)  # before the models load
     lam_model, decoder_model = _load_lam_and_decoder(f"gym.make({latent_env_id(task_id)!r})", lam, decoder)
     _render_if_state(task_kwargs, annotate or score or decoder_model.condition_on_obs)
-    env = gym.make(task_id, **task_kwargs)
+    env = make_env(task_id, **task_kwargs)
     if annotate or score:
         from latent_gym import wrappers
 

@@ -151,8 +151,8 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> PipelineResult:
 
 
 def _stage(command: str, run, config) -> None:
-    """``latent-gym <command>``'s run on ``config``; a non-zero status (train-lam stopped by a
-    signal, which it has reported) ends the pipeline with that status."""
+    """``latent-gym <command>``'s run on ``config``; a non-zero status ends the pipeline with it
+    (a stop signal raises :class:`~latent_gym.stops.Stopped` through it, so no later stage starts)."""
     print(f"\n== latent-gym {command} ==", flush=True)
     status = run(config)
     if status:

@@ -33,7 +33,7 @@ from typing import Any
 import gymnasium as gym
 
 from latent_gym.envs.perturbations import AXES, MAX_LEVEL, levels_from_kwargs
-from latent_gym.envs.registration import NAMESPACE
+from latent_gym.envs.registration import NAMESPACE, make_env
 
 EVAL_SEED_START = 1_000_000
 """First evaluation seed of every suite (training data uses seeds from 0)."""
@@ -80,8 +80,8 @@ class SuiteEntry:
         return hash((self.env_id, tuple(sorted(self.kwargs.items())), self.seeds, self.label))
 
     def make(self, **overrides: Any) -> gym.Env:
-        """``gym.make(env_id, **kwargs, **overrides)`` (overrides such as ``image_size``, ``obs_type``)."""
-        return gym.make(self.env_id, **{**self.kwargs, **overrides})
+        """``gym.make(env_id, **kwargs, **overrides)`` (overrides such as ``image_size``, ``obs_type``; a bad one is named)."""
+        return make_env(self.env_id, **{**self.kwargs, **overrides})
 
 
 @dataclass(frozen=True)

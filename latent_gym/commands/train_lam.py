@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import signal
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,10 +81,7 @@ def run(config: Config) -> int:
         raise ValueError("--data is required (the dataset folder to train on)")
     result = train(config.train, config.lam)
     if int(os.environ.get("RANK", "0")) == 0:
-        print(f"stopped at step {result.step} ({result.stop_reason}); checkpoint in {result.out}")
+        print(f"trained to step {result.step} ({result.stop_reason}); checkpoint in {result.out}")
         for name, value in result.final_validation.items():
             print(f"  val {name}: {value:.4g}" if isinstance(value, float) else f"  val {name}: {value}")
-    if result.stop_reason.startswith("signal:"):
-        name = result.stop_reason.split(":", 1)[1]
-        return 128 + int(getattr(signal, name, signal.SIGTERM))
     return 0

@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ import numpy as np
 
 from latent_gym.atomic_files import undo_new_output, write_files_together
 from latent_gym.data.action_labels import require_action_free
-from latent_gym.data.minari_io import EpisodeSource, episode_sources, read_episodes
+from latent_gym.data.minari_io import EpisodeSource, episode_sources, read_episodes, recorded_episode_dirs
 
 ANNOTATION_FILE = "annotation.json"
 LATENTS_DIR = "latents"
@@ -128,13 +129,28 @@ def latents_path(out: str | os.PathLike, source: EpisodeSource) -> Path:
     return Path(out) / LATENTS_DIR / f"{source.path.name}.npy"
 
 
-def read_annotation(path: str | os.PathLike) -> dict[str, Any]:
-    """The parsed and validated ``annotation.json`` of the annotation folder ``path``."""
+def annotate_command(data: Any = "RECORDING", lam: Any = "LAM", out: Any = "NEW_FOLDER", resume: bool = False) -> str:
+    """The ``latent-gym annotate`` command line an error message suggests (paths quoted for a shell;
+    the upper-case defaults are placeholders for what the message cannot know)."""
+    argv = ["latent-gym", "annotate", "--data", os.fspath(data), "--lam", os.fspath(lam), "--out", os.fspath(out)]
+    return shlex.join([*argv, "--resume"] if resume else argv)
+
+
+def read_annotation(path: str | os.PathLike, lam: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The parsed and validated ``annotation.json`` of the annotation folder ``path``.
+
+    ``lam``, where the caller knows the LAM, goes into the command a missing annotation's error suggests.
+    """
     file = Path(path) / ANNOTATION_FILE
     if not file.is_file():
-        raise FileNotFoundError(
-            f"no annotation at {os.fspath(path)}: {file} not found (write one with latent-gym annotate --out {os.fspath(path)})"
-        )
+        folder, lam = Path(path), "LAM" if lam is None else lam
+        if recorded_episode_dirs(folder):  # annotate refuses a non-empty --out: the latents go to a new folder
+            advice = f"it is a recording: label it with `{annotate_command(folder, lam)}` and pass that folder"
+        elif folder.is_dir() and any(folder.iterdir()):
+            advice = f"write one with `{annotate_command(lam=lam)}` and pass that folder"
+        else:
+            advice = f"write one with `{annotate_command(lam=lam, out=folder)}`"
+        raise FileNotFoundError(f"no annotation at {os.fspath(path)}: {file} not found; {advice}")
     try:
         document = json.loads(file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
@@ -254,7 +270,7 @@ def load_annotated_episodes(path: str | os.PathLike) -> list[AnnotatedEpisode]:
     from ``latents/``), in the recording's order. Never returns actions: the videos have none.
 
     Raises FileNotFoundError where the annotation or its recording is missing, ValueError where an
-    episode's latents are missing or do not match its length (rerun annotate with --resume).
+    episode's latents are missing or do not match its length (the message says how to label them again).
     """
     document = read_annotation(path)
     source_path = Path(document["source"])
@@ -262,27 +278,23 @@ def load_annotated_episodes(path: str | os.PathLike) -> list[AnnotatedEpisode]:
         raise FileNotFoundError(f"the recording {source_path} that {Path(path) / ANNOTATION_FILE} annotates does not exist")
     sources = episode_sources(source_path)
     latent_dim = document["lam"]["latent_dim"]
+    resume = annotate_command(source_path, document["lam"]["path"], path, resume=True)  # labels only what is missing
     episodes = []
     for source in sources:
         file = latents_path(path, source)
         if not file.is_file():
-            raise ValueError(
-                f"episode {source.path.name} of {source_path} has no latents ({file} is missing); "
-                f"rerun latent-gym annotate --out {os.fspath(path)} with --resume"
-            )
+            raise ValueError(f"episode {source.path.name} of {source_path} has no latents ({file} is missing); run `{resume}`")
     for source, arrays in read_episodes(sources):
         file = latents_path(path, source)
         try:
             latents = np.load(file, allow_pickle=False)
         except (OSError, ValueError) as error:
-            raise ValueError(
-                f"cannot read the latents {file}: {error}; delete it and rerun latent-gym annotate with --resume"
-            ) from None
+            raise ValueError(f"cannot read the latents {file}: {error}; delete it and run `{resume}`") from None
         steps = len(arrays["pixels"]) - 1
         if latents.shape != (steps, latent_dim) or latents.dtype != np.float32:
             raise ValueError(
                 f"episode {source.path.name} has {steps} transitions but its latents {file} are {latents.dtype} {latents.shape}, "
-                f"expected float32 {(steps, latent_dim)}; delete that file and rerun latent-gym annotate with --resume"
+                f"expected float32 {(steps, latent_dim)}; delete that file and run `{resume}`"
             )
         record = source.record or {}
         episodes.append(

@@ -89,10 +89,12 @@ class EnvFamily:
             kwargs["cameras"] = self.camera
         if self.record_state:
             kwargs["obs_type"] = "pixels_state"
+        from latent_gym.envs.registration import EnvKwargsError, make_env
+
         try:
-            return gym.make(self.env_id, **kwargs)
-        except TypeError as error:
-            if "unexpected keyword" not in str(error):
+            return make_env(self.env_id, **kwargs)
+        except EnvKwargsError as error:
+            if not error.unknown:
                 raise
             if self.record_state:
                 raise ValueError(

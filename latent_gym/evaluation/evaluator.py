@@ -43,6 +43,7 @@ def make_eval_envs(
     ``wrappers`` wrap each sub-env (e.g. a ``LatentActionSpace``), as ``gym.make_vec``'s.
     """
     import latent_gym  # noqa: F401  (registers the latent_gym ids)
+    from latent_gym.envs.registration import check_env_kwargs, named_kwarg_errors
     from latent_gym.envs.rendering import fork_safe_vector_kwargs
 
     if vectorization_mode not in VECTORIZATION_MODES:
@@ -52,14 +53,17 @@ def make_eval_envs(
     vector_kwargs: dict[str, Any] = {"autoreset_mode": AutoresetMode.DISABLED}
     if vectorization_mode == "async":
         vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
-    return gym.make_vec(
-        env_id,
-        num_envs=num_envs,
-        vectorization_mode=vectorization_mode,
-        vector_kwargs=vector_kwargs,
-        wrappers=list(wrappers) if wrappers else None,
-        **dict(env_kwargs or {}),
-    )
+    env_kwargs = dict(env_kwargs or {})
+    check_env_kwargs(env_id, env_kwargs)
+    with named_kwarg_errors(env_id, env_kwargs):  # async vector envs make their first sub-env here too
+        return gym.make_vec(
+            env_id,
+            num_envs=num_envs,
+            vectorization_mode=vectorization_mode,
+            vector_kwargs=vector_kwargs,
+            wrappers=list(wrappers) if wrappers else None,
+            **env_kwargs,
+        )
 
 
 def _env_kwargs(agent: Any, task: EvalTask, env_kwargs: Mapping[str, Any] | None, videos: bool) -> dict[str, Any]:
@@ -212,8 +216,13 @@ def evaluate_many(
     _check_agent(agent)
     suite = tasks if isinstance(tasks, Suite) else None
     suite_name = tasks if isinstance(tasks, str) else (suite.name if suite else None)
+    from latent_gym.envs.registration import check_env_kwargs
+
+    task_list = eval_tasks(tasks, episodes, seed_start)
+    for task in task_list:  # every task's kwarg names, before the first task's files are written
+        check_env_kwargs(task.env_id, _env_kwargs(agent, task, env_kwargs, video_episodes > 0))
     results = []
-    for task in eval_tasks(tasks, episodes, seed_start):
+    for task in task_list:
         task_out = None if out is None else Path(out) / task_folder(task.env_id, task.label)
         results.append(
             _evaluate_task(

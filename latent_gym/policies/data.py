@@ -56,9 +56,13 @@ def _states(episodes: list, proprio: bool, what: str, path) -> torch.Tensor | No
         return None
     missing = [i for i, state in enumerate(episodes) if state is None]
     if missing:
-        raise ValueError(
-            f"{what} {path} has no state vectors (episode {missing[0]}): record it with `latent-gym collect --record-state`"
-        )
+        advice = "`latent-gym collect --env ENV_ID --episodes N --record-state --out NEW_FOLDER`"
+        if what == "--videos":  # an annotation: its recording is action-free, and a new one needs labelling again
+            from latent_gym.data.annotation import annotate_command
+
+            advice = advice.replace(" --out", " --strip-actions --out")
+            advice += f", then label it with `{annotate_command('NEW_FOLDER', out='NEW_ANNOTATION')}`"
+        raise ValueError(f"{what} {path} has no state vectors (episode {missing[0]}): record it again with {advice}")
     return torch.from_numpy(np.concatenate([state[:-1] for state in episodes]).astype(np.float32))
 
 

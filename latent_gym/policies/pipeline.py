@@ -76,21 +76,20 @@ class TrainPolicyResult:
 def _check_videos(videos: str, lam_dir: str) -> dict[str, Any]:
     """The LAM fingerprint, after checking the annotation was made by this LAM on action-free data."""
     from latent_gym.data.action_labels import require_action_free
-    from latent_gym.data.annotation import lam_fingerprint, read_annotation
+    from latent_gym.data.annotation import annotate_command, lam_fingerprint, read_annotation
 
     fingerprint = lam_fingerprint(lam_dir)
-    annotation = read_annotation(videos)
+    annotation = read_annotation(videos, lam_dir)
     require_action_free(annotation["source"], "--videos (its source recording)")
     made_by = annotation["lam"]
+    again = f"label its recording with this LAM, `{annotate_command(annotation['source'], lam_dir)}`, and pass that folder"
     if made_by.get("latent_dim") != fingerprint["latent_dim"]:
         raise ValueError(
             f"--lam {lam_dir} has latent_dim {fingerprint['latent_dim']} but --videos {videos} holds "
-            f"{made_by.get('latent_dim')}-dim latents: annotate the videos with this LAM"
+            f"{made_by.get('latent_dim')}-dim latents: {again}"
         )
     if (made_by.get("config_hash"), made_by.get("weights_sha256")) != (fingerprint["config_hash"], fingerprint["weights_sha256"]):
-        raise ValueError(
-            f"--videos {videos} was annotated by another LAM ({made_by.get('path')}): annotate it with --lam {lam_dir}"
-        )
+        raise ValueError(f"--videos {videos} was annotated by another LAM ({made_by.get('path')}): {again}")
     return fingerprint
 
 

@@ -26,6 +26,7 @@ from tqdm import tqdm
 from latent_gym.policies.config import ACTING_FIELDS, StageConfig
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
+from latent_gym.stops import StopRequests
 from latent_gym.training.checkpointing import (
     capture_rng_state,
     has_checkpoint,
@@ -38,7 +39,6 @@ from latent_gym.training.checkpointing import (
 )
 from latent_gym.training.trainer import (
     METRICS_FILE,
-    StopRequests,
     cosine_lr,
     optimizer_parameters,
     optimizer_step,
@@ -50,13 +50,12 @@ LOSSES = ("latent", "act")
 
 @dataclass
 class StageResult:
-    """What a finished (or interrupted) stage reports."""
+    """What a finished stage reports (a stop signal raises :class:`~latent_gym.stops.Stopped` instead,
+    once the stage's checkpoint is saved)."""
 
     out: Path
     steps: int
     """Steps done."""
-    finished: bool
-    """False when a signal stopped it (a checkpoint was saved; rerun to resume)."""
     seconds: float
     """Training seconds over all runs of the stage."""
     samples_per_s: float
@@ -223,7 +222,6 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
     samples_per_step = stage.batch_size * len(draws)
     window: dict[str, list[float]] = {}
     started, first_step = time.perf_counter(), step
-    stopped = False
 
     def save(now_step: int) -> None:
         if not context.is_main:
@@ -259,8 +257,9 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
                 bar.set_postfix(loss=f"{record['loss']:.4f}")
                 window = {}
             if stops.signal_name is not None:
-                stopped = True
-                break
+                bar.close()
+                save(step)
+                raise stops.stop(f"{title or 'policy training'} at step {step} of {stage.steps}")
             if step % stage.save_every == 0 and step < stage.steps:
                 save(step)
     bar.close()
@@ -270,9 +269,7 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
     save(step)
     policy.eval()
     final = {k: v for k, v in history[-1].items() if k not in ("split", "step")} if history else {}
-    return StageResult(
-        out, step, finished=not stopped and step >= stage.steps, seconds=seconds, samples_per_s=rate, final=final, history=history
-    )
+    return StageResult(out, step, seconds=seconds, samples_per_s=rate, final=final, history=history)
 
 
 def _write_metrics(out: Path, history: list[dict], title: str) -> None:

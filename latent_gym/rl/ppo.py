@@ -191,12 +191,27 @@ def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decode
         from latent_gym.rl.policies import DecodedActorPolicy
 
         policy, policy_kwargs["decoder"] = DecodedActorPolicy, online_decoder
-    return PPO(
+    model = PPO(
         policy, envs, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda, clip_range=config.clip_range,
         ent_coef=config.ent_coef, target_kl=config.target_kl, use_sde=config.use_sde, sde_sample_freq=config.sde_sample_freq,
         policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=verbose,
     )  # fmt: skip
+    model.set_logger(sb3_logger(verbose))
+    return model
+
+
+def sb3_logger(verbose: int = 0):
+    """A stable-baselines3 logger that writes no files (stdout with ``verbose``), for ``model.set_logger``.
+
+    Without one, every ``learn()`` makes an empty ``SB3-<date>`` folder in the system temp directory
+    (SB3's default log folder); a run writes only under its own folder.
+    """
+    import sys
+
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+    return Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if verbose else [])
 
 
 class NormalizedAgent:
@@ -273,6 +288,7 @@ def train_ppo(
     from stable_baselines3.common.callbacks import BaseCallback
 
     from latent_gym.evaluation import eval_seeds, run_episodes
+    from latent_gym.stops import StopRequests
 
     check_space(space)
     config = config or PPOConfig()
@@ -314,6 +330,11 @@ def train_ppo(
     # This session's training time = its wall time minus its evaluations, added to what was saved.
     session_started, train_before, eval_before = time.perf_counter(), curve.train_seconds, curve.eval_seconds
 
+    def save_progress() -> None:
+        curve.train_seconds = train_before + time.perf_counter() - session_started - (curve.eval_seconds - eval_before)
+        if checkpoint_dir is not None:
+            _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
+
     def evaluate(steps: int) -> None:
         started = time.perf_counter()
         episodes, _ = run_episodes(agent, eval_envs, seeds)
@@ -321,9 +342,7 @@ def train_ppo(
         curve.successes.append(sum(e.success for e in episodes))
         curve.eval_seconds += time.perf_counter() - started
         log(f"  {steps:>9,} steps: eval success {curve.successes[-1]}/{eval_episodes}")
-        curve.train_seconds = train_before + time.perf_counter() - session_started - (curve.eval_seconds - eval_before)
-        if checkpoint_dir is not None:
-            _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
+        save_progress()
 
     warmup = bc.critic_warmup if cloning else 0
     regression = None
@@ -356,14 +375,18 @@ def train_ppo(
         def _on_step(self) -> bool:
             if self.num_timesteps >= len(curve.steps) * eval_every:
                 evaluate(self.num_timesteps)
-            return True
+            return stops.signal_name is None  # False ends learn() after this env step
 
     try:
-        if not curve.steps:
-            evaluate(0)
-        remaining = total_timesteps - model.num_timesteps
-        if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=EvaluateEvery(), reset_num_timesteps=resumed is None)
+        with StopRequests() as stops:
+            if not curve.steps:
+                evaluate(0)
+            remaining = total_timesteps - model.num_timesteps
+            if remaining > 0:
+                model.learn(total_timesteps=remaining, callback=EvaluateEvery(), reset_num_timesteps=resumed is None)
+            if stops.signal_name is not None:
+                save_progress()
+                raise stops.stop(f"PPO ({space}) at {model.num_timesteps:,} of {total_timesteps:,} steps")
         if curve.steps[-1] < total_timesteps:  # SB3 finishes its last rollout: evaluate once at the end
             evaluate(model.num_timesteps)
     finally:
@@ -451,6 +474,7 @@ def _load_progress(folder, identity: dict, envs, log):
 
     envs = VecNormalize.load(str(folder / "vecnormalize.pkl"), envs.venv)
     model = PPO.load(folder / "model.zip", env=envs, device="cpu")
+    model.set_logger(sb3_logger())  # SB3 saves no logger
     curve = LearningCurve(**progress["curve"])
     log(f"  resumed from {folder} at {model.num_timesteps:,} steps")
     return model, envs, curve, progress["bc"]

@@ -9,6 +9,8 @@ finishes it. A backend only has to ``submit`` a stage and ``wait`` for finished 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
@@ -25,18 +27,21 @@ RAY_INSTALL_HINT = "pip install 'latent-gym[distributed]'"
 
 
 def execute_payload(root: str, stage: dict, inputs: dict[str, dict], device: str, threads: int) -> dict:
-    """Run one stage from plain data (what a worker process or a Ray task receives)."""
+    """Run one stage from plain data (what a worker process or a Ray task receives); a stop
+    signal raises :class:`~latent_gym.stops.Stopped` there, as in the parent."""
+    from latent_gym.stops import raise_on_signals
     from latent_gym.study.stages import STAGE_FUNCTIONS
 
     stage_obj = Stage.from_dict(stage)
-    return execute(
-        root,
-        stage_obj,
-        STAGE_FUNCTIONS[stage_obj.kind],
-        {role: Stage.from_dict(value) for role, value in inputs.items()},
-        device=device,
-        threads=threads,
-    )
+    with raise_on_signals():
+        return execute(
+            root,
+            stage_obj,
+            STAGE_FUNCTIONS[stage_obj.kind],
+            {role: Stage.from_dict(value) for role, value in inputs.items()},
+            device=device,
+            threads=threads,
+        )
 
 
 class SequentialBackend:
@@ -65,6 +70,9 @@ class SequentialBackend:
         done, self._done = self._done, []
         return done
 
+    def stop(self) -> None:
+        pass  # the stage ran in this process and has stopped already
+
     def close(self) -> None:
         pass
 
@@ -90,6 +98,13 @@ class PoolBackend:
     def wait(self, handles: list[Future], timeout: float) -> list[tuple[Future, dict]]:
         done, _ = wait_futures(handles, timeout=timeout, return_when=FIRST_COMPLETED)
         return [(future, _future_record(future)) for future in done]
+
+    def stop(self) -> None:
+        """Pass a stop on to the workers (a signal sent to this process alone does not reach them):
+        SIGTERM, which a training stage turns into a checkpoint, where a second SIGINT would not."""
+        for process in list(getattr(self.pool, "_processes", {}).values()):  # the executor keeps no public list
+            if process.is_alive():
+                os.kill(process.pid, signal.SIGTERM)
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
@@ -126,6 +141,7 @@ class RayBackend:
         if not ray.is_initialized():
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
         self.remote = ray.remote(execute_payload)
+        self._submitted: list = []
 
     def capacity(self, running: int) -> bool:
         return True  # Ray queues tasks until their resources are free
@@ -134,7 +150,9 @@ class RayBackend:
         payload = {role: value.to_dict() for role, value in inputs.items()}
         threads = resources.threads
         task = self.remote.options(num_cpus=resources.num_cpus, num_gpus=resources.num_gpus, max_retries=0)
-        return task.remote(root, stage.to_dict(), payload, resources.device, threads)
+        ref = task.remote(root, stage.to_dict(), payload, resources.device, threads)
+        self._submitted.append(ref)
+        return ref
 
     def wait(self, handles: list, timeout: float) -> list[tuple[object, dict]]:
         ready, _ = self.ray.wait(handles, num_returns=1, timeout=timeout)
@@ -145,6 +163,11 @@ class RayBackend:
             except self.ray.exceptions.RayError as error:
                 finished.append((ref, {"state": "failed", "error": f"{type(error).__name__}: {error}"}))
         return finished
+
+    def stop(self) -> None:
+        """Cancel the tasks still running (Ray interrupts them; their stages record ``interrupted``)."""
+        for ref in self._submitted:
+            self.ray.cancel(ref)
 
     def close(self) -> None:
         pass

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from latent_gym.atomic_files import write_files_together
+from latent_gym.stops import Stopped
 from latent_gym.study.backends import make_backend, run_stages
 from latent_gym.study.plan import Plan, build_plan, parse_shard
 from latent_gym.study.spec import StudySpec, load_spec, spec_from_text
@@ -189,6 +190,9 @@ def run_study(
     start = time.perf_counter()
     try:
         states = run_stages(root, stages, backend_object, spec.resources, log)
+    except Stopped:
+        backend_object.stop()  # the stages still running stop too (and checkpoint) before the pool closes
+        raise
     finally:
         backend_object.close()
     result = StudyRun(root, len(cells), states, time.perf_counter() - start)

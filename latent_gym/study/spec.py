@@ -559,6 +559,13 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
         evaluation = EvalSettings(**_table(document, "eval"))
     except (TypeError, ValueError) as error:
         _fail("[eval]", str(error))
+    from latent_gym.envs.registration import EnvKwargsError, check_env_kwargs
+
+    for env_id in tasks.envs:  # at parse time: before any stage of the study runs
+        try:
+            check_env_kwargs(env_id, evaluation.env_kwargs)
+        except EnvKwargsError as error:
+            _fail("[eval] env_kwargs", str(error))
     resources = {}
     raw_resources = _table(document, "resources")
     unknown = sorted(set(raw_resources) - set(STAGE_KINDS))

@@ -16,11 +16,6 @@ from pathlib import Path
 from latent_gym.study.cache import StageContext, StageFunction
 
 
-def _stopped(what: str) -> KeyboardInterrupt:
-    # The trainers stop on SIGINT/SIGTERM with a checkpoint instead of raising: pass the stop on.
-    return KeyboardInterrupt(f"{what} stopped by a signal (its checkpoint is kept; rerun to resume)")
-
-
 def run_collect(context: StageContext) -> dict:
     from latent_gym.data import CollectConfig, collect
     from latent_gym.data.sharding import read_collection
@@ -69,9 +64,7 @@ def run_lam(context: StageContext) -> dict:
         device=device,
         num_threads=context.threads,
     )
-    result = train(train_config, lam)
-    if result.stop_reason.startswith("signal"):
-        raise _stopped("LAM training")
+    result = train(train_config, lam)  # a stop signal raises Stopped (a KeyboardInterrupt) with the checkpoint saved
     info = read_checkpoint_info(context.out)
     state = json.loads((context.out / "trainer_state.json").read_text())
     return {
@@ -149,8 +142,6 @@ def run_pretrain(context: StageContext) -> dict:
     from latent_gym.policies.pipeline import PRETRAIN_DIR
 
     result = train_policy(_train_policy_config(context, None), pretrain_only=True)
-    if not result.pretraining.finished:
-        raise _stopped("Stage II training")
     return {**_stage_summary(result.pretraining), "model": PRETRAIN_DIR}
 
 
@@ -163,8 +154,6 @@ def run_policy(context: StageContext) -> dict:
         model = context.input_results["pretrained"].get("model")
         pretrained = context.inputs["pretrained"] / model if model else context.inputs["pretrained"]
     result = train_policy(_train_policy_config(context, pretrained))
-    if not result.final.finished:
-        raise _stopped("policy training")
     return _stage_summary(result.final)
 
 

@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import math
 import random
-import signal
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,6 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from latent_gym.stops import StopRequests
 from latent_gym.training import checkpointing as ckpt
 from latent_gym.training.config import TrainConfig, changed_fields
 from latent_gym.training.data_loading import (
@@ -95,11 +94,11 @@ class TrainResult:
     step: int
     """Optimizer steps done in total (including those before a resume)."""
     stop_reason: str
-    """'completed', 'time_budget' or 'signal:<NAME>'."""
+    """'completed' or 'time_budget' (a stop signal raises :class:`~latent_gym.stops.Stopped` once the checkpoint is saved)."""
     out: Path
     """Checkpoint folder (also holds metrics.jsonl and training_curve.png)."""
     final_validation: dict = field(default_factory=dict)
-    """Validation metrics at the last step (empty when stopped by a signal)."""
+    """Validation metrics at the last step."""
     history: list = field(default_factory=list)
     """Every logged record, train and val, in order."""
 
@@ -150,29 +149,6 @@ def optimizer_step(
         torch.nn.utils.clip_grad_norm_(params, grad_clip)
     optimizer.step()
     return {"loss": loss.detach(), **stats}
-
-
-class StopRequests:
-    """Turns the first SIGINT/SIGTERM into a flag so the loop can checkpoint before exiting;
-    a second Ctrl-C interrupts at once."""
-
-    def __init__(self):
-        self.signal_name: str | None = None
-        self._previous: dict = {}
-
-    def _handle(self, signum, frame):
-        self.signal_name = signal.Signals(signum).name
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-    def __enter__(self) -> StopRequests:
-        if threading.current_thread() is threading.main_thread():
-            for signum in (signal.SIGINT, signal.SIGTERM):
-                self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
 
 
 def seed_everything(seed: int) -> None:
@@ -266,7 +242,9 @@ class Trainer:
         if not cfg.data:
             raise ValueError("TrainConfig.data (the dataset path) must be set")
         if not Path(cfg.data).exists():
-            raise FileNotFoundError(f"dataset path {cfg.data!r} does not exist (record one with `latent-gym collect --out PATH`)")
+            raise FileNotFoundError(
+                f"dataset path {cfg.data!r} does not exist; record one with `latent-gym collect --env ENV_ID --episodes N --out {cfg.data}`"
+            )
         make = self.components.make_dataset
         train = make(cfg.data, cfg.offsets, "train", cfg.val_fraction, cfg.seed)
         val = make(cfg.data, cfg.val_offsets, "val", cfg.val_fraction, cfg.seed)
@@ -306,7 +284,10 @@ class Trainer:
         finally:
             if run.progress is not None:
                 run.progress.close()
-        final_validation = {} if stop_reason.startswith("signal") else self._validate(run)
+        if stop_reason.startswith("signal"):
+            self._save(run)
+            raise stops.stop(f"LAM training at step {run.step} of {self.config.steps}")
+        final_validation = self._validate(run)
         self._save(run)
         return TrainResult(
             step=run.step,

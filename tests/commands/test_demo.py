@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from latent_gym.cli import main
@@ -79,3 +80,45 @@ def test_a_demo_with_a_bad_env_exits_2_and_leaves_nothing(tmp_path, capsys, env_
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and error[0].startswith("latent-gym demo: error: ")
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_stop_in_lam_training_ends_the_demo_and_the_rerun_matches_an_uninterrupted_one(tmp_path, capsys, monkeypatch):
+    from safetensors.numpy import load_file
+
+    import latent_gym.training.trainer as trainer
+    from fakes.signals import signal_at_call
+
+    flags = [*TINY, "--decoder-steps", "20"]
+    assert main(["demo", "--out", str(tmp_path / "whole"), *flags]) == 0
+    capsys.readouterr()
+    parts = tmp_path / "parts"
+    signal_at_call(monkeypatch, trainer, "optimizer_step", 2)
+    assert main(["demo", "--out", str(parts), *flags]) == 143
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (
+        err[-1]
+        == "latent-gym demo: LAM training at step 2 of 4 stopped by SIGTERM (its checkpoint is kept; rerun the same command to resume)"
+    )
+    assert not (parts / "decoder").exists() and not (parts / "summary.md").exists()  # nothing downstream
+    monkeypatch.undo()
+    assert main(["demo", "--out", str(parts), *flags]) == 0
+    for name in ("lam", "decoder"):
+        whole, resumed = load_file(tmp_path / "whole" / name / "model.safetensors"), load_file(parts / name / "model.safetensors")
+        assert whole.keys() == resumed.keys()
+        for key in whole:
+            np.testing.assert_array_equal(whole[key], resumed[key], err_msg=f"{name}: {key}")
+
+
+@pytest.mark.slow
+def test_two_runs_on_one_machine_agree_to_the_last_digit(tmp_path, capsys):
+    flags = [*TINY, "--decoder-steps", "20"]
+    figures = []
+    for name in ("first", "second"):
+        assert main(["demo", "--out", str(tmp_path / name), *flags]) == 0
+        proxy = json.loads((tmp_path / name / "proxy_metrics.json").read_text())["results"]
+        (result,) = proxy.values()
+        loop = json.loads((tmp_path / name / "env_loop_metrics.json").read_text())
+        figures.append(({k: v for k, v in result.items() if k != "checkpoint"}, loop))
+    assert figures[0] == figures[1]  # exact equality of every float, as docs/reliability.md says
+    assert figures[0][0]["ssim_gain"] != 0.0

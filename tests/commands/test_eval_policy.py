@@ -68,3 +68,27 @@ def test_bad_flags_exit_2_with_one_line(flags, message, capsys):
 def test_a_missing_policy_folder_is_named(tmp_path, capsys):
     assert main(["eval-policy", "--policy", str(tmp_path / "none"), "--env", PRESS, "--out", str(tmp_path)]) == 2
     assert "policy folder not found" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "env_kwargs, message",
+    [
+        ('{"no_such_kwarg": 1}', f"{PRESS} takes no env kwarg(s) ['no_such_kwarg']; it accepts: background, camera"),
+        ('{"cameras": 5}', f"{PRESS} cannot be made with env kwargs {{'cameras': 5}}"),
+    ],
+)
+@pytest.mark.parametrize("mode", [["--sync"], []])
+def test_a_bad_env_kwarg_is_one_line_naming_the_env_and_nothing_is_written(env_kwargs, message, mode, loaded, tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["eval-policy", "--policy", str(tmp_path / "policy"), "--env", PRESS, "--out", str(out), "--no-progress", *mode]
+    assert main([*argv, "--env-kwargs", env_kwargs]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("latent-gym eval-policy: error:") and message in error and "\n" not in error
+    assert not out.exists()
+
+
+def test_a_bad_env_kwarg_fails_a_suite_before_any_task_is_written(loaded, tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["eval-policy", "--policy", str(tmp_path / "policy"), "--suite", "franka-10", "--out", str(out), "--sync"]
+    assert main([*argv, "--env-kwargs", '{"no_such_kwarg": 1}', "--no-progress"]) == 2
+    assert "takes no env kwarg(s) ['no_such_kwarg']" in capsys.readouterr().err and not out.exists()

@@ -61,7 +61,7 @@ def test_cli_smoke_run_with_progress_bar_then_resume(data, tmp_path):
         [sys.executable, "-m", "latent_gym.cli", *args], capture_output=True, text=True, timeout=180, env=env
     )
     assert finished.returncode == 0, finished.stderr[-2000:]
-    assert "stopped at step 6 (completed)" in finished.stdout
+    assert "trained to step 6 (completed)" in finished.stdout
     assert "val ssim_gain" in finished.stdout and "val mse_gain" in finished.stdout
     assert "train-lam" in finished.stderr and "6/6" in finished.stderr  # tqdm bar
     for name in ("model.safetensors", "config.json", "metrics.jsonl", "training_curve.png"):

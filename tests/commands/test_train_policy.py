@@ -59,3 +59,31 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, demos, capsys):
         main(["train-policy", "--strategy", "scratch", "--demos", str(tmp_path / "missing"), "--out", str(tmp_path / "p")]) == 2
     )
     assert "no dataset at" in capsys.readouterr().err
+
+
+def test_a_stop_in_pretraining_exits_143_with_one_line_and_trains_no_final_stage(tmp_path, demos, capsys, monkeypatch):
+    import latent_gym.policies.training as training
+    from fakes import tiny_config
+    from fakes.signals import signal_at_call
+    from latent_gym.data import AnnotateConfig, annotate
+    from latent_gym.lam import build, save
+
+    lam = save(build(tiny_config()), tmp_path / "lam")
+    raw = record_fake_episodes(tmp_path / "raw", range(10, 13), strip_actions=True, image_size=16)
+    videos = tmp_path / "videos"
+    annotate(AnnotateConfig(lam=str(lam), data=str(raw), out=str(videos), show_progress=False))
+    policy = tmp_path / "policy"
+    argv = ["train-policy", "--strategy", "dap", "--demos", str(demos), "--videos", str(videos), "--lam", str(lam),
+            "--out", str(policy), *TINY, "--pretrain.steps", "6"]  # fmt: skip
+    signal_at_call(monkeypatch, training, "optimizer_step", 3)
+    assert main(argv) == 143
+    captured = capsys.readouterr()
+    assert captured.err == (
+        "latent-gym train-policy: dap: pretraining at step 3 of 6 stopped by SIGTERM "
+        "(its checkpoint is kept; rerun the same command to resume)\n"
+    )
+    assert not (policy / "config.json").exists()  # the final stage never started
+    monkeypatch.undo()
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "dap pretraining: 6 steps done" in out and "dap final stage: 3 steps done" in out

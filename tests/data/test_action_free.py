@@ -148,7 +148,7 @@ def test_train_lam_runs_on_action_free_data(recordings, tmp_path):
         [sys.executable, "-m", "latent_gym.cli", *args, "--no-progress"], capture_output=True, text=True, timeout=180, env=env
     )
     assert finished.returncode == 0, finished.stderr[-2000:]
-    assert "stopped at step 2 (completed)" in finished.stdout and (out / "model.safetensors").is_file()
+    assert "trained to step 2 (completed)" in finished.stdout and (out / "model.safetensors").is_file()
 
 
 @pytest.mark.parametrize(

@@ -87,7 +87,7 @@ def test_resume_labels_only_the_missing_episode(videos, lam_dir, annotated, tmp_
     files = sorted((out / "latents").iterdir())
     before = {f.name: (f.stat().st_mtime_ns, f.read_bytes()) for f in files}
     files[1].unlink()
-    with pytest.raises(ValueError, match=rf"episode {files[1].stem} .* has no latents .* with --resume"):
+    with pytest.raises(ValueError, match=rf"episode {files[1].stem} .* has no latents .* run `latent-gym annotate .* --resume`"):
         load_annotated_episodes(out)
     with pytest.raises(FileExistsError, match="pass --resume to continue an annotation or choose a new folder"):
         annotate(_config(lam_dir, videos, out))
@@ -164,7 +164,8 @@ def test_the_reader_checks_lengths_and_the_header(annotated, tmp_path):
     first = sorted((out / "latents").iterdir())[0]
     np.save(first, np.load(first)[:-1])
     with pytest.raises(
-        ValueError, match=rf"episode {first.stem} has \d+ transitions but its latents .* rerun latent-gym annotate with --resume"
+        ValueError,
+        match=rf"episode {first.stem} has \d+ transitions but its latents .* delete that file and run `latent-gym annotate",
     ):
         load_annotated_episodes(out)
     with pytest.raises(FileNotFoundError, match="no annotation at .*annotation.json not found"):

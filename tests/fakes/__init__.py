@@ -13,6 +13,7 @@ ini option). Subprocess tests reach the registered ids as ``fakes.envs:FakePixel
 - :mod:`fakes.data`: recorded or in-memory datasets of moving squares.
 - :mod:`fakes.policies`: ``tiny_policy`` and ``tiny_stage`` (a real policy small enough to train in a test).
 - :mod:`fakes.scripts`: ``run_script`` (an example or benchmark in a child Python).
+- :mod:`fakes.signals`: ``signal_at_call`` (a stop signal sent at the k-th call of a function).
 """
 
 from fakes.data import (

@@ -26,7 +26,7 @@ def test_every_strategy_trains_and_its_loss_falls(tmp_path, strategy, demos, vid
     uses = strategy != "scratch"
     result = train_policy(_config(strategy, tmp_path / strategy, demos, videos if uses else None, lam_dir if uses else None))
     losses = [record["loss"] for record in result.final.history]
-    assert result.final.finished and losses[-1] < losses[0]
+    assert losses[-1] < losses[0]
     policy = load_policy(tmp_path / strategy)
     assert policy.config.head == STRATEGIES[strategy].head
     assert policy.checkpoint_extra["strategy"] == strategy
@@ -80,6 +80,35 @@ def test_an_interrupted_stage_resumes_to_the_same_weights(tmp_path, demos, monke
     a, b = load_policy(tmp_path / "whole"), load_policy(tmp_path / "parts")
     for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
         np.testing.assert_allclose(x, y, atol=1e-6, err_msg=name)
+
+
+@pytest.mark.parametrize("stop_at", [3, 8], ids=["in-pretraining", "in-final-stage"])
+def test_a_stop_in_either_stage_ends_the_run_and_resumes_to_the_same_weights(
+    tmp_path, demos, videos, lam_dir, monkeypatch, stop_at
+):
+    import latent_gym.policies.training as training
+    from fakes.signals import signal_at_call
+    from latent_gym.policies.pipeline import PRETRAIN_DIR
+    from latent_gym.stops import Stopped
+
+    stages = dict(pretrain=tiny_stage(steps=6), stage=tiny_stage(steps=4))  # optimizer steps 1-6, then 7-10
+    train_policy(_config("dap", tmp_path / "whole", demos, videos, lam_dir, **stages))
+    signal_at_call(monkeypatch, training, "optimizer_step", stop_at)
+    in_pretraining = stop_at <= 6
+    expected = "dap: pretraining at step 3 of 6" if in_pretraining else "dap at step 2 of 4"
+    with pytest.raises(Stopped, match=expected):
+        train_policy(_config("dap", tmp_path / "parts", demos, videos, lam_dir, **stages))
+    monkeypatch.undo()
+    pretrain_state = json.loads((tmp_path / "parts" / PRETRAIN_DIR / "trainer_state.json").read_text())
+    assert pretrain_state["step"] == (3 if in_pretraining else 6)
+    # Nothing downstream of a stopped pretraining: the final stage has not started.
+    assert (tmp_path / "parts" / "trainer_state.json").is_file() != in_pretraining
+    resumed = train_policy(_config("dap", tmp_path / "parts", demos, videos, lam_dir, **stages))
+    assert resumed.final.steps == 4
+    for folder in (PRETRAIN_DIR, "."):
+        a, b = load_policy(tmp_path / "whole" / folder), load_policy(tmp_path / "parts" / folder)
+        for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
+            np.testing.assert_array_equal(x, y, err_msg=f"{folder}: {name}")
 
 
 def test_resuming_with_other_settings_is_refused(tmp_path, demos):

@@ -16,13 +16,13 @@ def _config(strategy, out, demos, videos, lam, **overrides):
 
 def test_pretraining_alone_serves_dap_and_lap(tmp_path, demos, videos, lam_dir):
     result = train_policy(_config("dap", tmp_path / "stage2", demos, videos, lam_dir), pretrain_only=True)
-    assert result.final is None and result.pretraining.finished
+    assert result.final is None and result.pretraining.steps == 4
     assert sorted(p.name for p in (tmp_path / "stage2").iterdir()) == [PRETRAIN_DIR]
     assert load_policy(tmp_path / "stage2" / PRETRAIN_DIR).config.head == "latent"
     for strategy in ("dap", "lap"):
         pretrained = str(tmp_path / "stage2" / PRETRAIN_DIR)
         final = train_policy(_config(strategy, tmp_path / strategy, demos, videos, lam_dir, pretrained=pretrained))
-        assert final.pretraining is None and final.final.finished
+        assert final.pretraining is None and final.final.steps == 4
 
 
 def test_pretrain_only_needs_a_strategy_with_pretraining(tmp_path, demos, videos, lam_dir):

@@ -228,6 +228,37 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
     assert any("other settings" in line for line in lines)
 
 
+def test_a_stop_signal_after_cloning_saves_the_run_and_the_rerun_goes_on_without_cloning_again(tmp_path, monkeypatch):
+    import json
+    import os
+    import signal
+
+    from latent_gym.rl import bc as bc_module
+    from latent_gym.stops import Stopped
+
+    lam, decoder, bc = FakeLAM(image_size=16), make_decoder(), BCConfig(episodes=1, steps=5)
+
+    def signal_at_32(line: str) -> None:
+        if "32 steps: eval" in line:
+            os.kill(os.getpid(), signal.SIGTERM)  # a flag while PPO trains: it stops at the next env step
+
+    def run(log):
+        return train_ppo(TASK, "latent-bc", 96, config=TINY, lam=lam, decoder=decoder, bc=bc, eval_every=32,
+                         eval_episodes=1, log=log, checkpoint_dir=tmp_path)  # fmt: skip
+
+    with pytest.raises(Stopped, match=r"PPO \(latent-bc\) at 32 of 96 steps stopped by SIGTERM"):
+        run(signal_at_32)
+    saved = json.loads((tmp_path / "progress.json").read_text())
+    assert saved["num_timesteps"] == 32 and saved["curve"]["steps"] == [0, 32] and saved["bc"]["pairs"] > 0
+
+    def no_cloning(*args, **kwargs):
+        raise AssertionError("a resumed run clones again")
+
+    monkeypatch.setattr(bc_module, "pretrain_actor", no_cloning)
+    model, _, curve, bc_info = run(lambda line: None)
+    assert model.num_timesteps == 96 and curve.steps == [0, 32, 64, 96] and bc_info == saved["bc"]
+
+
 def test_translation_cost_charges_the_training_reward_for_the_commanded_translation():
     import dataclasses
 

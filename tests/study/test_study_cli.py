@@ -68,3 +68,36 @@ def test_the_ray_backend_without_ray_names_the_extra(tmp_path, capsys, monkeypat
     assert main(["study", "run", "tiny", "--out", str(tmp_path / "out"), "--backend", "ray"]) == 2
     assert "pip install 'latent-gym[distributed]'" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("module", "stage", "message"),
+    [
+        ("latent_gym.training.trainer", "lam", "LAM training at step 2 of 3 stopped by SIGTERM"),
+        ("latent_gym.policies.training", "pretrain", "dap: pretraining at step 2 of 3 stopped by SIGTERM"),
+    ],
+)
+def test_a_stop_ends_the_run_with_one_line_and_the_rerun_resumes(
+    tmp_path, capsys, monkeypatch, micro_whole, module, stage, message
+):
+    import importlib
+
+    from fakes.signals import signal_at_call
+    from fakes.study import compared_rows
+    from latent_gym.study import cell_states
+
+    spec = tmp_path / "micro.toml"
+    spec.write_text(MICRO.replace('strategy = ["scratch", "dap", "lap"]', 'strategy = ["dap"]'))
+    out = tmp_path / "out"
+    signal_at_call(monkeypatch, importlib.import_module(module), "optimizer_step", 2)
+    assert main(["study", "run", str(spec), "--out", str(out), "--threads", "1"]) == 143
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert (
+        err.strip().splitlines()[-1] == f"latent-gym study: {message} (its checkpoint is kept; rerun the same command to resume)"
+    )
+    assert "interrupted" in {cell.state for cell in cell_states(out)}
+    monkeypatch.undo()
+    assert main(["study", "run", str(spec), "--out", str(out), "--threads", "1"]) == 0
+    cell = "lapo.vae(1e-07).d4.gated.raw.dap.s0"
+    assert compared_rows(out)[cell] == compared_rows(micro_whole)[cell]  # resumed, not different

@@ -78,6 +78,11 @@ def test_grids_union_and_exclusions():
             r"\[eval\]: vectorization_mode must be one of .*'threads'",
         ),
         ('envs = ["fakes.envs:FakePixels-v0"]', 'suite = "franka-99"', r"\[tasks\] suite: unknown suite 'franka-99'"),
+        (
+            'vectorization_mode = "sync"',
+            'vectorization_mode = "sync"\nenv_kwargs = { no_such_kwarg = 1 }',
+            r"\[eval\] env_kwargs: fakes.envs:FakePixels-v0 takes no env kwarg\(s\) \['no_such_kwarg'\]; it accepts: cameras",
+        ),
         ("", "\n[resources.training]\nnum_cpus = 2", r"\[resources\]: unknown stage kind\(s\) \['training'\]"),
         ("", "\n[resources.lam]\nnum_gpus = -1", r"\[resources.lam\]: num_gpus must be .*, got -1"),
         ("", "\n[[exclude]]\nheight = 3", r"\[\[exclude\]\] #1: unknown key\(s\) \['height'\]"),

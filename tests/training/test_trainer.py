@@ -8,6 +8,7 @@ import pytest
 import torch
 
 import latent_gym.lam as lam
+from latent_gym.stops import Stopped
 from latent_gym.training import CheckpointError, Components, TrainConfig, learning_rate, train
 
 TINY_LAM = {"paradigm": "lapo", "regularizer": "vae", "latent_dim": 4, "width": 8, "depth": 2}
@@ -150,9 +151,8 @@ def test_sigterm_checkpoints_and_stops(square_data, tmp_path):
 
     loss_then_signal.calls = 0
 
-    result = train(config(square_data, tmp_path, steps=100), TINY_LAM, Components(compute_loss=loss_then_signal))
-    assert result.stop_reason == "signal:SIGTERM"
-    assert result.step == 5
+    with pytest.raises(Stopped, match="LAM training at step 5 of 100 stopped by SIGTERM"):
+        train(config(square_data, tmp_path, steps=100), TINY_LAM, Components(compute_loss=loss_then_signal))
     state = json.loads((tmp_path / "trainer_state.json").read_text())
     assert state["step"] == 5
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handlers are restored

@@ -60,7 +60,7 @@ def test_torchrun_two_processes_matches_one_process(square_data, tmp_path):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     finished = subprocess.run(command, capture_output=True, text=True, timeout=300, env=env)
     assert finished.returncode == 0, finished.stderr[-3000:]
-    assert finished.stdout.count("stopped at step 12") == 1  # only rank 0 reports
+    assert finished.stdout.count("trained to step 12") == 1  # only rank 0 reports
 
     records = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert [r["step"] for r in records if r["split"] == "val"] == [6, 12]  # one writer, no duplicates

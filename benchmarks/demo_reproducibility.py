@@ -2,8 +2,9 @@
 
 Runs the demo (its embedded default, or smaller with the pipeline's flags) in a fresh child
 process per setting: this machine's defaults (twice: a repeat must agree to the last digit),
-one torch thread, and the kernels another x86 CPU would pick (PyTorch's ATen kernels and
-oneDNN's convolutions capped at AVX2, then at no wide SIMD). Each setting's figures (the proxy
+one torch thread, and the code paths another x86 CPU would take (PyTorch's ATen kernels and
+oneDNN's convolutions capped at AVX2, then at no wide SIMD; MKL's BLAS on its AVX2 path; numpy's
+dispatch without AVX-512; all four at AVX2 together). Each setting's figures (the proxy
 metrics of `latent-gym score`, the env-loop gains, the LAM's last training loss, the decoder's
 held-out MSE) go into one table with the spread of each figure over the settings.
 
@@ -19,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import platform
 import re
 import subprocess
 import sys
@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from latent_gym.pipeline import PipelineConfig
+from latent_gym.provenance import provenance_line
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -37,6 +38,14 @@ SETTINGS: dict[str, dict[str, str]] = {
     "1 torch thread": {"OMP_NUM_THREADS": "1"},
     "AVX2 kernels (ATen + oneDNN)": {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2"},
     "no wide SIMD (ATen default, oneDNN SSE4.1)": {"ATEN_CPU_CAPABILITY": "default", "ONEDNN_MAX_CPU_ISA": "SSE41"},
+    "MKL's AVX2 path": {"MKL_ENABLE_INSTRUCTIONS": "AVX2"},
+    "numpy without AVX-512": {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL"},
+    "an AVX2 CPU (all four libraries)": {
+        "ATEN_CPU_CAPABILITY": "avx2",
+        "ONEDNN_MAX_CPU_ISA": "AVX2",
+        "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+        "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL",
+    },
 }
 """Setting -> environment variables of its child process (PyTorch and oneDNN read them at start)."""
 
@@ -112,14 +121,10 @@ def run_setting(name: str, args: Args) -> dict:
 
 
 def markdown(rows: list[dict], args: Args, meta: dict) -> str:
-    command = " ".join(["python benchmarks/demo_reproducibility.py", *pipeline_flags(args.pipeline, "pipeline.")])
     lines = [
         "# How far the demo's figures move with the machine's numeric paths",
         "",
-        f"`{command}`",
-        "",
-        f"Measured {meta['date']} on {meta['machine']}, commit {meta['commit']}, torch {meta['torch']}. "
-        "Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
+        f"{meta['provenance']}; torch {meta['torch']}. Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
         "",
         "| setting | environment | " + " | ".join(title for _, title in FIGURES) + " |",
         "|---|---|" + "---|" * len(FIGURES),
@@ -132,32 +137,13 @@ def markdown(rows: list[dict], args: Args, meta: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def cpu_model() -> str:
-    """The CPU's model name (Linux), else what ``platform`` knows."""
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown CPU"
-
-
-def git_commit() -> str:
-    done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=RESULTS.parent)
-    return done.stdout.strip() or "unknown"
-
-
 def main(args: Args) -> list[dict]:
     json_path = RESULTS / f"{args.name}.json"
     saved = json.loads(json_path.read_text()) if json_path.is_file() else {}
     same_run = saved.get("pipeline") == dataclasses.asdict(args.pipeline)
     done = {row["setting"]: row for row in saved.get("rows", [])} if same_run else {}
-    meta = {
-        "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{os.cpu_count()}-core {platform.machine()} ({cpu_model()}), no GPU",
-        "commit": git_commit(),
-        "torch": __import__("torch").__version__,
-    }
+    # The first measurement's provenance stays with its rows when a rerun adds the others.
+    meta = saved["meta"] if same_run else {"provenance": provenance_line(), "torch": __import__("torch").__version__}
     rows = []
     for name in args.settings:
         if name not in done:

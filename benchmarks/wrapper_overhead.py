@@ -32,6 +32,8 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from latent_gym.provenance import provenance_line  # noqa: E402
+
 TARGET_RATIO = 1.15
 LAM_BATCH = 64
 
@@ -183,6 +185,10 @@ def main() -> None:
     default_lam = f"LAMConfig(image_size={args.lam_image_size}" + (f", width={args.lam_width})" if args.lam_width else ")")
     mode = default_mode()
     lines = [
+        "# Wrapper overhead",
+        "",
+        provenance_line(),
+        "",
         f"env {env_id} {env_kwargs}, LAM {args.lam or default_lam} "
         f"({sum(p.numel() for p in lam.parameters()) / 1e6:.2f} M parameters) on {args.device}, "
         f"torch threads {args.threads}, {os.cpu_count()} CPUs, medians of {args.rounds} alternating rounds",

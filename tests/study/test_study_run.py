@@ -135,3 +135,21 @@ def test_a_stage_another_process_holds_is_waited_for(tmp_path, monkeypatch):
     timer.join()
     assert states == ["running"]  # shown as running while the other process held it
     assert calls.counts["collect"] == 3  # then run here, once
+
+
+def test_a_stop_is_passed_on_to_the_pool_workers():
+    import time
+    from concurrent.futures.process import BrokenProcessPool
+
+    from latent_gym.study.backends import PoolBackend
+
+    backend = PoolBackend(workers=1)
+    future = backend.pool.submit(time.sleep, 60)  # a worker busy with something that ignores no signal
+    while not any(p.is_alive() for p in backend.pool._processes.values()):
+        time.sleep(0.05)
+    started = time.monotonic()
+    backend.stop()
+    with pytest.raises(BrokenProcessPool):  # SIGTERM ended the worker rather than waiting a minute
+        future.result(timeout=30)
+    assert time.monotonic() - started < 30
+    backend.close()

@@ -4,7 +4,8 @@ Runs the demo (its embedded default, or smaller with the pipeline's flags) in a 
 process per setting: this machine's defaults (twice: a repeat must agree to the last digit),
 one torch thread, and the code paths another x86 CPU would take (PyTorch's ATen kernels and
 oneDNN's convolutions capped at AVX2, then at no wide SIMD; MKL's BLAS on its AVX2 path; numpy's
-dispatch without AVX-512; all four at AVX2 together). Each setting's figures (the proxy
+dispatch without AVX-512; all four at AVX2 together), and Mesa's software rasterizer without SIMD,
+whose frames differ by a level or two on a few percent of pixels (so the recording differs). Each setting's figures (the proxy
 metrics of `latent-gym score`, the env-loop gains, the LAM's last training loss, the decoder's
 held-out MSE) go into one table with the spread of each figure over the settings.
 
@@ -46,6 +47,7 @@ SETTINGS: dict[str, dict[str, str]] = {
         "MKL_ENABLE_INSTRUCTIONS": "AVX2",
         "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL",
     },
+    "Mesa llvmpipe without SIMD (frames differ)": {"GALLIUM_NOSSE": "1"},
 }
 """Setting -> environment variables of its child process (PyTorch and oneDNN read them at start)."""
 
@@ -124,7 +126,7 @@ def markdown(rows: list[dict], args: Args, meta: dict) -> str:
     lines = [
         "# How far the demo's figures move with the machine's numeric paths",
         "",
-        f"{meta['provenance']}; torch {meta['torch']}. Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
+        f"{meta['provenance']}; {meta.get('versions') or 'torch ' + meta['torch']}. Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
         "",
         "| setting | environment | " + " | ".join(title for _, title in FIGURES) + " |",
         "|---|---|" + "---|" * len(FIGURES),
@@ -137,19 +139,30 @@ def markdown(rows: list[dict], args: Args, meta: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def library_versions() -> str:
+    """The versions of what computes the figures (the numeric libraries and the renderer)."""
+    import cv2
+    import mujoco
+    import numpy
+    import torch
+
+    return f"numpy {numpy.__version__}, torch {torch.__version__}, mujoco {mujoco.__version__}, opencv {cv2.__version__}"
+
+
 def main(args: Args) -> list[dict]:
     json_path = RESULTS / f"{args.name}.json"
     saved = json.loads(json_path.read_text()) if json_path.is_file() else {}
-    same_run = saved.get("pipeline") == dataclasses.asdict(args.pipeline)
+    pipeline = json.loads(json.dumps(dataclasses.asdict(args.pipeline)))  # as saved (tuples become lists)
+    same_run = saved.get("pipeline") == pipeline
     done = {row["setting"]: row for row in saved.get("rows", [])} if same_run else {}
     # The first measurement's provenance stays with its rows when a rerun adds the others.
-    meta = saved["meta"] if same_run else {"provenance": provenance_line(), "torch": __import__("torch").__version__}
+    meta = saved["meta"] if same_run else {"provenance": provenance_line(), "versions": library_versions()}
     rows = []
     for name in args.settings:
         if name not in done:
             print(f"[{name}] running the demo", flush=True)
             done[name] = run_setting(name, args)
-            document = {"pipeline": dataclasses.asdict(args.pipeline), "meta": meta, "rows": list(done.values())}
+            document = {"pipeline": pipeline, "meta": meta, "rows": list(done.values())}
             json_path.write_text(json.dumps(document, indent=1))  # after each setting: a rerun resumes
         rows.append(done[name])
         print(f"[{name}] " + ", ".join(f"{title} {done[name][key]:.6f}" for key, title in FIGURES), flush=True)

@@ -21,12 +21,12 @@ Markdown tables and writes them to ``benchmarks/results/env_throughput.md``.
 
 from __future__ import annotations
 
-import argparse
+import multiprocessing
 import os
-import subprocess
-import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -37,13 +37,53 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.config_checks import check_int  # noqa: E402
 from latent_gym.envs.perturbations import AXES, MAX_LEVEL  # noqa: E402
 from latent_gym.latent_envs import task_ids  # noqa: E402  (suites added later show up without editing this)
+from latent_gym.provenance import command_line  # noqa: E402
 from latent_gym.suites import get_suite, list_suites  # noqa: E402
 
 METAWORLD = "metaworld pick-place-v3"
 ALOHA = "gym_aloha AlohaTransferCube-v0"
 RESULTS = Path(__file__).parent / "results" / "env_throughput.md"
+
+
+@dataclass
+class Args:
+    """Env steps per second of every latent_gym task, against metaworld, gym-aloha and a bare MuJoCo loop."""
+
+    ids: tuple[str, ...] = ()
+    """latent_gym ids to time (none given: every registered task id)."""
+    sizes: tuple[int, ...] = (64, 128, 224)
+    """Square image sizes in pixels."""
+    steps: int = 200
+    """Timed env steps per measurement (at least 10: one block of the alternating loops)."""
+    peer_steps: int | None = None
+    """Timed steps for the peers (None: --steps)."""
+    peers: bool = True
+    """Time metaworld and gym-aloha (--no-peers skips them)."""
+    suites: tuple[str, ...] = ("aloha-8-hard",)
+    """Perturbed suites to time, one env per distinct entry (names of latent_gym.suites.list_suites())."""
+    axes_env: str = "latent_gym/FrankaLiftCube-v0"
+    """Task timed under every perturbation axis at level 3 ('' to skip)."""
+    perturbed_size: int = 128
+    """Image size of the perturbed timings."""
+    output: Path = RESULTS
+    """Markdown file for the tables."""
+
+    def __post_init__(self) -> None:
+        check_int("steps", self.steps, 10)
+        check_int("perturbed_size", self.perturbed_size, 16)
+        if self.peer_steps is not None:
+            check_int("peer_steps", self.peer_steps)
+        if not self.sizes or any(size < 16 for size in self.sizes):
+            raise ValueError(f"sizes must be one or more ints >= 16, got {self.sizes!r}")
+        unknown = [i for i in (*self.ids, *([self.axes_env] if self.axes_env else [])) if i not in gym.registry]
+        if unknown:
+            raise ValueError(f"unknown env ids {unknown!r}; registered latent_gym ids: {task_ids()}")
+        unknown = [name for name in self.suites if name not in list_suites()]
+        if unknown:
+            raise ValueError(f"suites must be names of {list_suites()}, got {unknown!r}")
 
 
 def _timed(steps: int, step: Callable[[int], None]) -> float:
@@ -143,13 +183,10 @@ PEER_TIMERS = {METAWORLD: time_metaworld, ALOHA: time_aloha}
 
 
 def time_peer_in_subprocess(name: str, size: int, steps: int) -> float:
-    """Time a peer in a fresh process: gym-aloha's dm_control EGL context and our
+    """Time a peer in a fresh (spawned) process: gym-aloha's dm_control EGL context and our
     mujoco.Renderer disturb each other (black frames, skewed rates) when they share one."""
-    command = [sys.executable, __file__, "--peer-worker", name, str(size), str(steps)]
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        raise RuntimeError(f"timing {name} at {size}px failed:\n{result.stderr[-2000:]}")
-    return float(result.stdout.strip().splitlines()[-1])
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(PEER_TIMERS[name], size, steps).result()
 
 
 def _row(cells: list[str]) -> str:
@@ -161,34 +198,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines + [_row(row) for row in rows])
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ids", nargs="*", help="latent_gym ids to time (default: every registered task id)")
-    parser.add_argument("--sizes", nargs="*", type=int, default=[64, 128, 224], help="square image sizes in pixels")
-    parser.add_argument("--steps", type=int, default=200, help="timed env steps per measurement")
-    parser.add_argument("--peer-steps", type=int, default=None, help="timed steps for the peers (default: --steps)")
-    parser.add_argument("--no-peers", action="store_true", help="skip metaworld and gym-aloha")
-    parser.add_argument(
-        "--suites", nargs="*", default=["aloha-8-hard"], help=f"perturbed suites to time, one env per entry (of {list_suites()})"
-    )
-    parser.add_argument(
-        "--axes-env", default="latent_gym/FrankaLiftCube-v0", help="task timed under every axis at level 3 ('' to skip)"
-    )
-    parser.add_argument("--perturbed-size", type=int, default=128, help="image size of the perturbed timings")
-    parser.add_argument("--output", type=Path, default=RESULTS, help="Markdown file for the tables")
-    parser.add_argument("--peer-worker", nargs=3, metavar=("NAME", "SIZE", "STEPS"), help=argparse.SUPPRESS)
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
-    if args.peer_worker:
-        name, size, steps = args.peer_worker
-        print(PEER_TIMERS[name](int(size), int(steps)))
-        return 0
-    if args.steps < 10 or any(size < 16 for size in args.sizes):
-        parser.error(f"--steps must be >= 10 and sizes >= 16, got steps={args.steps} sizes={args.sizes}")
-    ids = args.ids or task_ids()
-    unknown = [i for i in ids if i not in gym.registry]
-    if unknown:
-        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
+def main(args: Args) -> int:
+    ids = list(args.ids) or task_ids()
     peer_steps = args.peer_steps or args.steps
 
     # Perturbed settings: (row label, env id, kwargs), timed at --perturbed-size.
@@ -205,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     sizes_needed = sorted(set(args.sizes) | ({args.perturbed_size} if perturbed else set()))
 
     jobs: list[tuple[str, int]] = [(i, s) for i in ids for s in args.sizes]
-    if not args.no_peers:
+    if args.peers:
         jobs += [(peer, s) for peer in (METAWORLD, ALOHA) for s in sizes_needed]
     jobs += [(label, args.perturbed_size) for label, _, _ in perturbed]
     settings = {label: (env_id, kwargs) for label, env_id, kwargs in perturbed}
@@ -220,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             env_rate[name, size], bare_rate[name, size] = time_latent_gym(name, size, args.steps)
 
-    names = ids + ([] if args.no_peers else [METAWORLD, ALOHA])
+    names = ids + ([METAWORLD, ALOHA] if args.peers else [])
     sizes = args.sizes
     speed = _table(
         ["env (steps/s, 1 process, pixels)"] + [f"{s}x{s}" for s in sizes],
@@ -240,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         speed,
         overhead,
     ]
-    if not args.no_peers:
+    if args.peers:
         ratio_rows = [[n] + [f"{env_rate[n, s] / env_rate[METAWORLD, s]:.1f}x" for s in sizes] for n in ids]
         parts.append(_table(["speed-up over metaworld pick-place-v3"] + [f"{s}x{s}" for s in sizes], ratio_rows))
         aloha_ids = [n for n in ids if "/Aloha" in n]
@@ -250,27 +261,31 @@ def main(argv: list[str] | None = None) -> int:
     if perturbed:
         size = args.perturbed_size
         header = [f"perturbed (steps/s at {size}x{size})", "env", "bare MuJoCo (same scene)"]
-        if not args.no_peers:
+        if args.peers:
             header.append("vs metaworld pick-place-v3")
         rows = []
         for label, _, _ in perturbed:
             row = [label, f"{env_rate[label, size]:.1f}", f"{bare_rate[label, size]:.1f}"]
-            if not args.no_peers:
+            if args.peers:
                 row.append(f"{env_rate[label, size] / env_rate[METAWORLD, size]:.1f}x")
             rows.append(row)
         parts.append(_table(header, rows))
-        if not args.no_peers:
+        if args.peers:
             worst = min(env_rate[label, size] / env_rate[METAWORLD, size] for label, _, _ in perturbed)
             parts.append(f"Slowest perturbed setting: {worst:.1f}x metaworld pick-place-v3 at {size}x{size} (target >= 15x).")
-    if not args.no_peers and 128 in args.sizes:
+    if args.peers and 128 in args.sizes:
         worst = min(env_rate[n, 128] / env_rate[METAWORLD, 128] for n in ids)
         parts.append(f"Slowest task: {worst:.1f}x metaworld pick-place-v3 at 128x128 (target >= 15x).")
     report = "\n\n".join(parts) + "\n"
     print(report)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(f"# Env throughput\n\n`python benchmarks/env_throughput.py {' '.join(argv)}`\n\n{report}")
+    args.output.write_text(f"# Env throughput\n\n`{command_line()}`\n\n{report}")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("env_throughput.py", lambda: main(parsed)))

@@ -11,11 +11,12 @@ needed). Prints a Markdown table and writes it to ``benchmarks/results/expert_su
 
 from __future__ import annotations
 
-import argparse
+import math
 import os
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -25,14 +26,44 @@ from env_throughput import _row, _table  # noqa: E402  (same folder; this runs a
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.config_checks import check_int  # noqa: E402
 from latent_gym.data.policies import seed_expert  # noqa: E402
 from latent_gym.envs import make_expert  # noqa: E402
 from latent_gym.latent_envs import task_ids  # noqa: E402
+from latent_gym.provenance import command_line  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "expert_success.md"
 
 
 STYLE_CHOICES = {"human": ("human",), "fast": ("fast",), "both": ("human", "fast")}
+
+
+@dataclass
+class Args:
+    """Success rate of the scripted experts over seeded episodes, for any latent_gym task id."""
+
+    ids: tuple[str, ...] = ()
+    """Env ids (none given: every registered latent_gym task id)."""
+    suite: Literal["franka", "aloha"] | None = None
+    """Only the ids of one robot's tasks (None: both robots)."""
+    style: Literal["human", "fast", "both"] = "human"
+    """Expert pace(s) to run."""
+    episodes: int = 50
+    """Seeded episodes per id and noise level."""
+    noise: tuple[float, ...] = (0.0,)
+    """Expert action-noise std(s)."""
+    seed: int = 0
+    """Seed of the first episode (episode i uses seed + i)."""
+    output: Path = RESULTS
+    """Markdown file for the table."""
+
+    def __post_init__(self) -> None:
+        check_int("episodes", self.episodes)
+        if any(not math.isfinite(n) or n < 0 for n in self.noise):
+            raise ValueError(f"noise must be finite numbers >= 0, got {self.noise!r}")
+        unknown = [i for i in self.ids if i not in gym.registry]
+        if unknown:
+            raise ValueError(f"unknown env ids {unknown!r}; registered latent_gym ids: {task_ids()}")
 
 
 def run_episodes(
@@ -65,26 +96,11 @@ def run_episodes(
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ids", nargs="*", help="env ids (default: every registered latent_gym task id)")
-    parser.add_argument("--suite", choices=("franka", "aloha"), help="only the ids of one robot's tasks")
-    parser.add_argument("--style", choices=sorted(STYLE_CHOICES), default="human", help="expert pace(s) to run")
-    parser.add_argument("--episodes", type=int, default=50, help="seeded episodes per id and noise level")
-    parser.add_argument("--noise", nargs="*", type=float, default=[0.0], help="expert action-noise std(s)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    parser.add_argument("--output", type=Path, default=RESULTS, help="Markdown file for the table")
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
-    if args.episodes < 1 or any(not np.isfinite(n) or n < 0 for n in args.noise):
-        parser.error(f"--episodes must be >= 1 and noise >= 0, got {args.episodes} and {args.noise}")
-    ids = args.ids or task_ids()
+def main(args: Args) -> int:
+    ids = list(args.ids) or task_ids()
     if args.suite:
         prefix = f"latent_gym/{args.suite.capitalize()}"
         ids = [env_id for env_id in ids if env_id.startswith(prefix)]
-    unknown = [i for i in ids if i not in gym.registry]
-    if unknown:
-        parser.error(f"unknown env ids {unknown}; registered latent_gym ids: {task_ids()}")
 
     rows = []
     for env_id in ids:
@@ -100,10 +116,13 @@ def main(argv: list[str] | None = None) -> int:
     table = _table(header, rows)
     print("\n" + table)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    command = "python benchmarks/expert_success.py " + " ".join(argv)
-    args.output.write_text(f"# Scripted expert success\n\n`{command.strip()}` (seeds {args.seed}..)\n\n{table}\n")
+    args.output.write_text(f"# Scripted expert success\n\n`{command_line()}` (seeds {args.seed}..)\n\n{table}\n")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("expert_success.py", lambda: main(parsed)))

@@ -9,9 +9,9 @@ shuffling DataLoader, and prints samples/s and the pipeline's overhead. Target: 
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -19,8 +19,33 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader
 
+from latent_gym.config_checks import check_int
 from latent_gym.data import FramePairDataset, collate_frame_pairs
 from latent_gym.data.minari_io import EpisodeInfo, write_episode
+
+
+@dataclass
+class Args:
+    """Cost of the frame-pair data pipeline against a bare in-memory training loop."""
+
+    data: str | None = None
+    """Recording to read (None: a synthetic one of 20 episodes of 50 steps)."""
+    image_size: int = 64
+    """Frame side of the synthetic recording, in pixels (a multiple of 4: the model halves it twice)."""
+    batch_size: int = 64
+    """Frame pairs per training step."""
+    steps: int = 30
+    """Timed training steps of each loop (in rounds of 5)."""
+    workers: int = 0
+    """DataLoader worker processes (0: load in the main process)."""
+
+    def __post_init__(self) -> None:
+        check_int("image_size", self.image_size, 8)
+        if self.image_size % 4:
+            raise ValueError(f"image_size must be a multiple of 4, got {self.image_size!r}")
+        check_int("batch_size", self.batch_size)
+        check_int("steps", self.steps)
+        check_int("workers", self.workers, 0)
 
 
 def synthetic_recording(path: str, episodes: int, steps: int, image_size: int) -> None:
@@ -72,14 +97,7 @@ def timed(fn, steps: int) -> float:
     return time.perf_counter() - start
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default=None, help="recording to read (default: a synthetic one)")
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--batch-size", type=int, default=64)
-    parser.add_argument("--steps", type=int, default=30)
-    parser.add_argument("--workers", type=int, default=0)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     torch.manual_seed(0)
     with tempfile.TemporaryDirectory() as tmp:
         path = args.data or tmp
@@ -155,4 +173,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("frame_pair_dataset.py", lambda: main(parsed)))

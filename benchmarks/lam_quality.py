@@ -15,15 +15,17 @@ Targets: pooled SSIM gain >= 0.3, pooled MSE gain >= 0.5, probes clearly below t
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+
+from latent_gym.config_checks import check_int, check_number
+from latent_gym.provenance import command_line
 
 RESULTS = Path(__file__).resolve().parent / "results"
 ENV_ID = "latent_gym/FrankaLiftCube-v0"
@@ -32,28 +34,63 @@ LONG_PROBE_STEPS = 2000
 BATCH = 256  # frame pairs per encode/predict call when scoring
 
 
-def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=100, help="noisy-expert episodes to collect")
-    parser.add_argument("--noise", type=float, default=0.1, help="expert action noise (std)")
-    parser.add_argument("--minutes", type=float, default=20.0, help="training time budget")
-    parser.add_argument("--image-size", type=int, default=64, help="frame side in pixels")
-    parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--latent-dim", type=int, default=32)
-    parser.add_argument("--threads", type=int, default=0, help="torch threads, 0 torch's default")
-    parser.add_argument(
-        "--work-dir",
-        default=os.path.join(os.environ.get("TMPDIR", "/tmp"), "latent_gym_lam_quality"),
-        help="where the recording and checkpoint go (reused by later runs)",
-    )
-    parser.add_argument("--fresh", action="store_true", help="retrain from scratch instead of resuming")
-    parser.add_argument("--name", default="lam_quality", help="result file stem under benchmarks/results/")
-    parser.add_argument("--seed", type=int, default=0)
-    return parser.parse_args(argv)
+@dataclass
+class Args:
+    """LAM quality benchmark: LAPO + VAE(1e-7), d_z=32 on noisy-expert FrankaLiftCube-v0 episodes."""
+
+    episodes: int = 100
+    """Noisy-expert episodes to collect."""
+    noise: float = 0.1
+    """Expert action noise (std)."""
+    minutes: float = 20.0
+    """Training time budget (a resumed run gets a fresh one)."""
+    image_size: int = 64
+    """Frame side in pixels."""
+    batch_size: int = 32
+    """Frame pairs per training step."""
+    lr: float = 1e-3
+    """AdamW learning rate."""
+    latent_dim: int = 32
+    """d_z of the model."""
+    threads: int = 0
+    """torch threads, 0 torch's default."""
+    work_dir: str = os.path.join(os.environ.get("TMPDIR", "/tmp"), "latent_gym_lam_quality")
+    """Where the recording and checkpoint go (reused by later runs)."""
+    fresh: bool = False
+    """Retrain from scratch instead of resuming."""
+    name: str = "lam_quality"
+    """Result file stem under benchmarks/results/."""
+    seed: int = 0
+    """Seed of the collection, the model and the probes."""
+
+    def __post_init__(self) -> None:
+        check_int("episodes", self.episodes)
+        check_number("noise", self.noise, 0.0)
+        if not self.minutes > 0:
+            raise ValueError(f"minutes must be > 0, got {self.minutes!r}")
+        check_int("batch_size", self.batch_size)
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        check_int("threads", self.threads, 0)
+        if not self.name or "/" in self.name:
+            raise ValueError(f"name must be a file stem (no '/'), got {self.name!r}")
+        self.lam_config()  # checks image_size and latent_dim
+
+    def lam_config(self):
+        """The benchmarked model: LAPO + VAE(1e-7) at --latent-dim and --image-size."""
+        from latent_gym.lam import LAMConfig
+
+        return LAMConfig(
+            paradigm="lapo",
+            regularizer="vae",
+            reg_weight=1e-7,
+            latent_dim=self.latent_dim,
+            image_size=self.image_size,
+            seed=self.seed,
+        )
 
 
-def collect_episodes(args, data_dir: Path) -> None:
+def collect_episodes(args: Args, data_dir: Path) -> None:
     from latent_gym.data import CollectConfig, collect
 
     config = CollectConfig(
@@ -71,23 +108,15 @@ def collect_episodes(args, data_dir: Path) -> None:
     print(f"collect: {result.total} episodes in {data_dir} ({result.recorded} new, {time.perf_counter() - started:.0f} s)")
 
 
-def train_model(args, data_dir: Path, run_dir: Path):
+def train_model(args: Args, data_dir: Path, run_dir: Path):
     import shutil
 
-    from latent_gym.lam import LAMConfig
     from latent_gym.training import TrainConfig, train
     from latent_gym.training.checkpointing import has_checkpoint
 
     if args.fresh:
         shutil.rmtree(run_dir, ignore_errors=True)
-    lam_config = LAMConfig(
-        paradigm="lapo",
-        regularizer="vae",
-        reg_weight=1e-7,
-        latent_dim=args.latent_dim,
-        image_size=args.image_size,
-        seed=args.seed,
-    )
+    lam_config = args.lam_config()
     resume = has_checkpoint(run_dir)
     # steps is a ceiling: the time budget ends the run. A resumed run gets a fresh budget.
     config = TrainConfig(
@@ -164,8 +193,7 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> int:
-    args = parse_args(argv)
+def main(args: Args) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from latent_gym.data import FramePairDataset, load_transitions
     from latent_gym.lam import build, load
@@ -202,7 +230,7 @@ def main(argv=None) -> int:
         "val_episodes": val_split.num_episodes,
         "device": f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"{torch.get_num_threads()} torch threads)",
-        "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
+        "command": command_line(),
         "trained": proxy_metrics(load(run_dir), train_pairs, val_pairs, args.seed),
         "untrained": proxy_metrics(build(lam_config).eval(), train_pairs, val_pairs, args.seed),
     }
@@ -222,4 +250,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("lam_quality.py", lambda: main(parsed)))

@@ -12,15 +12,40 @@ Decoders are untrained (cost does not depend on the weights). Best of --repeats 
 
 from __future__ import annotations
 
-import argparse
 import time
+from dataclasses import dataclass
 
 import gymnasium as gym
 import torch
 
 import latent_gym  # noqa: F401
+from latent_gym.config_checks import check_int
 from latent_gym.decoders import DecoderConfig, LatentActionDecoder
 from latent_gym.wrappers import LatentActionSpace, vector
+
+
+@dataclass
+class Args:
+    """Cost of acting through LatentActionSpace, against the same physical actions on the bare env."""
+
+    env: str = "latent_gym/FrankaLiftCube-v0"
+    """Physical task the decoders act on."""
+    image_size: int = 64
+    """Frame side of the env's pixel observations."""
+    steps: int = 200
+    """Env steps per run (per sub-env for vector envs: steps / num-envs)."""
+    num_envs: int = 8
+    """SyncVectorEnv sub-envs of the vector rows."""
+    repeats: int = 3
+    """Runs per setting; the best is reported."""
+    threads: int = 1
+    """torch threads of the decoders."""
+
+    def __post_init__(self) -> None:
+        for field_name in ("image_size", "steps", "num_envs", "repeats", "threads"):
+            check_int(field_name, getattr(self, field_name))
+        if self.env not in gym.registry:
+            raise ValueError(f"env must be a registered id, got {self.env!r}")
 
 
 def timed_run(env, actions_or_steps, seed: int = 0) -> tuple[float, list]:
@@ -54,17 +79,7 @@ def overhead(make_wrapped, make_bare, steps: int, repeats: int) -> tuple[float, 
     return steps / wrapped_best, steps / bare_best
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="latent_gym/FrankaLiftCube-v0")
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument(
-        "--steps", type=int, default=200, help="env steps per run (per sub-env for vector envs: steps / num-envs)"
-    )
-    parser.add_argument("--num-envs", type=int, default=8)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=1)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
 
     def make():
@@ -99,4 +114,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("latent_action_space.py", lambda: main(parsed)))

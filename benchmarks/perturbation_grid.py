@@ -11,10 +11,9 @@ the figure is printed in its title strip.
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -24,12 +23,33 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.config_checks import check_int  # noqa: E402
 from latent_gym.envs.perturbations import AXES, MAX_LEVEL  # noqa: E402
+from latent_gym.provenance import command_line  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "perturbation_grid.png"
 LABEL_WIDTH = 96
 TITLE_HEIGHT = 34
 FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+@dataclass
+class Args:
+    """A PNG grid of the seven perturbation axes at levels 0..3 on one task (same seed in every cell)."""
+
+    env: str = "latent_gym/FrankaLiftCube-v0"
+    """latent_gym task id."""
+    seed: int = 0
+    """Reset seed of every cell."""
+    size: int = 160
+    """Image side of each cell in pixels (at least 64, to leave room for the labels)."""
+    output: Path = RESULTS
+    """PNG file to write."""
+
+    def __post_init__(self) -> None:
+        check_int("size", self.size, 64)
+        if self.env not in gym.registry:
+            raise ValueError(f"env must be a registered id, got {self.env!r}")
 
 
 def render_cell(env_id: str, axis: str, level: int, seed: int, size: int) -> tuple[np.ndarray, str]:
@@ -76,17 +96,8 @@ def build_grid(env_id: str, seed: int, size: int, command: str) -> np.ndarray:
     return grid
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", default="latent_gym/FrankaLiftCube-v0", help="latent_gym task id")
-    parser.add_argument("--seed", type=int, default=0, help="reset seed of every cell")
-    parser.add_argument("--size", type=int, default=160, help="image side of each cell in pixels")
-    parser.add_argument("--output", type=Path, default=RESULTS, help="PNG file to write")
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
-    if args.size < 64:
-        parser.error(f"--size must be >= 64 to leave room for the labels, got {args.size}")
-    command = "python benchmarks/perturbation_grid.py" + (" " + " ".join(argv) if argv else "")
+def main(args: Args) -> int:
+    command = command_line()
     grid = build_grid(args.env, args.seed, args.size, command)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(args.output), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR)):
@@ -96,4 +107,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("perturbation_grid.py", lambda: main(parsed)))

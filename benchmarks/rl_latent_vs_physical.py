@@ -38,8 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
+from latent_gym.rl.ppo import SPACES
+
 RESULTS = Path(__file__).resolve().parent / "results"
-SPACES = ("physical", "latent", "latent-bc", "latent-bc-online")
 COLOURS = {"physical": "tab:blue", "latent": "tab:orange", "latent-bc": "tab:green", "latent-bc-online": "tab:red"}
 
 

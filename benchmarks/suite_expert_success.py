@@ -12,11 +12,11 @@ entry) and writes it to ``benchmarks/results/suite_expert_success_<suite>.md``.
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -25,10 +25,44 @@ from env_throughput import _table  # noqa: E402  (same folder; this runs as a sc
 from tqdm import tqdm  # noqa: E402
 
 import latent_gym  # noqa: E402,F401  (registers the ids)
+from latent_gym.config_checks import check_int  # noqa: E402
 from latent_gym.envs import make_expert  # noqa: E402
+from latent_gym.provenance import command_line  # noqa: E402
 from latent_gym.suites import SuiteEntry, get_suite, list_suites  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
+
+
+@dataclass
+class Args:
+    """Scripted-expert success over a named suite's fixed seeds (is every setting still solvable?)."""
+
+    suite: str
+    """Suite name (one of latent_gym.suites.list_suites())."""
+    seeds: int = 5
+    """Evaluation seeds per entry (the first N of its list)."""
+    style: Literal["human", "fast"] = "human"
+    """Expert style."""
+    labels: tuple[str, ...] = ()
+    """Only entries with these labels, e.g. layout=3 default (none given: every entry)."""
+    ids: tuple[str, ...] = ()
+    """Only entries of these env ids (none given: every entry)."""
+    output: Path | None = None
+    """Markdown file (None: benchmarks/results/suite_expert_success_<suite>.md)."""
+
+    def __post_init__(self) -> None:
+        check_int("seeds", self.seeds)
+        if self.suite not in list_suites():
+            raise ValueError(f"suite must be one of {list_suites()}, got {self.suite!r}")
+        if not self.entries():
+            raise ValueError(f"no entry of {self.suite} matches labels={list(self.labels)} ids={list(self.ids)}")
+
+    def entries(self) -> list[SuiteEntry]:
+        """The suite's entries that --labels and --ids select."""
+        return [
+            e for e in get_suite(self.suite).entries
+            if (not self.labels or e.label in self.labels) and (not self.ids or e.env_id in self.ids)
+        ]  # fmt: skip
 
 
 def run_entry(entry: SuiteEntry, seeds: int, style: str) -> tuple[float, float, float]:
@@ -55,35 +89,15 @@ def run_entry(entry: SuiteEntry, seeds: int, style: str) -> tuple[float, float, 
     return float(np.mean(successes)), float(np.mean(lengths)), time.perf_counter() - start
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--suite", required=True, choices=list_suites(), help="suite name")
-    parser.add_argument("--seeds", type=int, default=5, help="evaluation seeds per entry (the first N of its list)")
-    parser.add_argument("--style", default="human", choices=["human", "fast"], help="expert style")
-    parser.add_argument("--labels", nargs="*", help="only entries with these labels (e.g. layout=3 default)")
-    parser.add_argument("--ids", nargs="*", help="only these env ids")
-    parser.add_argument(
-        "--output", type=Path, default=None, help="Markdown file (default results/suite_expert_success_<suite>.md)"
-    )
-    argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    suite = get_suite(args.suite)
-    entries = [
-        e for e in suite.entries
-        if (not args.labels or e.label in args.labels) and (not args.ids or e.env_id in args.ids)
-    ]  # fmt: skip
-    if not entries:
-        parser.error(f"no entry of {args.suite} matches labels={args.labels} ids={args.ids}")
+def main(args: Args) -> int:
+    entries = args.entries()
     rows = []
     for entry in tqdm(entries, desc=args.suite, unit="entry"):
         success, length, seconds = run_entry(entry, args.seeds, args.style)
         rows.append([entry.env_id, entry.label, f"{100 * success:.0f}%", f"{length:.1f}", f"{seconds:.0f}"])
     table = _table(["env", "setting", "success", "mean steps", "wall s"], rows)
-    command = "python benchmarks/suite_expert_success.py " + " ".join(argv)
     seeds = f"{entries[0].seeds[0]}..{entries[0].seeds[min(args.seeds, len(entries[0].seeds)) - 1]}"
-    report = f"# Expert success on {args.suite}\n\n`{command}` ({args.style} expert, no noise, seeds {seeds})\n\n{table}\n"
+    report = f"# Expert success on {args.suite}\n\n`{command_line()}` ({args.style} expert, no noise, seeds {seeds})\n\n{table}\n"
     print(report)
     output = args.output or RESULTS / f"suite_expert_success_{args.suite}.md"
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -92,4 +106,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("suite_expert_success.py", lambda: main(parsed)))

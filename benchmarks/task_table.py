@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import re
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -28,6 +28,14 @@ from latent_gym.envs.perturbations import AXES, MAX_LEVEL, describe_level  # noq
 from latent_gym.latent_envs import task_ids  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
+
+
+@dataclass
+class Args:
+    """The docs' task and perturbation tables (docs/tasks.md), written from the code and the expert-success results."""
+
+    write_readme: bool = False
+    """Also replace the task table in docs/tasks.md."""
 
 
 def _cells(line: str) -> list[str]:
@@ -108,12 +116,7 @@ def write_readme(table: str, readme: Path = README) -> None:
     readme.write_text(text[:start] + table + "\n\n" + text[end:])
 
 
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--write-readme", action="store_true", help="replace the task table in docs/tasks.md")
-    args = parser.parse_args(argv)
+def main(args: Args) -> int:
     table = task_table()
     print(table)
     print()
@@ -124,4 +127,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("task_table.py", lambda: main(parsed)))

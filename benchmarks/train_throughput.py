@@ -12,38 +12,66 @@ both alike; the medians and the pipeline's overhead are printed (target: at most
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import statistics
-import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+
+from latent_gym.config_checks import check_int
+from latent_gym.provenance import command_line
 
 RESULTS = Path(__file__).resolve().parent / "results"
 ENV_ID = "latent_gym/FrankaLiftCube-v0"
 
 
-def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", help="recording to read (default: collect --episodes of FrankaLiftCube-v0)")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument("--steps", type=int, default=40, help="timed steps per round")
-    parser.add_argument("--warmup", type=int, default=5, help="untimed steps before each round")
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--num-workers", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest on a shared CPU)")
-    parser.add_argument("--work-dir", default=os.path.join(tempfile.gettempdir(), "latent_gym_throughput"))
-    parser.add_argument("--name", default="train_throughput", help="result file stem under benchmarks/results/")
-    return parser.parse_args(argv)
+@dataclass
+class Args:
+    """Training throughput: the real pipeline against a bare PyTorch loop with the same model."""
+
+    data: str | None = None
+    """Recording to read (None: collect --episodes of FrankaLiftCube-v0 under --work-dir)."""
+    episodes: int = 20
+    """Episodes to collect when --data is not given."""
+    image_size: int = 64
+    """Frame side in pixels (of the collected recording and the model)."""
+    batch_size: int = 32
+    """Frame pairs per training step."""
+    steps: int = 40
+    """Timed steps per round."""
+    warmup: int = 5
+    """Untimed steps before each round (also the trainer's logging interval)."""
+    rounds: int = 3
+    """Alternating rounds of the pipeline and the bare loop; medians are reported."""
+    num_workers: int = 0
+    """DataLoader worker processes of the pipeline."""
+    threads: int = 1
+    """torch threads (1 is fastest on a shared CPU)."""
+    work_dir: str = os.path.join(tempfile.gettempdir(), "latent_gym_throughput")
+    """Where the collected recording and the pipeline's runs go."""
+    name: str = "train_throughput"
+    """Result file stem under benchmarks/results/."""
+
+    def __post_init__(self) -> None:
+        for field_name in ("episodes", "batch_size", "steps", "warmup", "rounds", "threads"):
+            check_int(field_name, getattr(self, field_name))
+        check_int("num_workers", self.num_workers, 0)
+        if not self.name or "/" in self.name:
+            raise ValueError(f"name must be a file stem (no '/'), got {self.name!r}")
+        self.lam_config()  # checks image_size
+
+    def lam_config(self):
+        """The timed model: LAPO + VAE(1e-7), d_z=32 at --image-size."""
+        from latent_gym.lam import LAMConfig
+
+        return LAMConfig(paradigm="lapo", regularizer="vae", reg_weight=1e-7, latent_dim=32, image_size=self.image_size)
 
 
-def recording(args) -> str:
+def recording(args: Args) -> str:
     if args.data:
         return args.data
     from latent_gym.data import CollectConfig, collect
@@ -63,13 +91,7 @@ def recording(args) -> str:
     return str(out)
 
 
-def lam_config(args):
-    from latent_gym.lam import LAMConfig
-
-    return LAMConfig(paradigm="lapo", regularizer="vae", reg_weight=1e-7, latent_dim=32, image_size=args.image_size)
-
-
-def pipeline_round(args, data: str, round_index: int) -> float:
+def pipeline_round(args: Args, data: str, round_index: int) -> float:
     """Samples/s of the trainer over the timed steps (its own per-window measurements)."""
     from latent_gym.training import TrainConfig, train
 
@@ -95,7 +117,7 @@ def pipeline_round(args, data: str, round_index: int) -> float:
             device="cpu",
             progress=False,
         ),
-        lam_config(args),
+        args.lam_config(),
     )
     records = [r for r in result.history if r["split"] == "train"]
     # Each record covers the steps since the previous one; the first covers the warmup.
@@ -108,12 +130,12 @@ def pipeline_round(args, data: str, round_index: int) -> float:
     return sum(steps for steps, _ in timed) * args.batch_size / seconds
 
 
-def bare_round(args, frames: dict) -> float:
+def bare_round(args: Args, frames: dict) -> float:
     """Samples/s of a plain loop: same model and optimizer, batches sliced from memory."""
     from latent_gym.lam import build
 
     torch.manual_seed(0)
-    model = build(lam_config(args))
+    model = build(args.lam_config())
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=1e-2)
     count = frames["obs"].shape[0]
     order = torch.randperm(count)
@@ -134,8 +156,7 @@ def bare_round(args, frames: dict) -> float:
     return args.steps * args.batch_size / (time.perf_counter() - started)
 
 
-def main(argv=None) -> int:
-    args = parse_args(argv)
+def main(args: Args) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     torch.set_num_threads(args.threads)
     from latent_gym.data import FramePairDataset
@@ -162,7 +183,7 @@ def main(argv=None) -> int:
         "num_workers": args.num_workers,
         "threads": args.threads,
         "pairs": len(dataset),
-        "command": " ".join(["train_throughput.py", *(argv if argv is not None else sys.argv[1:])]),
+        "command": command_line(),
     }
     print(
         f"LAPO+VAE d_z=32 {args.image_size}x{args.image_size}, batch {args.batch_size}, "
@@ -177,4 +198,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("train_throughput.py", lambda: main(parsed)))

@@ -21,10 +21,10 @@ latents), the LAM alone per pair, the budget and whether the default mode is wit
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
+from dataclasses import dataclass
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -32,10 +32,51 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from latent_gym.config_checks import check_int, json_object  # noqa: E402
 from latent_gym.provenance import provenance_line  # noqa: E402
 
 TARGET_RATIO = 1.15
 LAM_BATCH = 64
+
+
+@dataclass
+class Args:
+    """How much AnnotateLatentActions + ScoreLatentActions add to an env's step time."""
+
+    env: str | None = None
+    """Gymnasium id (None: the first registered latent_gym Franka task)."""
+    env_kwargs: str = '{"obs_type": "pixels"}'
+    """JSON keyword arguments for gym.make."""
+    lam: str | None = None
+    """LAM checkpoint folder (None: an untrained LAMConfig() model)."""
+    lam_image_size: int = 64
+    """Image side of the default LAM."""
+    lam_width: int | None = None
+    """Base channel width of the default LAM (None: LAMConfig's 32)."""
+    device: str = "cpu"
+    """torch device of the LAM, e.g. cuda."""
+    steps: int = 200
+    """Timed steps per configuration (a quarter of them, at least 10, for the vector rows)."""
+    rounds: int = 3
+    """Alternating rounds per stack; medians are reported."""
+    num_envs: int = 8
+    """AsyncVectorEnv sub-envs (0 skips the vector rows)."""
+    threads: int = 1
+    """torch threads for the LAM in the main process."""
+    json: str | None = None
+    """Also write the figures to this JSON file (and the table next to it as .md)."""
+
+    def __post_init__(self) -> None:
+        for field_name in ("lam_image_size", "steps", "rounds", "threads"):
+            check_int(field_name, getattr(self, field_name))
+        check_int("num_envs", self.num_envs, 0)
+        if self.lam_width is not None:
+            check_int("lam_width", self.lam_width)
+        json_object("env_kwargs", self.env_kwargs)
+        try:
+            torch.device(self.device)
+        except RuntimeError:
+            raise ValueError(f"device must be a torch device such as cpu or cuda, got {self.device!r}") from None
 
 
 def default_env_id() -> str:
@@ -146,24 +187,10 @@ def measure(make_env, lam, steps: int, vector: bool, rounds: int) -> dict[str, f
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", help="Gymnasium id (default: the first registered latent_gym Franka task)")
-    parser.add_argument("--env-kwargs", default='{"obs_type": "pixels"}', help="JSON keyword arguments for gym.make")
-    parser.add_argument("--lam", help="LAM checkpoint folder (default: an untrained LAMConfig() model)")
-    parser.add_argument("--lam-image-size", type=int, default=64, help="image side of the default LAM (default 64)")
-    parser.add_argument("--lam-width", type=int, help="base channel width of the default LAM (default: LAMConfig's 32)")
-    parser.add_argument("--device", default="cpu", help="torch device of the LAM, e.g. cuda (default cpu)")
-    parser.add_argument("--steps", type=int, default=200, help="timed steps per configuration")
-    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per stack; medians are reported (default 3)")
-    parser.add_argument("--num-envs", type=int, default=8, help="AsyncVectorEnv sub-envs (0 skips the vector rows)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads for the LAM in the main process (default 1)")
-    parser.add_argument("--json", help="also write the figures here")
-    args = parser.parse_args()
-
+def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
     env_id = args.env or default_env_id()
-    env_kwargs = json.loads(args.env_kwargs)
+    env_kwargs = json_object("env_kwargs", args.env_kwargs)
     lam = make_lam(args.lam, args.lam_image_size, args.lam_width, args.device)
 
     def make_single():
@@ -247,4 +274,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from latent_gym.cli import parse_script_args
+    from latent_gym.stops import run_until_stopped
+
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("wrapper_overhead.py", lambda: main(parsed)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from latent_gym.config_checks import check_choice
 from latent_gym.envs.registration import register_all_envs
 
 __all__ = ["EXPERT_STYLES", "make_expert", "register_all_envs"]
@@ -24,8 +25,7 @@ def make_expert(env: gym.Env, noise: float = 0.0, style: str = "human"):
     """
     if noise < 0 or noise != noise:
         raise ValueError(f"noise must be a non-negative number, got {noise!r}")
-    if style not in EXPERT_STYLES:
-        raise ValueError(f"style must be one of {EXPERT_STYLES}, got {style!r}")
+    check_choice("style", style, EXPERT_STYLES)
     base = env.unwrapped
     factory = getattr(base, "make_expert", None)
     if factory is None:

@@ -159,6 +159,7 @@ class MujocoTaskEnv(gym.Env):
         if abs(self.n_substeps * self.model.opt.timestep - self.control_dt) > 1e-9:
             raise ValueError(f"control_dt {self.control_dt} is not a multiple of timestep {self.model.opt.timestep}")
         self._renderer: TaskRenderer | None = None
+        self._view_renderer: TaskRenderer | None = None  # render_view's, made on its first call only
         self._perturbation_state = pert.PerturbationState(self.model, self.perturbations) if self.perturbations.active() else None
         self.observation_space = self._make_observation_space()
 
@@ -287,6 +288,21 @@ class MujocoTaskEnv(gym.Env):
             image = pert.add_sensor_noise(image, pert.MAGNITUDES.of("noise", self.perturbations.noise).sigma, rng)
         return image
 
+    def render_view(self, size: int) -> dict[str, np.ndarray]:
+        """The observed cameras at ``size`` x ``size`` px, for watching (evaluation videos), by camera name.
+
+        A second renderer of that size draws them, so the observations keep their own size and
+        renderer and an env that is never watched pays nothing; no sensor noise (it is the observation's).
+        """
+        if self._view_renderer is not None and self._view_renderer.size != size:
+            self._view_renderer.close()
+            self._view_renderer = None
+        if self._view_renderer is None:
+            visual = self.model.vis.global_  # the offscreen buffer bounds a renderer's size
+            visual.offwidth, visual.offheight = max(visual.offwidth, size), max(visual.offheight, size)
+            self._view_renderer = TaskRenderer(self.model, size)
+        return {name: self._view_renderer.render(self.data, name) for name in self.camera_config.names}
+
     def _pixels(self):
         names = self.camera_config.names
         if len(names) == 1:
@@ -327,9 +343,9 @@ class MujocoTaskEnv(gym.Env):
 
     def _upload_textures(self, textures: list[int]) -> None:
         # A live renderer holds its own copy of the textures; a new one reads them from the model.
-        if self._renderer is None or not textures:
-            return
-        self._renderer.upload_textures(self.model, textures)
+        for renderer in (self._renderer, self._view_renderer):
+            if renderer is not None and textures:
+                renderer.upload_textures(self.model, textures)
 
     def _action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """float64 copies of the action space's bounds, refreshed if the space is replaced."""
@@ -358,7 +374,8 @@ class MujocoTaskEnv(gym.Env):
 
     def close(self):
         # Closing explicitly avoids EGL errors when renderers are collected at exit.
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for renderer in (self._renderer, self._view_renderer):
+            if renderer is not None:
+                renderer.close()
+        self._renderer = self._view_renderer = None
         super().close()

@@ -105,3 +105,12 @@ def make_env(env_id: str, **kwargs: Any) -> gym.Env:
     check_env_kwargs(env_id, kwargs)
     with named_kwarg_errors(env_id, kwargs):
         return gym.make(env_id, **kwargs)
+
+
+def env_action_shape(env_id: str) -> tuple[int, ...]:
+    """The shape of ``env_id``'s action space (the env is made and closed)."""
+    env = gym.make(env_id)
+    try:
+        return tuple(env.action_space.shape)
+    finally:
+        env.close()

@@ -165,6 +165,7 @@ class TaskRenderer:
 
     def __init__(self, model: mujoco.MjModel, size: int):
         check_gl_usable()
+        self.size = size
         with restored_gl_context():
             self._renderer = mujoco.Renderer(model, height=size, width=size)
         release_at_exit(self)

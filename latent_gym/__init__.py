@@ -25,10 +25,14 @@ def _one_torch_thread_in_forked_children() -> None:
 
 _os.register_at_fork(after_in_child=_one_torch_thread_in_forked_children)
 
+from latent_gym._lazy import lazy_exports  # noqa: E402
 from latent_gym.envs import make_expert, register_all_envs  # noqa: E402
 from latent_gym.latent_envs import register_latent_envs  # noqa: E402
 
 register_all_envs()
 register_latent_envs()  # after the tasks: one latent_gym/Latent-<Task> id per task id
 
-__all__ = ["__version__", "make_expert", "register_all_envs", "register_latent_envs"]
+# latent_gym.load(path): any checkpoint; on first use, so `import latent_gym` loads no torch.
+__getattr__ = lazy_exports(__name__, {"load": "loading"})
+
+__all__ = ["__version__", "load", "make_expert", "register_all_envs", "register_latent_envs"]

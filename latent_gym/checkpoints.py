@@ -6,7 +6,8 @@
 
 No pickled code: loading rebuilds the model from its config and fills in the tensors. A model
 class gets ``save`` / ``load`` / ``read_checkpoint_info`` by mixing in :class:`CheckpointMixin`
-and naming its format, version and config class.
+and naming its format, version and config class; ``latent_gym.load(path)`` loads any of them
+(:mod:`latent_gym.loading`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,21 @@ def file_sha256(path: str | Path) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def read_config_document(directory: str | Path, hint: str = "") -> Any:
+    """The parsed ``config.json`` of a checkpoint directory, whatever model it holds (``hint`` is
+    appended to the error for a path that is not one)."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise FileNotFoundError(f"checkpoint directory not found: {str(directory)!r}" + hint)
+    path = directory / CONFIG_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(directory)!r} has no {CONFIG_FILE}" + hint)
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path} is not valid JSON: {error}") from error
 
 
 class CheckpointMixin:
@@ -119,19 +135,8 @@ class CheckpointMixin:
         """The parsed, validated config.json of a checkpoint directory (upgraded to the current
         version): ``{"format", "version", "config", "extra", ...}``."""
         directory = Path(directory)
-        if not directory.is_dir():
-            raise FileNotFoundError(
-                f"checkpoint directory not found: {str(directory)!r}" + cls.missing_checkpoint_hint(directory)
-            )
         path = directory / CONFIG_FILE
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"checkpoint {str(directory)!r} has no {CONFIG_FILE}" + cls.missing_checkpoint_hint(directory)
-            )
-        try:
-            document = json.loads(path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise ValueError(f"{path} is not valid JSON: {error}") from error
+        document = read_config_document(directory, cls.missing_checkpoint_hint(directory))
         if not isinstance(document, dict) or document.get("format") != cls.checkpoint_format or "config" not in document:
             found = document.get("format") if isinstance(document, dict) else None
             raise ValueError(

@@ -5,7 +5,7 @@ typed config dataclass to ``tyro``, which makes one flag per field, takes the de
 dataclass and the help text from the field docstrings. A command module holds
 
 - ``Config``: the config dataclass (a library config, or one nesting library configs);
-- ``run(config) -> int``: the command itself, also called by :mod:`latent_gym.pipeline`;
+- ``run(config) -> int``: the library call and what it prints (library code never calls it);
 - optionally ``FLAGS`` (see :func:`parse`) and ``parse(argv, prog)`` where the defaults depend
   on what is on disk (``train-lam --resume``).
 

@@ -6,14 +6,42 @@ import math
 from typing import Any
 
 
+def is_int(value: Any, minimum: int | None = None) -> bool:
+    """An int (a bool is not one) of at least ``minimum``: for checks whose message says more."""
+    return isinstance(value, int) and not isinstance(value, bool) and (minimum is None or value >= minimum)
+
+
 def check_int(name: str, value: Any, minimum: int = 1) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+    if not is_int(value, minimum):
         raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
 
 
+def is_number(value: Any, minimum: float) -> bool:
+    """A finite int or float (a bool is not one) of at least ``minimum``."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value) and value >= minimum
+
+
 def check_number(name: str, value: Any, minimum: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < minimum:
+    if not is_number(value, minimum):
         raise ValueError(f"{name} must be a finite number >= {minimum}, got {value!r}")
+
+
+def check_choice(name: str, value: Any, options) -> None:
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+
+
+def json_object(name: str, text: str) -> dict:
+    """``text`` parsed as a JSON object (a flag such as ``--env-kwargs '{"image_size": 64}'``)."""
+    import json
+
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{name} must be a JSON object, got {text!r} ({error})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a JSON object, got {text!r}")
+    return value
 
 
 def config_from_dict(cls, data: Any, what: str):

@@ -1,10 +1,10 @@
 """The whole pipeline as one library call: collect -> train a LAM -> fit a decoder -> score.
 
-:func:`run_pipeline` runs the ``latent-gym`` commands' own ``run`` functions with typed configs
-(no argv), so each stage prints and writes what the command does. ``latent-gym demo`` is this
-pipeline on its default config plus a summary; the RL examples build their tiny LAM and
-decoder with it. Every stage resumes: rerunning with the same config keeps the recorded
-episodes and the training steps already done.
+:func:`run_pipeline` calls the library functions behind the ``latent-gym`` commands (collect,
+train, fit and save a decoder, score checkpoints) and prints and writes what each command does.
+``latent-gym demo`` is this pipeline on its default config plus :func:`write_summary`; the RL
+examples build their tiny LAM and decoder with it. Every stage resumes: rerunning with the same
+config keeps the recorded episodes and the training steps already done.
 
 Under ``out``: ``data/`` (the recording), ``lam/`` (the LAM checkpoint and its training curve),
 ``decoder/`` (the latent-to-action decoder) and, when scoring, ``proxy_metrics.json`` and
@@ -14,9 +14,10 @@ Under ``out``: ``data/`` (the recording), ``lam/`` (the LAM checkpoint and its t
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
+
+from latent_gym.config_checks import check_choice, check_int, check_number
 
 
 @dataclass(frozen=True)
@@ -58,18 +59,13 @@ class PipelineConfig:
     """Show progress bars."""
 
     def __post_init__(self) -> None:
-        for name in ("episodes", "image_size", "steps", "batch_size", "latent_dim", "decoder_steps", "score_episodes"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if self.episodes < 2:
-            raise ValueError(f"episodes must be at least 2 (one is held out), got {self.episodes!r}")
-        if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
-            raise ValueError(f"noise must be a finite number >= 0, got {self.noise!r}")
         from latent_gym.envs import EXPERT_STYLES
 
-        if self.expert_style not in EXPERT_STYLES:
-            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
+        for name in ("image_size", "steps", "batch_size", "latent_dim", "decoder_steps", "score_episodes"):
+            check_int(name, getattr(self, name))
+        check_int("episodes", self.episodes, minimum=2)  # one is held out
+        check_number("noise", self.noise, minimum=0.0)
+        check_choice("expert_style", self.expert_style, EXPERT_STYLES)
         self.lam_config()  # regularizer, width and image size checked before anything runs
 
     def lam_config(self):
@@ -106,17 +102,21 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> PipelineResult:
     """Run every stage into ``out``; a failure in the first stage leaves no new ``out`` behind."""
     import gymnasium as gym
 
-    from latent_gym.commands import collect, fit_decoder, score, train_lam
-    from latent_gym.data import CollectConfig
-    from latent_gym.decoders import FitConfig
-    from latent_gym.training import TrainConfig
+    from latent_gym.data import CollectConfig, collect
+    from latent_gym.decoders import FitConfig, fit_decoder_on_dataset, format_decoder_fit, save_decoder
+    from latent_gym.envs.registration import env_action_shape
+    from latent_gym.metrics import markdown_table
+    from latent_gym.scoring import ScoreConfig, score_checkpoints
+    from latent_gym.training import TrainConfig, train
+    from latent_gym.training.summary import format_training
 
     gym.spec(config.env)  # an unknown id or an env module that does not import fails before anything is written
     out = Path(out)
     existed = out.exists()
-    data, lam_dir, decoder = out / "data", out / "lam", out / "decoder"
+    data, lam_dir, decoder_dir = out / "data", out / "lam", out / "decoder"
+    _announce("collect")
     try:
-        _stage("collect", collect.run, CollectConfig(
+        recorded = collect(CollectConfig(
             env_id=config.env, out=str(data), episodes=config.episodes, policy="expert", noise=config.noise,
             expert_style=config.expert_style, seed=config.seed, image_size=config.image_size, resume=True, show_progress=config.progress,
         ))  # fmt: skip
@@ -124,39 +124,40 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> PipelineResult:
         if not existed and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # collect left nothing behind; neither does the pipeline
         raise
-    _stage("train-lam", train_lam.run, train_lam.Config(
-        train=TrainConfig(data=str(data), out=str(lam_dir), steps=config.steps, batch_size=config.batch_size,
-                          seed=config.seed, val_every=0, resume=(lam_dir / "config.json").exists(),
-                          progress=config.progress),
-        lam=config.lam_config(),
-    ))  # fmt: skip
-    _stage("fit-decoder", fit_decoder.run, fit_decoder.Config(
-        lam=str(lam_dir), data=str(data), out=str(decoder), hidden_sizes=config.decoder_hidden_sizes,
-        fit=FitConfig(steps=config.decoder_steps, seed=config.seed), env=config.env, progress=config.progress,
-    ))  # fmt: skip
+    print(recorded.summary())
+    # A stop signal raises Stopped out of any stage, so no later stage starts.
+    _announce("train-lam")
+    trained = train(
+        TrainConfig(data=str(data), out=str(lam_dir), steps=config.steps, batch_size=config.batch_size, seed=config.seed,
+                    val_every=0, resume=(lam_dir / "config.json").exists(), progress=config.progress),
+        config.lam_config(),
+    )  # fmt: skip
+    print(format_training(trained))
+    _announce("fit-decoder")
+    decoder, report = fit_decoder_on_dataset(
+        str(lam_dir), str(data), hidden_sizes=config.decoder_hidden_sizes, fit=FitConfig(steps=config.decoder_steps, seed=config.seed),
+        progress=config.progress, env_action_shape=env_action_shape(config.env),
+    )  # fmt: skip
+    print(format_decoder_fit(decoder, save_decoder(decoder, decoder_dir, report)))
     if not config.score:
-        return PipelineResult(data, lam_dir, decoder, None, None)
+        return PipelineResult(data, lam_dir, decoder_dir, None, None)
     metrics_path = out / "proxy_metrics.json"
-    _stage(
-        "score",
-        score.run,
-        score.Config(lam=(str(lam_dir),), data=str(data), json=str(metrics_path), force=True, progress=config.progress),
+    _announce("score")
+    scores = score_checkpoints(
+        ScoreConfig(lam=(str(lam_dir),), data=str(data), json=str(metrics_path), force=True, progress=config.progress)
     )
+    print(markdown_table(scores))
     from latent_gym.lam import load
 
     print(f"\nscoring {config.score_episodes} expert episodes of {config.env} inside the env loop", flush=True)
     loop = score_in_env_loop(config, load(lam_dir))
     (out / "env_loop_metrics.json").write_text(json.dumps(loop, indent=2))
-    return PipelineResult(data, lam_dir, decoder, json.loads(metrics_path.read_text()), loop)
+    return PipelineResult(data, lam_dir, decoder_dir, json.loads(metrics_path.read_text()), loop)
 
 
-def _stage(command: str, run, config) -> None:
-    """``latent-gym <command>``'s run on ``config``; a non-zero status ends the pipeline with it
-    (a stop signal raises :class:`~latent_gym.stops.Stopped` through it, so no later stage starts)."""
-    print(f"\n== latent-gym {command} ==", flush=True)
-    status = run(config)
-    if status:
-        raise SystemExit(status)
+def _announce(stage: str) -> None:
+    """The header of a stage's output: its lines are the ``latent-gym <stage>`` command's."""
+    print(f"\n== latent-gym {stage} ==", flush=True)
 
 
 def score_in_env_loop(config: PipelineConfig, lam) -> list[dict]:
@@ -183,3 +184,112 @@ def score_in_env_loop(config: PipelineConfig, lam) -> list[dict]:
     finally:
         env.close()
     return summaries
+
+
+def write_summary(config: PipelineConfig, result: PipelineResult, out: str | Path) -> tuple[str, Path]:
+    """``summary.md`` and ``predictions.png`` of a scored run into ``out`` (the demo's report); returns
+    the summary's text and the PNG's path."""
+    from latent_gym.decoders import read_decoder_info
+    from latent_gym.lam import load
+    from latent_gym.metrics.proxy import markdown_table
+
+    out = Path(out)
+    table = markdown_table(result.proxy_metrics["results"])
+    png = plot_predictions(load(result.lam), result.data, out, seed=config.seed)
+    decoder_report = read_decoder_info(result.decoder)["extra"]["report"]
+    summary = summary_markdown(config, table, result.env_loop, decoder_report)
+    (out / "summary.md").write_text(summary)
+    return summary, png
+
+
+def plot_predictions(lam, data: Path, out: Path, count: int = 6, seed: int = 0) -> Path:
+    """PNG grid of held-out o_t, real o_t+1, the FDM's prediction and the error."""
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from latent_gym.data import load_transitions
+
+    transitions = load_transitions(data, split="val", seed=seed)
+    moving = np.flatnonzero(np.any(transitions.obs != transitions.next_obs, axis=(1, 2, 3)))
+    rng = np.random.default_rng(seed)
+    index = np.sort(rng.choice(moving, size=min(count, len(moving)), replace=False))
+    obs, next_obs = transitions.obs[index], transitions.next_obs[index]
+    predicted = lam.predict(obs, lam.encode(obs, next_obs))
+    columns = [
+        ("o_t", obs / 255.0),
+        ("real o_t+1", next_obs / 255.0),
+        ("predicted o_t+1", predicted),
+        ("|error| x4", np.clip(4 * np.abs(predicted - next_obs / 255.0), 0, 1)),
+    ]
+    figure, axes = plt.subplots(len(index), len(columns), figsize=(2.2 * len(columns), 2.2 * len(index)), squeeze=False)
+    for row in range(len(index)):
+        for column, (title, images) in enumerate(columns):
+            axes[row, column].imshow(images[row])
+            axes[row, column].set_axis_off()
+            if row == 0:
+                axes[row, column].set_title(title, fontsize=9)
+    figure.tight_layout()
+    path = out / "predictions.png"
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return path
+
+
+def summary_markdown(config: PipelineConfig, table: str, loop: list[dict], decoder_report: dict) -> str:
+    """``summary.md``: the proxy-metric table, the env-loop scores and probes, the decoder's error."""
+    from latent_gym.metrics.proxy import metric_cell
+
+    episodes = [entry for entry in loop if "probes" not in entry]
+    probes = next(entry["probes"] for entry in loop if "probes" in entry)
+    gain_columns = ("ssim_gain", ("ssim_gain_mean", "ssim_gain_median"), "mse_gain", ("mse_gain_mean", "mse_gain_median"))
+    rows = [
+        "| Episode | Steps | Scored | Identical frames | SSIM gain | SSIM gain per-pair mean / median | MSE gain | "
+        "MSE gain per-pair mean / median | Success |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for number, entry in enumerate(episodes):
+        gains = " | ".join(metric_cell(entry, key) for key in gain_columns)
+        rows.append(
+            f"| {number} | {entry['steps']} | {entry['scored_steps']} | {entry['identical_frame_steps']} | "
+            f"{gains} | {entry['is_success']} |"
+        )
+    probe_line = (
+        "Probes on the loop's own (z, a) pairs: need 2 scored episodes or more (whole episodes are held out)."
+        if probes is None
+        else f"Probes on the loop's own (z, a) pairs ({probes['probe_train_pairs']} to fit, {probes['probe_held_out_pairs']} "
+        f"of {probes['probe_held_out_episodes']} held-out episode(s); few pairs, so a rough figure): "
+        f"linear {probes['linear_probe']:.4f}, MLP {probes['mlp_probe']:.4f} (held-out MSE)."
+    )
+    val = decoder_report.get("val") or {}
+    return "\n".join(
+        [
+            f"# latent-gym demo: {config.env}",
+            "",
+            f"LAPO + {config.regularizer}, d_z={config.latent_dim}, {config.steps} steps on {config.episodes} noisy-expert episodes "
+            f"at {config.image_size}x{config.image_size}.",
+            "",
+            "## Proxy metrics on held-out episodes (`latent-gym score`)",
+            "",
+            "SSIM gain and MSE gain are pooled (summed numerators over summed denominators, robust to near-static "
+            "pairs; the composite uses them), with the per-pair mean / median beside them.",
+            "",
+            table,
+            "",
+            "## Scored inside the env loop (`ScoreLatentActions`)",
+            "",
+            *rows,
+            "",
+            probe_line,
+            "",
+            "## Latent-to-action decoder (`latent-gym fit-decoder`)",
+            "",
+            f"Held-out physical-action MSE: {val.get('mse', float('nan')):.4f} "
+            f"(predicting the mean action: {decoder_report.get('val_mean_action_mse') or float('nan'):.4f}).",
+            "",
+            "![predicted vs real next frames](predictions.png)",
+            "",
+        ]
+    )

@@ -41,8 +41,13 @@ def source_commit() -> str:
     return commit + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
 
 
+def command_line(argv: list[str] | None = None) -> str:
+    """``python <script> <flags>`` of this run (``argv``, default ``sys.argv``), quoted as a shell would need."""
+    return " ".join(shlex.quote(part) for part in ["python", *(sys.argv if argv is None else argv)])
+
+
 def provenance_line(argv: list[str] | None = None) -> str:
     """``Measured <date> on <machine>, commit <sha>: `<command>` `` for the head of a result file."""
-    argv = sys.argv if argv is None else argv
-    command = " ".join(shlex.quote(part) for part in ["python", *argv])
-    return f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {machine_description()}, commit {source_commit()}: `{command}`"
+    return (
+        f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {machine_description()}, commit {source_commit()}: `{command_line(argv)}`"
+    )

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from latent_gym.config_checks import is_int
 from latent_gym.envs.rendering import forget_at_exit, gymnasium_mujoco_renderer, gymnasium_render, release_at_exit
 from latent_gym.frames import resize_frames
 
@@ -38,7 +39,7 @@ def _import(module: str, package: str):
 
 def _check_arguments(maker: str, image_size: Any, **named: tuple[Any, type | tuple[type, ...]]) -> None:
     """Name a bad argument of ``maker`` here, before the suite fails on it somewhere deep inside."""
-    if isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < 8:
+    if not is_int(image_size, 8):
         raise ValueError(f"{maker}: image_size must be an integer >= 8, got {image_size!r}")
     for name, (value, kind) in named.items():
         if isinstance(value, bool) or not isinstance(value, kind):

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from latent_gym.config_checks import check_choice
 from latent_gym.envs import EXPERT_STYLES
 from latent_gym.envs.aloha.ik import ArmIK
 
@@ -188,8 +189,7 @@ class WaypointExpert:
     ):
         if not noise >= 0:
             raise ValueError(f"noise must be a non-negative number, got {noise!r}")
-        if style not in EXPERT_STYLES:
-            raise ValueError(f"style must be one of {EXPERT_STYLES}, got {style!r}")
+        check_choice("style", style, EXPERT_STYLES)
         self.env = env
         self.noise = float(noise)
         self.style = style

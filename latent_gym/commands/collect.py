@@ -26,6 +26,5 @@ FLAGS = {
 
 
 def run(config: CollectConfig) -> int:
-    result = collect(config)
-    print(f"recorded {result.recorded} episode(s), {result.skipped} already present; {result.total} in {config.out}")
+    print(collect(config).summary())
     return 0

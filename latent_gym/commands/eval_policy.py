@@ -6,16 +6,17 @@
 Episode ``i`` of a task is reset with seed ``--seed-start + i`` (for a suite, the entry's own seeds,
 the same numbers), so every policy meets the same initial states. Writes ``eval_info.json``
 (LeRobot's shape: per-episode results, success rate with a 95 % Wilson interval, rewards, env
-steps per second), ``report.md`` and the first ``--videos`` episodes as MP4 to ``--out`` (a suite:
-one folder per task setting plus the overall pair), and prints the report.
+steps per second), ``report.md`` and the first ``--videos`` episodes as MP4 (rendered at
+``--video-size`` px, with the instruction, step and success drawn on them) and a contact sheet to
+``--out/videos`` (a suite: one folder per task setting plus the overall pair), and prints the report.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from latent_gym.config_checks import json_object
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, UnknownSuiteError, get_suite
 
 
@@ -36,7 +37,10 @@ class Config:
     num_envs: int = 4
     """Sub-envs stepped together (batched predict)."""
     videos: int = 0
-    """Write MP4s of the first K episodes of each task."""
+    """Write MP4s of the first K episodes of each task, and videos/contact_sheet.png of them."""
+    video_size: int = 256
+    """Videos' frame height in px: the observed camera rendered at this size (several cameras tiled),
+    apart from the observation, which keeps the policy's own size."""
     sync: bool = False
     """Step the sub-envs in this process (SyncVectorEnv) instead of spawned workers."""
     seed_start: int = EVAL_SEED_START
@@ -64,21 +68,16 @@ class Config:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
         if self.videos < 0:
             raise ValueError(f"videos must be an integer >= 0, got {self.videos!r}")
+        from latent_gym.evaluation.video import check_video_size
+
+        check_video_size(self.video_size)
         if self.seed_start < 0:
             raise ValueError(f"seed_start must be an integer >= 0, got {self.seed_start!r}")
         self.parsed_env_kwargs()
 
     def parsed_env_kwargs(self) -> dict:
         """``env_kwargs`` as a dict (empty when not given)."""
-        if self.env_kwargs is None:
-            return {}
-        try:
-            kwargs = json.loads(self.env_kwargs)
-        except json.JSONDecodeError as error:
-            raise ValueError(f"env_kwargs must be a JSON object, got {self.env_kwargs!r} ({error})") from None
-        if not isinstance(kwargs, dict):
-            raise ValueError(f"env_kwargs must be a JSON object, got {self.env_kwargs!r}")
-        return kwargs
+        return {} if self.env_kwargs is None else json_object("env_kwargs", self.env_kwargs)
 
 
 def run(config: Config) -> int:
@@ -96,6 +95,7 @@ def run(config: Config) -> int:
         vectorization_mode="sync" if config.sync else "async",
         env_kwargs=config.parsed_env_kwargs(),
         video_episodes=config.videos,
+        video_size=config.video_size,
         out=config.out,
         show_progress=config.progress,
         seed_start=config.seed_start,

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import tyro
 
+from latent_gym.config_checks import check_int
 from latent_gym.decoders.config import DecoderConfig, FitConfig
 from latent_gym.decoders.heads import HEADS
 
@@ -48,41 +49,15 @@ class Config:
 
     def __post_init__(self) -> None:
         HEADS.check(self.kind)
-        if isinstance(self.encode_batch_size, bool) or self.encode_batch_size < 1:
-            raise ValueError(f"encode_batch_size must be a positive integer, got {self.encode_batch_size!r}")
-        if isinstance(self.num_threads, bool) or self.num_threads < 0:
-            raise ValueError(f"num_threads must be an integer >= 0, got {self.num_threads!r}")
-
-
-def format_report(report: dict[str, Any]) -> str:
-    """Markdown table of the decoder's physical-action MSE (held out and train, per dim)."""
-    rows = ["| split | pairs | MSE | MSE per action dim |", "| --- | --- | --- | --- |"]
-    for split in ("val", "train"):
-        errors = report.get(split)
-        if errors:
-            per_dim = ", ".join(f"{value:.4g}" for value in errors["mse_per_dim"])
-            rows.append(f"| {split} | {errors['pairs']} | {errors['mse']:.4g} | {per_dim} |")
-    if report.get("val_mean_action_mse") is not None:
-        rows.append(f"| val, mean-action baseline | {report['val']['pairs']} | {report['val_mean_action_mse']:.4g} | |")
-    return "\n".join(rows)
-
-
-def _env_action_shape(env_id: str) -> tuple[int, ...]:
-    import gymnasium as gym
-
-    import latent_gym  # noqa: F401  (registers the latent_gym ids)
-
-    env = gym.make(env_id)
-    try:
-        return tuple(env.action_space.shape)
-    finally:
-        env.close()
+        check_int("encode_batch_size", self.encode_batch_size)
+        check_int("num_threads", self.num_threads, minimum=0)
 
 
 def run(config: Config) -> int:
     from latent_gym.atomic_files import check_writable
-    from latent_gym.decoders.checkpoint import save_decoder
+    from latent_gym.decoders.checkpoint import format_decoder_fit, save_decoder
     from latent_gym.decoders.fitting import fit_decoder_on_dataset
+    from latent_gym.envs.registration import env_action_shape
 
     for flag, path in (("--lam", config.lam), ("--data", config.data)):
         if not Path(path).exists():
@@ -96,10 +71,7 @@ def run(config: Config) -> int:
         config.lam, config.data, kind=config.kind, hidden_sizes=config.hidden_sizes,
         condition_on_obs=config.condition_on_obs, obs_image_size=config.obs_image_size, fit=config.fit,
         encode_batch_size=config.encode_batch_size, progress=config.progress,
-        env_action_shape=_env_action_shape(config.env) if config.env else None,
+        env_action_shape=env_action_shape(config.env) if config.env else None,
     )  # fmt: skip
-    directory = save_decoder(decoder, config.out, report)
-    print(f"physical-action error of the {config.kind} decoder (d_z={decoder.latent_dim} -> d_a={decoder.action_dim}):")
-    print(format_report(report))
-    print(f"decoder written to {directory} (config.json + model.safetensors)")
+    print(format_decoder_fit(decoder, save_decoder(decoder, config.out, report)))
     return 0

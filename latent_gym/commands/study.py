@@ -44,17 +44,10 @@ class RunConfig:
     at the mean duration of the finished stages of each kind) and run nothing."""
 
     def __post_init__(self) -> None:
-        from latent_gym.study.backends import BACKENDS
+        from latent_gym.study.backends import check_backend
         from latent_gym.study.plan import parse_shard
 
-        if self.backend not in BACKENDS:
-            raise ValueError(f"--backend must be one of {list(BACKENDS)}, got {self.backend!r}")
-        if isinstance(self.workers, bool) or self.workers < 1:
-            raise ValueError(f"--workers must be an integer >= 1, got {self.workers!r}")
-        if self.threads < 0:
-            raise ValueError(f"--threads must be an integer >= 0, got {self.threads!r}")
-        if self.backend == "local" and self.address is not None:
-            raise ValueError(f"--address {self.address!r} is for --backend ray")
+        check_backend(self.backend, self.workers, self.address, self.threads)
         parse_shard(self.shard)
 
 

@@ -76,12 +76,11 @@ def _dataset_image_size(data: str) -> int | None:
 
 def run(config: Config) -> int:
     from latent_gym.training import train
+    from latent_gym.training.summary import format_training
 
     if not config.train.data:
         raise ValueError("--data is required (the dataset folder to train on)")
     result = train(config.train, config.lam)
     if int(os.environ.get("RANK", "0")) == 0:
-        print(f"trained to step {result.step} ({result.stop_reason}); checkpoint in {result.out}")
-        for name, value in result.final_validation.items():
-            print(f"  val {name}: {value:.4g}" if isinstance(value, float) else f"  val {name}: {value}")
+        print(format_training(result))
     return 0

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import tyro
 
-from latent_gym.policies.config import PolicyConfig
-from latent_gym.policies.pipeline import TrainPolicyConfig, train_policy
+from latent_gym.policies.config import DERIVED_FIELDS, PolicyConfig
+from latent_gym.policies.strategy_training import TrainPolicyConfig, train_policy
 
 Config = TrainPolicyConfig
 
@@ -18,10 +18,7 @@ FLAGS = {
     TrainPolicyConfig: {
         "strategy": tyro.conf.arg(aliases=("-s",)),
     },
-    # Filled in from the strategy, the LAM and the data: not flags.
-    PolicyConfig: {
-        name: tyro.conf.Suppress for name in ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim")
-    },
+    PolicyConfig: {name: tyro.conf.Suppress for name in DERIVED_FIELDS},
 }
 
 

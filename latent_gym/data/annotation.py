@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from latent_gym.atomic_files import undo_new_output, write_files_together
+from latent_gym.config_checks import check_int, is_int
 from latent_gym.data.action_labels import require_action_free
 from latent_gym.data.minari_io import EpisodeSource, episode_sources, read_episodes, recorded_episode_dirs
 
@@ -67,8 +68,7 @@ class AnnotateConfig:
             value = getattr(self, name)
             if not isinstance(value, str) or not value:
                 raise ValueError(f"{name} must be a non-empty path, got {value!r}")
-        if isinstance(self.batch_size, bool) or not isinstance(self.batch_size, int) or self.batch_size < 1:
-            raise ValueError(f"batch_size must be a positive integer, got {self.batch_size!r}")
+        check_int("batch_size", self.batch_size)
         if not isinstance(self.device, str) or not self.device:
             raise ValueError(f"device must name a torch device (e.g. 'cpu' or 'cuda'), got {self.device!r}")
 
@@ -170,7 +170,7 @@ def read_annotation(path: str | os.PathLike, lam: str | os.PathLike | None = Non
         problems += [f"lam.{key}" for key in ("path", *_LAM_IDENTITY, "latent_dim") if key not in lam]
     if problems:
         raise ValueError(f"{file} lacks {', '.join(problems)}; annotate the recording again into a new folder")
-    if not isinstance(lam["latent_dim"], int) or isinstance(lam["latent_dim"], bool) or lam["latent_dim"] < 1:
+    if not is_int(lam["latent_dim"], 1):
         raise ValueError(f"{file} has lam.latent_dim {lam['latent_dim']!r}; expected a positive integer")
     return document
 

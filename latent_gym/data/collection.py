@@ -9,7 +9,6 @@ the result is the same as an uninterrupted run.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from latent_gym.atomic_files import undo_new_output
+from latent_gym.config_checks import check_choice, check_int, check_number
 from latent_gym.data.minari_io import clear_partial, recorded_episode_dirs, recorded_seeds
 from latent_gym.data.policies import POLICIES, env_family
 from latent_gym.data.sharding import COMPATIBLE_SETTINGS, Shard, differing_settings, read_collection, write_collection
@@ -66,22 +66,16 @@ class CollectConfig:
     def __post_init__(self):
         if not self.env_id:
             raise ValueError(f"env_id must be a Gymnasium id, got {self.env_id!r}")
-        if not isinstance(self.episodes, int) or self.episodes < 1:
-            raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
-        if self.policy not in POLICIES:
-            raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
         from latent_gym.envs import EXPERT_STYLES
 
-        if self.expert_style not in EXPERT_STYLES:
-            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
-        if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
-            raise ValueError(f"noise must be a finite number >= 0, got {self.noise!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if not isinstance(self.image_size, int) or self.image_size < 8:
-            raise ValueError(f"image_size must be an integer >= 8, got {self.image_size!r}")
-        if self.max_steps is not None and (not isinstance(self.max_steps, int) or self.max_steps < 1):
-            raise ValueError(f"max_steps must be a positive integer or None, got {self.max_steps!r}")
+        check_int("episodes", self.episodes)
+        check_choice("policy", self.policy, POLICIES)
+        check_choice("expert_style", self.expert_style, EXPERT_STYLES)
+        check_number("noise", self.noise, minimum=0.0)
+        check_int("seed", self.seed, minimum=0)
+        check_int("image_size", self.image_size, minimum=8)
+        if self.max_steps is not None:
+            check_int("max_steps", self.max_steps)
         if not isinstance(self.strip_actions, bool):
             raise ValueError(f"strip_actions must be True or False, got {self.strip_actions!r}")
         if isinstance(self.shard, str):
@@ -104,6 +98,12 @@ class CollectResult:
     """Episodes already on disk (resume)."""
     total: int
     """Finished episodes in the recording now."""
+    out: str
+    """The recording (``CollectConfig.out``)."""
+
+    def summary(self) -> str:
+        """The line ``latent-gym collect`` (and the demo) prints."""
+        return f"recorded {self.recorded} episode(s), {self.skipped} already present; {self.total} in {self.out}"
 
 
 def collect(config: CollectConfig) -> CollectResult:
@@ -173,7 +173,9 @@ def _record(config: CollectConfig, family, env: gym.Env, out: Path, resuming: bo
     if not todo and not resuming:  # a shard with no episodes: still a (empty) recording
         out.mkdir(parents=True, exist_ok=True)
         write_collection(out, config.settings())
-    return CollectResult(recorded=len(todo), skipped=len(indices) - len(todo), total=len(recorded_episode_dirs(out)))
+    return CollectResult(
+        recorded=len(todo), skipped=len(indices) - len(todo), total=len(recorded_episode_dirs(out)), out=config.out
+    )
 
 
 def _check_output(out: Path, config: CollectConfig) -> bool:

@@ -8,7 +8,7 @@ action a_t. :class:`~latent_gym.wrappers.LatentActionSpace` uses one to let agen
 LAM's latent space; ``latent-gym fit-decoder`` fits one from a dataset.
 """
 
-from latent_gym.decoders.checkpoint import load_decoder, read_decoder_info, save_decoder
+from latent_gym.decoders.checkpoint import format_decoder_fit, load_decoder, read_decoder_info, save_decoder
 from latent_gym.decoders.config import DecoderConfig, FitConfig
 from latent_gym.decoders.fitting import (
     LatentActionPairs,
@@ -33,6 +33,7 @@ __all__ = [
     "encode_episode_pairs",
     "fit_decoder",
     "fit_decoder_on_dataset",
+    "format_decoder_fit",
     "load_decoder",
     "read_decoder_info",
     "save_decoder",

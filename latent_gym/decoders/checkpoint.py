@@ -32,3 +32,24 @@ def load_decoder(directory: str | Path, device: str = "cpu") -> LatentActionDeco
     """Load a decoder saved by :func:`save_decoder` in eval mode; its fit report is
     ``decoder.checkpoint_extra["report"]``."""
     return LatentActionDecoder.load(directory, device)
+
+
+def format_decoder_fit(decoder: LatentActionDecoder, directory: str | Path) -> str:
+    """What ``latent-gym fit-decoder`` (and the demo) print about a fitted, saved decoder: its
+    physical-action MSE (held out and train, per dim) and where it is."""
+    report = getattr(decoder, "checkpoint_extra", {}).get("report", {})
+    rows = ["| split | pairs | MSE | MSE per action dim |", "| --- | --- | --- | --- |"]
+    for split in ("val", "train"):
+        errors = report.get(split)
+        if errors:
+            per_dim = ", ".join(f"{value:.4g}" for value in errors["mse_per_dim"])
+            rows.append(f"| {split} | {errors['pairs']} | {errors['mse']:.4g} | {per_dim} |")
+    if report.get("val_mean_action_mse") is not None:
+        rows.append(f"| val, mean-action baseline | {report['val']['pairs']} | {report['val_mean_action_mse']:.4g} | |")
+    return "\n".join(
+        [
+            f"physical-action error of the {decoder.config.kind} decoder (d_z={decoder.latent_dim} -> d_a={decoder.action_dim}):",
+            *rows,
+            f"decoder written to {directory} (config.json + model.safetensors)",
+        ]
+    )

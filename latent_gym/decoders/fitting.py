@@ -144,7 +144,7 @@ def fit_decoder(
     ``val`` (held-out episodes) and on ``train``, plus the error of always predicting the mean
     training action as a reference point.
     """
-    from tqdm.auto import tqdm
+    from latent_gym.training.loop import Schedule, TrainingLoop
 
     if len(train) == 0:
         raise ValueError("no training pairs to fit the decoder on")
@@ -165,28 +165,36 @@ def fit_decoder(
     optimizer = torch.optim.AdamW(decoder.parameters(), lr=fit.lr, weight_decay=fit.weight_decay)
     latents = torch.from_numpy(fit_pairs.latents)
     targets = (torch.from_numpy(fit_pairs.actions) - decoder.action_mean) / decoder.action_std
-    best = (float("inf"), 0, None)  # (early-stopping MSE, step, weights)
-    with tqdm(range(fit.steps), desc=f"fitting {config.kind} decoder", disable=not progress) as bar:
-        for step in bar:
-            decoder.train()
+
+    def batches():
+        while True:
             index = rng.integers(0, len(fit_pairs), size=fit.batch_size)
-            frames = None
+            batch = {"latents": latents[index], "targets": targets[index]}
             if config.condition_on_obs:
-                frames = torch.from_numpy(fit_pairs.frames[index]).permute(0, 3, 1, 2).float().div_(255.0)
-            predicted = (decoder(latents[index], frames) - decoder.action_mean) / decoder.action_std
-            loss = torch.mean((predicted - targets[index]) ** 2)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            last = step == fit.steps - 1
-            if stop_pairs is not None and ((step + 1) % fit.eval_every == 0 or last):
-                decoder.eval()
-                error = action_errors(decoder, stop_pairs)["mse"]
-                if error < best[0]:
-                    best = (error, step + 1, {k: v.detach().clone() for k, v in decoder.state_dict().items()})
-                bar.set_postfix(loss=f"{loss.item():.4f}", stop_mse=f"{error:.4f}")
-            elif step % 50 == 0 or last:
-                bar.set_postfix(loss=f"{loss.item():.4f}")
+                batch["frames"] = torch.from_numpy(fit_pairs.frames[index]).permute(0, 3, 1, 2).float().div_(255.0)
+            yield batch
+
+    def loss(batch):
+        decoder.train()  # early stopping evaluates in eval mode
+        predicted = (decoder(batch["latents"], batch.get("frames")) - decoder.action_mean) / decoder.action_std
+        return torch.mean((predicted - batch["targets"]) ** 2), {}
+
+    best = (float("inf"), 0, None)  # (early-stopping MSE, step, weights)
+
+    def early_stopping(step: int) -> None:
+        nonlocal best
+        if stop_pairs is None or not (step % fit.eval_every == 0 or step == fit.steps):
+            return
+        decoder.eval()
+        error = action_errors(decoder, stop_pairs)["mse"]
+        loop.metrics.log({"split": "val", "step": step, "mse": error})
+        if error < best[0]:
+            best = (error, step, {k: v.detach().clone() for k, v in decoder.state_dict().items()})
+        loop.note(stop_mse=f"{error:.4f}")
+
+    loop = TrainingLoop(loss, optimizer, Schedule.constant(fit.lr), steps=fit.steps, log_every=50,
+                        samples_per_step=fit.batch_size, progress=f"fitting {config.kind} decoder" if progress else None)  # fmt: skip
+    loop.run(batches(), after_step=early_stopping)
     if best[2] is not None:
         decoder.load_state_dict(best[2])
     decoder.eval()

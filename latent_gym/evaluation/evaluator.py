@@ -25,6 +25,7 @@ from gymnasium.vector import AutoresetMode
 from latent_gym.evaluation.results import EvalResult, MultiEvalResult, task_folder
 from latent_gym.evaluation.rollout import Agent, agent_description, run_episodes
 from latent_gym.evaluation.seeds import EvalTask, eval_seeds, eval_tasks
+from latent_gym.evaluation.video import DEFAULT_VIDEO_SIZE, check_video_size
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, Suite, SuiteEntry
 
 VECTORIZATION_MODES = ("async", "sync")
@@ -37,10 +38,12 @@ def make_eval_envs(
     vectorization_mode: str = "async",
     env_kwargs: Mapping[str, Any] | None = None,
     wrappers: Wrappers | None = None,
+    video_size: int | None = None,
 ) -> gym.vector.VectorEnv:
     """``gym.make_vec`` with autoreset off (the evaluator resets each sub-env with its seed), async workers spawned.
 
-    ``wrappers`` wrap each sub-env (e.g. a ``LatentActionSpace``), as ``gym.make_vec``'s.
+    ``wrappers`` wrap each sub-env (e.g. a ``LatentActionSpace``), as ``gym.make_vec``'s. ``video_size``:
+    wrap each one last in :class:`~latent_gym.evaluation.video.RenderVideoFrames` of that size (to film it).
     """
     import latent_gym  # noqa: F401  (registers the latent_gym ids)
     from latent_gym.envs.registration import check_env_kwargs, named_kwarg_errors
@@ -55,13 +58,20 @@ def make_eval_envs(
         vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
     env_kwargs = dict(env_kwargs or {})
     check_env_kwargs(env_id, env_kwargs)
+    wrappers = list(wrappers or [])
+    if video_size is not None:
+        from functools import partial
+
+        from latent_gym.evaluation.video import RenderVideoFrames
+
+        wrappers.append(partial(RenderVideoFrames, size=check_video_size(video_size)))
     with named_kwarg_errors(env_id, env_kwargs):  # async vector envs make their first sub-env here too
         return gym.make_vec(
             env_id,
             num_envs=num_envs,
             vectorization_mode=vectorization_mode,
             vector_kwargs=vector_kwargs,
-            wrappers=list(wrappers) if wrappers else None,
+            wrappers=wrappers or None,
             **env_kwargs,
         )
 
@@ -99,6 +109,7 @@ def _evaluate_task(
     vectorization_mode: str,
     env_kwargs: Mapping[str, Any] | None,
     video_episodes: int,
+    video_size: int,
     out: str | Path | None,
     show_progress: bool,
     wrappers: Wrappers | None,
@@ -112,12 +123,17 @@ def _evaluate_task(
         raise ValueError(f"video_episodes must be an integer >= 0, got {video_episodes!r}")
     if video_episodes and out is None:
         raise ValueError(f"video_episodes={video_episodes} needs an output folder (out=...)")
+    check_video_size(video_size)
     kwargs = _env_kwargs(agent, task, env_kwargs, video_episodes > 0)
     num_envs = min(num_envs, len(task.seeds))  # a sub-env beyond the episode count would run nothing
-    envs = make_eval_envs(task.env_id, num_envs, vectorization_mode, kwargs, wrappers)
+    # Unfilmed evaluations get no video wrapper: they pay nothing for videos.
+    envs = make_eval_envs(task.env_id, num_envs, vectorization_mode, kwargs, wrappers, video_size if video_episodes else None)
+    videos = None
     try:
         _check_action_size(agent, envs, task.env_id)
-        videos = EpisodeVideos(envs, Path(out) / "videos", video_episodes) if video_episodes else None
+        if video_episodes:
+            title = task.env_id if task.label == "default" else f"{task.env_id} ({task.label})"
+            videos = EpisodeVideos(envs, Path(out) / "videos", video_episodes, title=title)
         reset = getattr(agent, "reset", None)
         if callable(reset):
             reset()
@@ -131,7 +147,10 @@ def _evaluate_task(
                 bar.set_postfix(success=f"{100 * done['successes'] / done['episodes']:.0f}%")
 
             episodes, eval_s = run_episodes(agent, envs, task.seeds, videos=videos, on_episode=on_episode)
+        sheet = videos.write_contact_sheet() if videos is not None else None
     finally:
+        if videos is not None:
+            videos.close()
         envs.close()
     result = EvalResult(
         env_id=task.env_id,
@@ -143,6 +162,7 @@ def _evaluate_task(
         num_envs=num_envs,
         vectorization_mode=vectorization_mode,
         video_paths=tuple(str(path) for path in videos.paths) if videos is not None else (),
+        contact_sheet=str(sheet) if sheet is not None else None,
     )
     if out is not None:
         result.write(out)
@@ -161,6 +181,7 @@ def evaluate(
     show_progress: bool = True,
     seed_start: int = EVAL_SEED_START,
     *,
+    video_size: int = DEFAULT_VIDEO_SIZE,
     seeds: Sequence[int] | None = None,
     wrappers: Wrappers | None = None,
     agent_info: Mapping[str, Any] | None = None,
@@ -175,10 +196,12 @@ def evaluate(
         num_envs: sub-envs stepped together (at most ``episodes`` are made).
         vectorization_mode: ``"async"`` (one spawned process per sub-env) or ``"sync"``.
         env_kwargs: ``gym.make`` kwargs; they override ``agent.env_kwargs()``.
-        video_episodes: film the first this many episodes as MP4 under ``out/videos``.
+        video_episodes: film the first this many episodes as MP4 under ``out/videos``, with ``contact_sheet.png``.
         out: folder for ``eval_info.json``, ``report.md`` and the videos (nothing written if None).
         show_progress: a tqdm bar over episodes (on stderr).
         seed_start: first seed (:data:`~latent_gym.suites.EVAL_SEED_START` by default, like every suite).
+        video_size: height of the videos' frames in pixels (each camera's view is ``video_size`` square),
+            rendered apart from the observations, which keep their size.
         seeds: explicit reset seeds instead of ``episodes`` and ``seed_start``.
         wrappers: wrappers applied to each sub-env (``gym.make_vec``'s ``wrappers``).
         agent_info: extra entries for the result's ``agent`` description (e.g. the policy folder).
@@ -186,7 +209,17 @@ def evaluate(
     _check_agent(agent)
     task = EvalTask(env_id, {}, tuple(seeds) if seeds is not None else eval_seeds(episodes, seed_start))
     return _evaluate_task(
-        agent, task, num_envs, vectorization_mode, env_kwargs, video_episodes, out, show_progress, wrappers, agent_info
+        agent,
+        task,
+        num_envs,
+        vectorization_mode,
+        env_kwargs,
+        video_episodes,
+        video_size,
+        out,
+        show_progress,
+        wrappers,
+        agent_info,
     )
 
 
@@ -202,6 +235,7 @@ def evaluate_many(
     show_progress: bool = True,
     seed_start: int = EVAL_SEED_START,
     *,
+    video_size: int = DEFAULT_VIDEO_SIZE,
     wrappers: Wrappers | None = None,
     agent_info: Mapping[str, Any] | None = None,
 ) -> MultiEvalResult:
@@ -219,6 +253,7 @@ def evaluate_many(
     from latent_gym.envs.registration import check_env_kwargs
 
     task_list = eval_tasks(tasks, episodes, seed_start)
+    check_video_size(video_size)
     for task in task_list:  # every task's kwarg names, before the first task's files are written
         check_env_kwargs(task.env_id, _env_kwargs(agent, task, env_kwargs, video_episodes > 0))
     results = []
@@ -232,6 +267,7 @@ def evaluate_many(
                 vectorization_mode,
                 env_kwargs,
                 video_episodes,
+                video_size,
                 task_out,
                 show_progress,
                 wrappers,

@@ -126,6 +126,8 @@ class EvalResult:
     """``"sync"`` or ``"async"``."""
     video_paths: tuple[str, ...] = ()
     """MP4 files of the first episodes, in episode order."""
+    contact_sheet: str | None = None
+    """PNG of a few frames of each filmed episode (beside the videos), if any was filmed."""
 
     @property
     def aggregated(self) -> dict[str, Any]:
@@ -155,6 +157,7 @@ class EvalResult:
                 "per_episode": [episode.as_dict() for episode in self.episodes],
                 "aggregated": self.aggregated,
                 "video_paths": list(self.video_paths),
+                "contact_sheet": self.contact_sheet,
             }
         )
 
@@ -172,12 +175,32 @@ class EvalResult:
             f"| {e.episode_ix} | {e.seed} | {'yes' if e.success else 'no'} | {e.sum_reward:.3f} | {e.max_reward:.3f} | {e.length} |"
             for e in self.episodes
         ]
-        return "\n".join(lines) + "\n"
+        return "\n".join(lines + self._videos_section()) + "\n"
+
+    def _videos_section(self) -> list[str]:
+        """Links to the contact sheet and the MP4s, relative to the report (they sit in its ``videos/``)."""
+        if not self.video_paths:
+            return []
+        lines = ["", "## Videos", ""]
+        if self.contact_sheet:
+            lines += [f"![contact sheet]({_beside_report(self.contact_sheet)})", ""]
+        by_index = {e.episode_ix: e for e in self.episodes}
+        for path in self.video_paths:
+            number = re.search(r"(\d+)\.mp4$", path)  # eval_episode_<index>.mp4
+            e = by_index.get(int(number.group(1))) if number else None
+            what = f"episode {e.episode_ix} (seed {e.seed}, {'success' if e.success else 'failure'})" if e else Path(path).name
+            lines.append(f"- [{what}]({_beside_report(path)})")
+        return lines
 
     def write(self, out: str | Path) -> Path:
         """Write ``out/eval_info.json`` and ``out/report.md`` together; returns the JSON's path."""
         out = Path(out)
         return _write_pair(out, self.eval_info(), self.report())
+
+
+def _beside_report(path: str) -> str:
+    """A file of the evaluation's ``videos/`` folder as a link from its ``report.md``."""
+    return f"{Path(path).parent.name}/{Path(path).name}"
 
 
 def _write_pair(out: Path, info: dict, report: str) -> Path:
@@ -260,10 +283,18 @@ class MultiEvalResult:
         what = f"suite {self.suite}" if self.suite else f"{len(self.results)} tasks"
         agent = self.results[0].agent.get("class", "an agent") if self.results else "an agent"
         overall = self.aggregated
-        return (
+        text = (
             f"# Evaluation of {agent} on {what}\n\n{summary_table(self.results, overall)}\n\n"
             f"Mean of the per-task success rates: {_percent(overall['avg_task_pc_success'])} %.\n"
         )
+        sheets = [r for r in self.results if r.contact_sheet]
+        if sheets:  # each task's sheet sits in its folder's videos/
+            text += "\n## Videos\n\n" + "".join(
+                f"- [{r.env_id} ({r.label})]({task_folder(r.env_id, r.label)}/{_beside_report(r.contact_sheet)}): "
+                f"contact sheet, {len(r.video_paths)} MP4(s) in {task_folder(r.env_id, r.label)}/videos/\n"
+                for r in sheets
+            )
+        return text
 
     def write(self, out: str | Path) -> Path:
         """Write ``out/<task>/eval_info.json`` + ``report.md`` per task, then the overall pair; returns its JSON's path."""

@@ -83,7 +83,7 @@ def run_episodes(
 ) -> tuple[list[EpisodeResult], float]:
     """Run one episode per seed in ``envs`` (made with ``autoreset_mode=AutoresetMode.DISABLED``).
 
-    ``videos`` (an :class:`~latent_gym.evaluation.video.EpisodeVideos`) films the first episodes;
+    ``videos`` (an :class:`~latent_gym.evaluation.video.EpisodeVideos` of ``envs``) films the first episodes;
     ``on_episode`` is called with each result as its episode ends (a progress bar). Returns the
     results in seed order and the wall-clock seconds the rollouts took.
     """
@@ -117,17 +117,20 @@ def run_episodes(
     results: dict[int, EpisodeResult] = {}
     started = time.perf_counter()
 
-    def begin(mask: np.ndarray, obs) -> None:
+    def begin(mask: np.ndarray, info: dict) -> None:
         sum_reward[mask], max_reward[mask], length[mask], success[mask] = 0.0, -np.inf, 0, False
         if videos is not None:
             for k in np.flatnonzero(mask):
                 if episode_of[k] >= 0:
-                    videos.start(int(k), int(episode_of[k]), obs)
+                    videos.start(int(k), int(episode_of[k]), info, instructions.current[k])
 
     everyone = np.ones(n, dtype=bool)
-    obs, info = envs.reset(seed=assign(everyone))
+    reset_seeds = assign(everyone)
+    if videos is not None:
+        videos.film(episode_of)  # before the reset, so the filmed sub-envs render their reset frame
+    obs, info = envs.reset(seed=reset_seeds)
     instructions.update(info, everyone)
-    begin(everyone, obs)
+    begin(everyone, info)
     episode_start, state = everyone.copy(), None
     while len(results) < len(seeds):
         action, state = agent.predict(obs, state=state, episode_start=episode_start, deterministic=True)
@@ -138,7 +141,7 @@ def run_episodes(
         length += 1
         success |= _masked(info, "is_success", n, False).astype(bool)
         if videos is not None:
-            videos.add(obs)
+            videos.add(info, length, success)
         done = np.logical_or(terminated, truncated)
         episode_start = done
         if not done.any():
@@ -155,12 +158,15 @@ def run_episodes(
                 instruction=instructions.current[k],
             )
             if videos is not None:
-                videos.finish(int(k))
+                videos.finish(int(k), results[ix])
             if on_episode is not None:
                 on_episode(results[ix])
         if len(results) == len(seeds):
             break
-        obs, info = envs.reset(seed=assign(done), options={"reset_mask": done})
+        reset_seeds = assign(done)
+        if videos is not None:
+            videos.film(episode_of)
+        obs, info = envs.reset(seed=reset_seeds, options={"reset_mask": done})
         instructions.update(info, done)
-        begin(done, obs)
+        begin(done, info)
     return [results[ix] for ix in range(len(seeds))], time.perf_counter() - started

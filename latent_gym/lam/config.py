@@ -7,14 +7,17 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from latent_gym.config_checks import check_int, check_number, config_from_dict
+from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int
 from latent_gym.lam import regularizers
 from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, FLOW_BACKENDS, PARADIGMS, REGULARIZERS
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
 FDM_HEADS = ("gated", "plain")
-"""``LAMConfig.fdm_head`` choices (see ``latent_gym.lam.backbones.conv.FDM_HEADS``)."""
+"""FDM output heads (``LAMConfig.fdm_head``): ``gated`` blends predicted content with o_t through a
+per-pixel copy gate (``latent_gym.lam.backbones.conv.blend_prediction``); ``plain`` predicts the
+frame itself, ô = sigmoid(c), as a Genie-style decoder does (the paper's setting: o_t enters only
+as an input)."""
 RECON_REDUCTIONS = ("mean", "sum")
 """``LAMConfig.recon_reduction`` choices."""
 
@@ -157,10 +160,10 @@ class LAMConfig:
             raise ValueError(f"regularizer_options {self.regularizer_options!r}: {error}") from None
         BACKBONES.check(self.backbone)
         FLOW_BACKENDS.check(self.flow_backend)
-        _choice("fdm_head", self.fdm_head, FDM_HEADS)
-        _choice("recon_reduction", self.recon_reduction, RECON_REDUCTIONS)
-        _choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
-        _choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
+        check_choice("fdm_head", self.fdm_head, FDM_HEADS)
+        check_choice("recon_reduction", self.recon_reduction, RECON_REDUCTIONS)
+        check_choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
+        check_choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
         if self.reg_weight is not None:
             check_number("reg_weight", self.reg_weight, minimum=0.0)
         check_int("latent_dim", self.latent_dim)
@@ -190,7 +193,7 @@ class LAMConfig:
                 "feature_encoder='dinov2' needs dinov2_weights: a local state-dict file or torch.hub "
                 "repo directory (nothing is downloaded); use feature_encoder='random_conv' to run without"
             )
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+        if not is_int(self.seed):
             raise ValueError(f"seed must be an int, got {self.seed!r}")
 
     # -- serialization --------------------------------------------------------------------
@@ -256,8 +259,3 @@ _VERSION_1_OPTIONS = {
     "vcm_covariance": ("sparsity", "lambda_c"),
     "vcm_mean": ("sparsity", "lambda_m"),
 }
-
-
-def _choice(name: str, value: Any, options: tuple[str, ...]) -> None:
-    if value not in options:
-        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")

@@ -10,8 +10,8 @@ its integration strategies (scratch, DAP, LAP, JAP, JAP-DAP, JAP-LAP).
 
 from latent_gym.policies.config import HEAD_LAYOUTS, PolicyConfig, StageConfig
 from latent_gym.policies.modeling import LatentAgent, Policy, load_policy
-from latent_gym.policies.pipeline import TrainPolicyConfig, TrainPolicyResult, train_policy
 from latent_gym.policies.strategies import STRATEGIES, Strategy
+from latent_gym.policies.strategy_training import TrainPolicyConfig, TrainPolicyResult, train_policy
 from latent_gym.policies.training import StageResult, train_stage
 
 __all__ = [

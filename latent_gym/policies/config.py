@@ -7,7 +7,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from latent_gym.config_checks import check_int, check_number, config_from_dict
+from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int
 
 HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint")
 """What a policy predicts from h_t: ``latent`` ẑ (Stage II), ``action`` a chunk of actions (DAP,
@@ -16,6 +16,10 @@ BACKBONES = ("resnet", "vit")
 EXECUTIONS = ("open-loop", "ensemble")
 ACTING_FIELDS = ("execution", "action_steps", "ensemble_decay")
 """PolicyConfig fields that only steer acting (``Policy.set_execution``), not training."""
+DERIVED_FIELDS = ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim")
+"""PolicyConfig fields ``train_policy`` fills in from the strategy, the LAM and the data (so not flags or spec keys)."""
+STAGE_RUN_FIELDS = ("device", "num_threads", "show_progress")
+"""StageConfig fields that say where and how visibly a stage runs, not what it computes."""
 
 
 @dataclass
@@ -65,12 +69,9 @@ class PolicyConfig:
     def __post_init__(self) -> None:
         self.head_hidden = tuple(self.head_hidden)
         self.instructions = tuple(self.instructions)
-        if self.head not in HEAD_LAYOUTS:
-            raise ValueError(f"head must be one of {HEAD_LAYOUTS}, got {self.head!r}")
-        if self.backbone not in BACKBONES:
-            raise ValueError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
-        if self.execution not in EXECUTIONS:
-            raise ValueError(f"execution must be one of {EXECUTIONS}, got {self.execution!r}")
+        check_choice("head", self.head, HEAD_LAYOUTS)
+        check_choice("backbone", self.backbone, BACKBONES)
+        check_choice("execution", self.execution, EXECUTIONS)
         for name in ("chunk_size", "image_size", "width", "feature_dim", "text_dim"):
             check_int(name, getattr(self, name), minimum=1)
         for name in ("action_dim", "latent_dim", "codebook_size", "proprio_dim", "action_steps"):
@@ -78,7 +79,7 @@ class PolicyConfig:
         check_number("ensemble_decay", self.ensemble_decay, minimum=0.0)
         if self.image_size < 16:
             raise ValueError(f"image_size must be >= 16, got {self.image_size!r}")
-        if any(not isinstance(size, int) or size < 1 for size in self.head_hidden):
+        if not all(is_int(size, 1) for size in self.head_hidden):
             raise ValueError(f"head_hidden must be positive ints, got {self.head_hidden!r}")
         if self.action_steps > self.chunk_size:
             raise ValueError(f"action_steps ({self.action_steps}) cannot exceed chunk_size ({self.chunk_size})")

@@ -1,5 +1,6 @@
-"""One training stage of a policy: AdamW with separate backbone / head learning rates on a cosine
-schedule with a floor, L_latent on video samples and/or L_act on demo samples, resumable.
+"""One training stage of a policy: L_latent on video samples and/or L_act on demo samples, on the
+shared loop (:mod:`latent_gym.training.loop`): AdamW with separate backbone / head learning rates on
+a cosine schedule with a floor, resumable.
 
 The output folder is the policy's checkpoint directory (``config.json`` + ``model.safetensors``,
 loadable with :func:`~latent_gym.policies.load_policy`) plus the trainer state of
@@ -12,38 +13,20 @@ writes the checkpoints.
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from safetensors.torch import load_file
 from torch import nn
-from tqdm import tqdm
 
 from latent_gym.policies.config import ACTING_FIELDS, StageConfig
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
 from latent_gym.stops import StopRequests
-from latent_gym.training.checkpointing import (
-    capture_rng_state,
-    has_checkpoint,
-    optimizer_state_join,
-    read_checkpoint,
-    restore_rng_state,
-    rng_state_of_rank,
-    save_checkpoint,
-    write_metrics_history,
-)
-from latent_gym.training.trainer import (
-    METRICS_FILE,
-    cosine_lr,
-    optimizer_parameters,
-    optimizer_step,
-    seed_rank,
-)
+from latent_gym.training.checkpointing import has_checkpoint, read_checkpoint
+from latent_gym.training.loop import Metrics, Schedule, TrainingLoop, checkpoint_run, optimizer_step, resume_run, seed_rank
 
 LOSSES = ("latent", "act")
 
@@ -132,10 +115,8 @@ def _parameter_groups(policy: Policy, stage: StageConfig) -> list[dict]:
     ]
 
 
-def _learning_rates(stage: StageConfig, step: int) -> list[float]:
-    return [
-        cosine_lr(peak, step, stage.steps, stage.warmup_steps, stage.min_lr_ratio) for peak in (stage.backbone_lr, stage.head_lr)
-    ]
+def _schedule(stage: StageConfig) -> Schedule:
+    return Schedule((stage.backbone_lr, stage.head_lr), stage.steps, stage.warmup_steps, stage.min_lr_ratio)
 
 
 def _identity(policy: Policy, stage: StageConfig, losses: tuple[str, ...]) -> dict:
@@ -189,7 +170,7 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
     seed_rank(stage.seed, context.rank)
     policy.to(device).train()
     optimizer = torch.optim.AdamW(_parameter_groups(policy, stage))
-    step, history, seconds_before = 0, [], 0.0
+    step, history, seconds_before, completed = 0, [], 0.0, False
     if has_checkpoint(out):
         state, tensors = read_checkpoint(out)
         saved = state.get("identity") or {}
@@ -201,80 +182,51 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
                 f"(saved: {json.dumps(state.get('identity'), sort_keys=True)[:300]})"
             )
         policy.load_state_dict(load_file(str(out / "model.safetensors")))
-        optimizer.load_state_dict(optimizer_state_join(tensors, state["optimizer"]))
+        resume_run(out, state, tensors, optimizer, context, stage.seed)
         step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
-        # RNG streams continue only in the same world: another world size reseeds past step 0's order.
-        rng = rng_state_of_rank(state, tensors, context.rank) if state.get("world_size") == context.world_size else None
-        if rng is not None:
-            restore_rng_state(*rng)
-        else:
-            seed_rank(stage.seed, context.rank, step)
-    objective = _Objective(policy, losses, stage.latent_weight)
-    forward: nn.Module = objective
-    if context.is_distributed:
-        forward = nn.parallel.DistributedDataParallel(objective, device_ids=[device.index] if device.type == "cuda" else None)
+        completed = bool(state.get("completed"))  # older checkpoints lack it: their final save is redone
     draws = []
     if "latent" in losses:
         draws.append(_sampler(videos, policy, stage.batch_size, stage.random_shift, device, "latent"))
     if "act" in losses:
         draws.append(_sampler(demos, policy, stage.batch_size, stage.random_shift, device, "act"))
-    clip_params = optimizer_parameters(optimizer)
     samples_per_step = stage.batch_size * len(draws)
-    window: dict[str, list[float]] = {}
-    started, first_step = time.perf_counter(), step
+    if completed and step >= stage.steps:  # a finished stage is returned as it is, nothing rewritten
+        policy.eval()
+        return _result(out, step, seconds_before, samples_per_step, history)
+    objective = _Objective(policy, losses, stage.latent_weight)
+    forward: nn.Module = objective
+    if context.is_distributed:
+        forward = nn.parallel.DistributedDataParallel(objective, device_ids=[device.index] if device.type == "cuda" else None)
 
-    def save(now_step: int) -> None:
-        if not context.is_main:
-            return
-        seconds = seconds_before + time.perf_counter() - started
-        payload = {"step": now_step, "identity": identity, "history": history, "seconds": seconds, "steps": stage.steps,
-                   "world_size": context.world_size}  # fmt: skip
-        save_checkpoint(out, lambda folder: policy.save(folder, extra), optimizer, [capture_rng_state()], payload)
-        _write_metrics(out, history, title)
-
-    bar = tqdm(
-        total=stage.steps,
-        initial=step,
-        desc=title or "train-policy",
-        unit="step",
-        disable=not (stage.show_progress and context.is_main),
-    )
-    with StopRequests() as stops:
-        while step < stage.steps:
+    def batches():
+        while True:
             batch = {}
             for draw in draws:
                 batch.update(draw())
-            stats = optimizer_step(forward, optimizer, _learning_rates(stage, step), stage.grad_clip, batch, clip_params)
-            step += 1
-            for key, value in stats.items():
-                window.setdefault(key, []).append(float(value))
-            bar.update(1)
-            if step % stage.log_every == 0 or step == stage.steps:
-                record = {"split": "train", "step": step, **{k: float(np.mean(v)) for k, v in window.items()}}
-                record["lr_backbone"], record["lr_heads"] = _learning_rates(stage, step - 1)
-                record["samples_per_s"] = (step - first_step) * samples_per_step / max(time.perf_counter() - started, 1e-9)
-                history.append(record)
-                bar.set_postfix(loss=f"{record['loss']:.4f}")
-                window = {}
-            if stops.signal_name is not None:
-                bar.close()
-                save(step)
-                raise stops.stop(f"{title or 'policy training'} at step {step} of {stage.steps}")
-            if step % stage.save_every == 0 and step < stage.steps:
-                save(step)
-    bar.close()
-    seconds = seconds_before + time.perf_counter() - started
-    rate = step * samples_per_step / max(seconds, 1e-9)
-    extra = {**extra, "training": {"steps": step, "seconds": round(seconds, 2), "samples_per_s": round(rate, 1)}}
-    save(step)
+            yield batch
+
+    def save(training: dict | None = None) -> None:
+        state = {"step": loop.step, "identity": identity, "history": loop.history, "seconds": loop.elapsed_s(),
+                 "steps": stage.steps, **({"completed": True} if training else {})}  # fmt: skip
+        saved_extra = {**extra, "training": training} if training else extra
+        checkpoint_run(out, lambda folder: policy.save(folder, saved_extra), optimizer, context, state, title)
+
+    loop = TrainingLoop(
+        forward, optimizer, _schedule(stage), steps=stage.steps, step=step, grad_clip=stage.grad_clip, context=context,
+        metrics=Metrics.of_run(out, history, context), log_every=stage.log_every,
+        samples_per_step=samples_per_step, progress=(title or "train-policy") if stage.show_progress else None, save=save,
+        save_every=stage.save_every, what=title or "policy training", seconds_before=seconds_before, step_fn=optimizer_step,
+    )  # fmt: skip
+    with StopRequests() as stops:
+        loop.run(batches(), stops)
+    result = _result(out, loop.step, loop.elapsed_s(), samples_per_step, loop.history)
+    save({"steps": result.steps, "seconds": round(result.seconds, 2), "samples_per_s": round(result.samples_per_s, 1)})
     policy.eval()
+    return result
+
+
+def _result(out: Path, steps: int, seconds: float, samples_per_step: int, history: list[dict]) -> StageResult:
+    rate = steps * samples_per_step / max(seconds, 1e-9)
     final = {k: v for k, v in history[-1].items() if k not in ("split", "step")} if history else {}
-    return StageResult(out, step, seconds=seconds, samples_per_s=rate, final=final, history=history)
-
-
-def _write_metrics(out: Path, history: list[dict], title: str) -> None:
-    from latent_gym.training.plots import plot_training_curve
-
-    write_metrics_history(out / METRICS_FILE, history)
-    if history:
-        plot_training_curve(history, out / "training_curve.png", title)
+    return StageResult(out, steps, seconds=seconds, samples_per_s=rate, final=final, history=history)

@@ -155,20 +155,27 @@ class CloneRegression:
 
         return torch.as_tensor(self.vec_normalize.normalize_obs(self.states), dtype=torch.float32)
 
-    def fit(self, steps: int, learning_rate: float | None = None) -> None:
-        """``steps`` Adam steps on random minibatches (at ``learning_rate`` if given)."""
+    def fit(self, steps: int, learning_rate: float | None = None, progress: bool = False) -> list[dict]:
+        """``steps`` Adam steps on random minibatches (at ``learning_rate`` if given, and after);
+        returns the logged records (mean loss every 100 steps and at the last)."""
         import torch
 
-        if learning_rate is not None:
-            for group in self.optimizer.param_groups:
-                group["lr"] = learning_rate
+        from latent_gym.training.loop import Schedule, TrainingLoop
+
+        rate = self.optimizer.param_groups[0]["lr"] if learning_rate is None else learning_rate
         inputs = self.inputs()
-        for _ in range(steps):
-            batch = torch.randint(len(inputs), (self.batch_size,), generator=self.generator)
-            loss = torch.nn.functional.mse_loss(self.latent_mean(inputs[batch]), self.labels[batch])
-            self.optimizer.zero_grad()
-            loss.backward()
-            self.optimizer.step()
+
+        def batches():
+            while True:
+                yield torch.randint(len(inputs), (self.batch_size,), generator=self.generator)
+
+        def loss(batch):
+            return torch.nn.functional.mse_loss(self.latent_mean(inputs[batch]), self.labels[batch]), {}
+
+        loop = TrainingLoop(loss, self.optimizer, Schedule.constant(rate), steps=steps, log_every=100,
+                            samples_per_step=self.batch_size, progress="behaviour cloning" if progress else None)  # fmt: skip
+        loop.run(batches())
+        return loop.history
 
     def mse(self) -> float:
         """The actor mean's MSE over every demonstration."""

@@ -26,7 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from latent_gym.config_checks import check_int, check_number
+from latent_gym.config_checks import check_int, check_number, is_int
 
 SPACES = ("physical", "latent", "latent-bc", "latent-bc-online")
 """Where the agent acts; the ``latent-bc`` ones start from behaviour-cloned actor weights."""
@@ -102,7 +102,7 @@ class PPOConfig:
             check_number("target_kl", self.target_kl, 0.0)
         if not np.isfinite(self.log_std_init):
             raise ValueError(f"log_std_init must be finite, got {self.log_std_init!r}")
-        if not self.net_arch or any(isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in self.net_arch):
+        if not self.net_arch or not all(is_int(width, 1) for width in self.net_arch):
             raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
 
     def env_kwargs(self) -> dict[str, Any]:

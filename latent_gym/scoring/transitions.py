@@ -1,8 +1,8 @@
 """The one path from frame pairs to latent actions and their gains: IDM, FDM, SSIM/MSE gains.
 
 Every caller scores transitions through :func:`score_transitions`: the wrappers (a batch of the
-sub-envs that stepped, or of an episode's buffered steps), ``latent-gym score`` and the demo
-(through :func:`latent_gym.metrics.proxy_metrics`), and decoder fitting (latents only).
+sub-envs that stepped, or of an episode's buffered steps), checkpoint scoring (through
+:func:`latent_gym.metrics.proxy_metrics`), annotation and decoder fitting (latents only).
 
 latent_gym's own models are handed the uint8 frames as a tensor on their device once; their
 prediction and the gains stay there and only latents and (B,) gains come back, so a LAM loaded

@@ -13,19 +13,21 @@
 - :mod:`~latent_gym.study.cache`: stage folders, atomic "done" records, locks, logs;
 - :mod:`~latent_gym.study.stages`: what each stage computes (library calls);
 - :mod:`~latent_gym.study.backends`: the scheduler and the local / process-pool / Ray backends;
+- :mod:`~latent_gym.study.layout`: a study folder's spec.toml and plan.json;
 - :mod:`~latent_gym.study.runner`: :func:`run_study`; :mod:`~latent_gym.study.status`: cell states;
-- :mod:`~latent_gym.study.results`, :mod:`~latent_gym.study.report`, :mod:`~latent_gym.study.paper`:
-  per-cell results and the report beside the paper's numbers.
+- :mod:`~latent_gym.study.table`, :mod:`~latent_gym.study.report`, :mod:`~latent_gym.study.paper`:
+  the per-cell table (results.csv) and the report beside the paper's numbers.
 
 See docs/study.md.
 """
 
+from latent_gym.study.layout import read_plan, read_spec
 from latent_gym.study.plan import Cell, Plan, Stage, build_plan, parse_shard, stage_key
 from latent_gym.study.report import write_report
-from latent_gym.study.results import cell_rows
-from latent_gym.study.runner import StudyRun, read_plan, read_spec, run_study
+from latent_gym.study.runner import StudyRun, run_study
 from latent_gym.study.spec import SpecError, StudySpec, load_spec, parse_spec, presets, spec_from_text
 from latent_gym.study.status import CellStatus, cell_states, format_status
+from latent_gym.study.table import cell_rows
 
 __all__ = [
     "Cell",

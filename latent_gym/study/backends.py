@@ -17,6 +17,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from pathlib import Path
 
+from latent_gym.config_checks import is_int
 from latent_gym.study.cache import execute, is_done
 from latent_gym.study.plan import Stage
 from latent_gym.study.spec import Resources
@@ -173,19 +174,24 @@ class RayBackend:
         pass
 
 
+def check_backend(name: str, workers: int = 1, address: str | None = None, threads: int = 0) -> None:
+    """Raise ValueError, naming the flag, for arguments :func:`make_backend` cannot build a backend from."""
+    if name not in BACKENDS:
+        raise ValueError(f"--backend must be one of {list(BACKENDS)}, got {name!r}")
+    if name != "ray" and address is not None:
+        raise ValueError(f"--address {address!r} is for --backend ray")
+    if not is_int(workers, 1):
+        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
+    if not is_int(threads, 0):
+        raise ValueError(f"--threads must be an integer >= 0, got {threads!r}")
+
+
 def make_backend(name: str, workers: int = 1, address: str | None = None, threads: int = 0):
     """The backend called ``name``; ``threads`` torch threads per local stage (0: the stage kind's
     ``[resources] num_cpus``, as Ray stages take)."""
-    if name not in BACKENDS:
-        raise ValueError(f"backend must be one of {list(BACKENDS)}, got {name!r}")
+    check_backend(name, workers, address, threads)
     if name == "ray":
         return RayBackend(address)
-    if address is not None:
-        raise ValueError(f"--address {address!r} is for --backend ray")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
-        raise ValueError(f"--threads must be an integer >= 0, got {threads!r}")
     return SequentialBackend(threads) if workers == 1 else PoolBackend(workers, threads)
 
 
@@ -195,9 +201,11 @@ def run_stages(
     backend,
     resources: dict[str, Resources],
     log: Callable[[str], None] = print,
+    progress: Callable[[Stage, dict], str] | None = None,
 ) -> dict[str, str]:
     """Run ``stages`` (dependencies first; all of a stage's inputs among them) to completion;
-    returns key -> final state (done, failed or blocked)."""
+    returns key -> final state (done, failed or blocked). ``progress(stage, record)``, called as
+    each stage ends, returns text for its ``[done k/n, ...]`` line (an ETA)."""
     root = str(Path(root).resolve())
     by_key = {stage.key: stage for stage in stages}
     states = {stage.key: "done" for stage in stages if is_done(root, stage)}
@@ -238,10 +246,12 @@ def run_stages(
             finished += 1
             seconds = record.get("seconds")
             took = f" in {seconds:.1f} s" if isinstance(seconds, (int, float)) else ""
+            eta = f", {progress(stage, record)}" if progress is not None else ""
             if state == "done":
-                log(f"[done {finished}/{total}] {stage.name}{took}")
+                log(f"[done {finished}/{total}{eta}] {stage.name}{took}")
             else:
                 log(
-                    f"[failed {finished}/{total}] {stage.name}: {record.get('error')} (log: stages/{stage.kind}/{stage.key}/log.txt)"
+                    f"[failed {finished}/{total}{eta}] {stage.name}: {record.get('error')} "
+                    f"(log: stages/{stage.kind}/{stage.key}/log.txt)"
                 )
     return states

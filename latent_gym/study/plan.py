@@ -25,7 +25,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from latent_gym.study.spec import ParadigmChoice, RegularizerChoice, StudySpec
+from latent_gym.study.spec import TRAIN_OWNED, ParadigmChoice, RegularizerChoice, StudySpec
 
 CACHE_VERSION = 1
 """Part of every key: bumped when a stage's meaning changes, so old results are not reused."""
@@ -33,8 +33,6 @@ DEMO_SEED_OFFSET = 10_000
 PROBE_SEED_OFFSET = 20_000
 TASK_SEED_STRIDE = 100_000
 DATASET_KINDS = ("videos", "demos", "probe")
-_STAGE_TRANSIENT = ("device", "num_threads", "show_progress")
-_TRAIN_TRANSIENT = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
 
 
 def stage_key(kind: str, config: dict, inputs: dict[str, str]) -> str:
@@ -218,7 +216,7 @@ class _Builder:
             recon_reduction=reduction,
         )
         train = TrainConfig(out="x", **spec.lam_training).to_dict()
-        for name in _TRAIN_TRANSIENT:
+        for name in TRAIN_OWNED:
             train.pop(name)
         name = f"{paradigm.text} {regularizer.name}({regularizer.weight!r}) d{latent_dim} {head}"
         lam = self.add("lam", f"lam {name}", {"lam": config.to_dict(), "train": train}, {"videos": data["videos"]})
@@ -235,9 +233,10 @@ class _Builder:
 
     def stage_config(self, budget: dict, seed: int) -> dict:
         from latent_gym.policies import StageConfig
+        from latent_gym.policies.config import STAGE_RUN_FIELDS
 
         values = StageConfig(**budget, seed=seed).to_dict()
-        for name in _STAGE_TRANSIENT:
+        for name in STAGE_RUN_FIELDS:
             values.pop(name)
         return values
 

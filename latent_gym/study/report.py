@@ -20,9 +20,9 @@ import numpy as np
 
 from latent_gym.atomic_files import write_text
 from latent_gym.study import paper
-from latent_gym.study.results import CONFIG_KEYS, LAM_KEYS, by_configuration, cell_rows, write_csv
-from latent_gym.study.runner import read_plan, read_spec, spec_summary
+from latent_gym.study.layout import read_plan, read_spec, spec_summary
 from latent_gym.study.spec import STAGE_KINDS
+from latent_gym.study.table import CONFIG_KEYS, LAM_KEYS, by_configuration, cell_rows, write_csv
 
 REPORT_FILE = "report.md"
 CSV_FILE = "results.csv"

@@ -1,15 +1,12 @@
 """``run_study``: plan a spec, run the stages of its cells (or of one shard of them), write the report.
 
-DIR/spec.toml     the spec of the last run (``latent-gym study status/report`` read it back)
-DIR/plan.json     its cells and stages (keys, names, inputs)
-DIR/stages/...    the cache (:mod:`latent_gym.study.cache`)
+DIR/spec.toml, DIR/plan.json      the spec and its plan (:mod:`latent_gym.study.layout`)
+DIR/stages/...                    the cache (:mod:`latent_gym.study.cache`)
 DIR/report.md, DIR/results.csv, DIR/figures/*.png
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import os
 import sys
 import time
@@ -17,14 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from latent_gym.atomic_files import write_files_together
 from latent_gym.stops import Stopped
 from latent_gym.study.backends import make_backend, run_stages
-from latent_gym.study.plan import Plan, build_plan, parse_shard
-from latent_gym.study.spec import StudySpec, load_spec, spec_from_text
-
-SPEC_FILE = "spec.toml"
-PLAN_FILE = "plan.json"
+from latent_gym.study.layout import write_plan
+from latent_gym.study.plan import build_plan, parse_shard
+from latent_gym.study.spec import StudySpec, load_spec
+from latent_gym.study.status import TimeLeft
 
 
 @dataclass(frozen=True)
@@ -47,61 +42,10 @@ class StudyRun:
         return self.failed == 0
 
 
-def write_plan(root: Path, spec: StudySpec, plan: Plan) -> None:
-    """``spec.toml`` and ``plan.json``, written together (the plan last)."""
-    root.mkdir(parents=True, exist_ok=True)
-    document = {
-        "name": spec.name,
-        "source": spec.source,
-        "summary": spec_summary(spec),
-        "cells": [dataclasses.asdict(cell) for cell in plan.cells],
-        "stages": {key: stage.to_dict() for key, stage in plan.stages.items()},
-    }
-    plan_text = json.dumps(document, indent=1)
-    write_files_together({
-        root / SPEC_FILE: lambda path: path.write_text(spec.text),
-        root / PLAN_FILE: lambda path: path.write_text(plan_text),
-    })  # fmt: skip
-
-
-def spec_summary(spec: StudySpec) -> dict:
-    """What the report says about the spec (kept in ``plan.json``)."""
-    return {
-        "description": spec.description,
-        "tasks": list(spec.tasks.envs),
-        "suite": spec.tasks.suite,
-        "collect": dataclasses.asdict(spec.collect),
-        "eval_episodes": spec.eval.episodes,
-        "lam_backbone": spec.lam.get("backbone", "conv"),
-        "policy_backbone": spec.policy.get("backbone", "resnet"),
-        "policy_width": spec.policy.get("width", 16),
-    }
-
-
-def read_plan(root: str | os.PathLike) -> dict:
-    """The ``plan.json`` of a study folder (FileNotFoundError naming the command that makes one)."""
-    path = Path(root) / PLAN_FILE
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"{root} is not a study folder (no {PLAN_FILE}); run `latent-gym study run SPEC --out {root}` first"
-        )
-    return json.loads(path.read_text())
-
-
-def read_spec(root: str | os.PathLike) -> StudySpec:
-    """The spec a study folder was last run with."""
-    path = Path(root) / SPEC_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"{root} is not a study folder (no {SPEC_FILE})")
-    return spec_from_text(path.read_text(), str(path))
-
-
 def plan_summary(spec: StudySpec | str | os.PathLike, out: str | os.PathLike | None = None, shard: str | None = None) -> str:
     """What a run would do, without running it: cells per grid, stages per kind (and how many are
     done in ``out``), optimizer steps and episodes, and where ``out`` has finished stages of a
     kind, the remaining time at their mean duration."""
-    from latent_gym.study.cache import read_record
-
     spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
     plan = build_plan(spec)
     index, count = parse_shard(shard)
@@ -115,22 +59,17 @@ def plan_summary(spec: StudySpec | str | os.PathLike, out: str | os.PathLike | N
         "| stage | count | done | work | mean s (done) | remaining s (est.) |",
         "|---|---|---|---|---|---|",
     ]
-    total_remaining, unknown = 0.0, []
+    time_left = TimeLeft.of(out, stages)
     for kind in dict.fromkeys(stage.kind for stage in stages):
         group = [stage for stage in stages if stage.kind == kind]
-        records = [read_record(out, stage) if out is not None else None for stage in group]
-        seconds = [float(r["seconds"]) for r in records if r and r.get("state") == "done"]
-        todo = sum(not (r and r.get("state") == "done") for r in records)
-        mean = sum(seconds) / len(seconds) if seconds else None
-        if todo and mean is None:
-            unknown.append(kind)
-        total_remaining += (mean or 0.0) * todo
+        mean, todo = time_left.mean(kind), time_left.left_by_kind.get(kind, 0)
         lines.append(
-            f"| {kind} | {len(group)} | {len(seconds)} | {_work(group)} | {'' if mean is None else f'{mean:.1f}'} | "
-            f"{'' if mean is None else f'{mean * todo:.0f}'} |"
+            f"| {kind} | {len(group)} | {len(time_left.seconds_by_kind.get(kind, []))} | {_work(group)} | "
+            f"{'' if mean is None else f'{mean:.1f}'} | {'' if mean is None else f'{mean * todo:.0f}'} |"
         )
+    unknown = time_left.untimed
     missing = f" plus the {', '.join(unknown)} stages (none done yet to time them by)" if unknown else ""
-    lines += ["", f"estimated remaining: {total_remaining:.0f} s{missing}"]
+    lines += ["", f"estimated remaining: {time_left.seconds:.0f} s{missing}"]
     return "\n".join(lines)
 
 
@@ -186,10 +125,18 @@ def run_study(
     cells = plan.shard(index, count)
     stages = plan.needed(cells)
     part = f" (shard {index}/{count})" if count > 1 else ""
-    log(f"study {spec.name!r}{part}: {len(cells)} of {len(plan.cells)} cells, {len(stages)} stages, in {root}")
+    # The ETA divides by the stages a local pool runs at once (a Ray cluster's size is not known here).
+    time_left = TimeLeft.of(root, stages, parallel=workers if backend == "local" else 1)
+    eta = f", {time_left.eta()}" if time_left.done and time_left.left else ""
+    log(f"study {spec.name!r}{part}: {len(cells)} of {len(plan.cells)} cells, {len(stages)} stages{eta}, in {root}")
+
+    def progress(stage, record: dict) -> str:
+        time_left.finished(stage.kind, record)
+        return time_left.eta()
+
     start = time.perf_counter()
     try:
-        states = run_stages(root, stages, backend_object, spec.resources, log)
+        states = run_stages(root, stages, backend_object, spec.resources, log, progress)
     except Stopped:
         backend_object.stop()  # the stages still running stop too (and checkpoint) before the pool closes
         raise

@@ -17,6 +17,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from latent_gym.config_checks import is_int, is_number
+from latent_gym.scoring.checkpoints import ScoreSettings  # [score]: the library's own settings
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -198,7 +201,7 @@ def parse_regularizers(value: Any, where: str = "[axes] regularizer") -> list[Re
         for weight in _as_list(f"{where}.{name}", weights):
             if weight == RECOMMENDED:
                 weight = REGULARIZERS[name].recommended_weight
-            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight) or weight < 0:
+            if not is_number(weight, 0.0):
                 _fail(f"{where}.{name}", f"a strength must be a finite number >= 0 or {RECOMMENDED!r}, got {weight!r}")
             choices.append(RegularizerChoice(name, float(weight)))
     return list(dict.fromkeys(choices))
@@ -249,7 +252,7 @@ def parse_axes(values: dict, where: str, default_flow: str) -> Axes:
     def ints(name: str, minimum: int) -> tuple[int, ...]:
         items = _as_list(f"{where} {name}", merged[name])
         for item in items:
-            if isinstance(item, bool) or not isinstance(item, int) or item < minimum:
+            if not is_int(item, minimum):
                 _fail(f"{where} {name}", f"values must be integers >= {minimum}, got {item!r}")
         return tuple(dict.fromkeys(items))
 
@@ -379,7 +382,8 @@ class CollectSettings:
     probe episodes +20,000 beyond, so no two collections share an episode."""
 
     def __post_init__(self) -> None:
-        from latent_gym.config_checks import check_int, check_number
+        from latent_gym.config_checks import check_choice, check_int, check_number
+        from latent_gym.envs import EXPERT_STYLES
 
         for name in ("videos", "demos", "probe", "image_size"):
             check_int(name, getattr(self, name), minimum=2 if name != "image_size" else 16)
@@ -387,28 +391,7 @@ class CollectSettings:
         check_number("noise", self.noise, minimum=0.0)
         if self.max_steps is not None:
             check_int("max_steps", self.max_steps, minimum=2)
-        from latent_gym.envs import EXPERT_STYLES
-
-        if self.expert_style not in EXPERT_STYLES:
-            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
-
-
-@dataclass(frozen=True)
-class ScoreSettings:
-    """How the proxy metrics are measured (``latent-gym score``)."""
-
-    val_fraction: float = 0.1
-    """Fraction of probe episodes held out."""
-    split_seed: int = 0
-    max_pairs: int | None = None
-    """At most this many train and held-out transitions each (a seeded subset)."""
-    batch_size: int = 64
-    probe_seed: int = 0
-
-    def __post_init__(self) -> None:
-        from latent_gym.commands.score import Config
-
-        Config(lam=("x",), data="x", **dataclasses.asdict(self))  # the command's checks
+        check_choice("expert_style", self.expert_style, EXPERT_STYLES)
 
 
 @dataclass(frozen=True)
@@ -426,14 +409,13 @@ class EvalSettings:
     """Extra ``gym.make`` kwargs (e.g. ``max_episode_steps``)."""
 
     def __post_init__(self) -> None:
-        from latent_gym.config_checks import check_int
+        from latent_gym.config_checks import check_choice, check_int
         from latent_gym.evaluation import VECTORIZATION_MODES
 
         check_int("episodes", self.episodes, minimum=1)
         check_int("num_envs", self.num_envs, minimum=1)
         check_int("video_episodes", self.video_episodes, minimum=0)
-        if self.vectorization_mode not in VECTORIZATION_MODES:
-            raise ValueError(f"vectorization_mode must be one of {list(VECTORIZATION_MODES)}, got {self.vectorization_mode!r}")
+        check_choice("vectorization_mode", self.vectorization_mode, VECTORIZATION_MODES)
         if not isinstance(self.env_kwargs, dict):
             raise ValueError(f"env_kwargs must be a table, got {self.env_kwargs!r}")
 
@@ -464,9 +446,8 @@ class Resources:
 
 # Fields of library configs that the study sets itself (paths, seeds from the axis, progress).
 _LAM_OWNED = ("paradigm", "delta", "regularizer", "reg_weight", "latent_dim", "fdm_head", "recon_reduction")
-_TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
-_POLICY_OWNED = ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim", "normalize_latents")
-_STAGE_OWNED = ("seed", "device", "num_threads", "show_progress")
+TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
+"""TrainConfig fields of a LAM stage that the study sets: paths and run control, none of them in the stage's key."""
 
 
 def _library_fields(where: str, values: dict, cls, owned: tuple[str, ...], required: dict | None = None) -> dict:
@@ -527,6 +508,7 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
     """A :class:`StudySpec` from a parsed TOML document (:class:`SpecError` for anything wrong)."""
     from latent_gym.lam import LAMConfig
     from latent_gym.policies import PolicyConfig, StageConfig
+    from latent_gym.policies.config import DERIVED_FIELDS, STAGE_RUN_FIELDS
     from latent_gym.training import TrainConfig
 
     if not isinstance(document, dict):
@@ -547,14 +529,15 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
     lam = _library_fields("[lam]", _table(document, "lam"), LAMConfig, _LAM_OWNED, {"image_size": collect.image_size})
     default_flow = lam.get("flow_backend", LAMConfig().flow_backend)
     lam.pop("flow_backend", None)
-    lam_training = _library_fields("[lam_training]", _table(document, "lam_training"), TrainConfig, _TRAIN_OWNED, {"out": "x"})
+    lam_training = _library_fields("[lam_training]", _table(document, "lam_training"), TrainConfig, TRAIN_OWNED, {"out": "x"})
     try:
         score = ScoreSettings(**_table(document, "score"))
     except (TypeError, ValueError) as error:
         _fail("[score]", str(error))
-    policy = _library_fields("[policy]", _table(document, "policy"), PolicyConfig, _POLICY_OWNED)
-    pretrain = _library_fields("[pretrain]", _table(document, "pretrain"), StageConfig, _STAGE_OWNED)
-    final = _library_fields("[final]", _table(document, "final"), StageConfig, _STAGE_OWNED)
+    policy = _library_fields("[policy]", _table(document, "policy"), PolicyConfig, (*DERIVED_FIELDS, "normalize_latents"))
+    stage_owned = ("seed", *STAGE_RUN_FIELDS)  # the seed comes from the seed axis
+    pretrain = _library_fields("[pretrain]", _table(document, "pretrain"), StageConfig, stage_owned)
+    final = _library_fields("[final]", _table(document, "final"), StageConfig, stage_owned)
     try:
         evaluation = EvalSettings(**_table(document, "eval"))
     except (TypeError, ValueError) as error:

@@ -79,12 +79,13 @@ def run_lam(context: StageContext) -> dict:
 
 
 def run_score(context: StageContext) -> dict:
-    from latent_gym.commands.score import Config, score_checkpoints
+    from latent_gym.scoring import ScoreConfig, ScoreSettings, score_checkpoints
 
     lam = str(context.inputs["lam"])
     with context.staging() as folder:
-        config = Config(
-            lam=(lam,), data=str(context.inputs["probe"]), device=context.device, progress=False, **context.stage.config
+        settings = ScoreSettings(**context.stage.config)
+        config = ScoreConfig(
+            lam=(lam,), data=str(context.inputs["probe"]), settings=settings, device=context.device, progress=False
         )
         metrics = score_checkpoints(config)[lam]
         metrics.pop("checkpoint", None)
@@ -139,7 +140,7 @@ def _stage_summary(stage) -> dict:
 def run_pretrain(context: StageContext) -> dict:
     """Stage II alone (a latent head on the annotated videos), shared by DAP and LAP."""
     from latent_gym.policies import train_policy
-    from latent_gym.policies.pipeline import PRETRAIN_DIR
+    from latent_gym.policies.strategy_training import PRETRAIN_DIR
 
     result = train_policy(_train_policy_config(context, None), pretrain_only=True)
     return {**_stage_summary(result.pretraining), "model": PRETRAIN_DIR}

@@ -1,4 +1,4 @@
-"""Per-cell results gathered from a study folder: axes, proxy metrics, success, cost.
+"""The study's table, gathered from a study folder: per cell its axes, proxy metrics, success, cost.
 
 :func:`cell_rows` gives one row per cell (``results.csv``); :func:`by_configuration` pools the
 training seeds of a configuration (its cell minus the seed): mean success over seeds and the
@@ -14,8 +14,8 @@ from typing import Any
 
 from latent_gym.atomic_files import write_files_together
 from latent_gym.study.cache import read_record
+from latent_gym.study.layout import read_plan
 from latent_gym.study.plan import stage_closure
-from latent_gym.study.runner import read_plan
 from latent_gym.study.spec import AXES
 
 PROXIES = ("linear_probe", "mlp_probe", "ssim_gain", "mse_gain", "composite")

@@ -1,16 +1,12 @@
-"""The LAM training loop: AdamW, periodic validation, checkpoints, resume, DDP, stop signals."""
+"""LAM training: frame-pair batches, the LAM's loss and its validation on the shared loop
+(:mod:`latent_gym.training.loop`: AdamW steps, checkpoints, resume, DDP, stop signals)."""
 
 from __future__ import annotations
 
-import json
-import math
-import random
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
@@ -24,32 +20,19 @@ from latent_gym.training.data_loading import (
     make_train_loader,
     prepare_batch,
 )
-from latent_gym.training.distributed import (
-    DistContext,
-    any_rank_true,
-    barrier,
-    gather_to_main,
-    setup_distributed,
-    sum_across_ranks,
-    teardown_distributed,
+from latent_gym.training.distributed import DistContext, setup_distributed, teardown_distributed
+from latent_gym.training.loop import (
+    Metrics,
+    Schedule,
+    TrainingLoop,
+    checkpoint_run,
+    optimizer_step,
+    resume_run,
+    seed_everything,
+    seed_rank,
 )
 from latent_gym.training.objective import LossFunction, TrainingObjective
-from latent_gym.training.plots import plot_training_curve
 from latent_gym.training.validation import validate, validation_subset
-
-METRICS_FILE = "metrics.jsonl"
-CURVE_FILE = "training_curve.png"
-
-
-def _match_parameter_layouts(optimizer) -> None:
-    """Give restored moment tensors their parameter's memory layout (checkpoints store them
-    contiguous; channels-last conv weights would otherwise resume on a slower, mixed-stride
-    optimizer path than the uninterrupted run). Values are unchanged."""
-    for group in optimizer.param_groups:
-        for parameter in group["params"]:
-            for key, value in optimizer.state.get(parameter, {}).items():
-                if isinstance(value, torch.Tensor) and value.shape == parameter.shape and value.stride() != parameter.stride():
-                    optimizer.state[parameter][key] = torch.empty_like(parameter, dtype=value.dtype).copy_(value)
 
 
 @dataclass
@@ -103,70 +86,18 @@ class TrainResult:
     """Every logged record, train and val, in order."""
 
 
+def _schedule(config: TrainConfig) -> Schedule:
+    return Schedule((config.lr,), config.steps, config.warmup_steps, config.min_lr_ratio, cosine=config.lr_schedule == "cosine")
+
+
 def learning_rate(config: TrainConfig, step: int) -> float:
     """Warmup then constant or cosine decay; a pure function of the step, so resume is exact."""
-    if config.lr_schedule == "constant" and step >= config.warmup_steps:
-        return config.lr
-    return cosine_lr(config.lr, step, config.steps, config.warmup_steps, config.min_lr_ratio)
-
-
-def cosine_lr(peak: float, step: int, steps: int, warmup_steps: int, min_lr_ratio: float) -> float:
-    """Linear warm-up to ``peak``, then cosine decay to ``min_lr_ratio * peak`` at ``steps``."""
-    if step < warmup_steps:
-        return peak * (step + 1) / warmup_steps
-    span = max(steps - warmup_steps, 1)
-    progress = min((step - warmup_steps) / span, 1.0)
-    return peak * (min_lr_ratio + (1 - min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress)))
-
-
-def optimizer_parameters(optimizer: torch.optim.Optimizer) -> list[torch.Tensor]:
-    """Every parameter the optimizer updates, in param_groups order (what gradient clipping sees)."""
-    return [p for group in optimizer.param_groups for p in group["params"]]
-
-
-def optimizer_step(
-    forward: nn.Module,
-    optimizer: torch.optim.Optimizer,
-    lr: float | list[float],
-    grad_clip: float,
-    batch: dict,
-    clip_params: list[torch.Tensor] | None = None,
-) -> dict[str, torch.Tensor]:
-    """One AdamW step on the objective; returns the detached loss and its statistics.
-
-    ``lr``: one learning rate for every parameter group, or one per group.
-
-    ``clip_params``: optimizer_parameters(optimizer), built once by the caller; None builds it.
-    """
-    rates = lr if isinstance(lr, (list, tuple)) else [lr] * len(optimizer.param_groups)
-    for group, rate in zip(optimizer.param_groups, rates):
-        group["lr"] = rate
-    loss, stats = forward(batch)
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    if grad_clip > 0:
-        params = optimizer_parameters(optimizer) if clip_params is None else clip_params
-        torch.nn.utils.clip_grad_norm_(params, grad_clip)
-    optimizer.step()
-    return {"loss": loss.detach(), **stats}
-
-
-def seed_everything(seed: int) -> None:
-    """Seed torch, numpy and Python's RNGs."""
-    torch.manual_seed(seed)
-    np.random.seed(seed % 2**32)
-    random.seed(seed)
-
-
-def seed_rank(seed: int, rank: int, step: int = 0) -> None:
-    """Seed one training process: its own streams per rank, and per step for a run resumed in
-    another world size (whose saved streams cannot be replayed; the step keeps it off step 0's order)."""
-    seed_everything(seed + 1_000 * rank + step)
+    return _schedule(config)(step)[0]
 
 
 @dataclass
 class _Run:
-    """The state of one training run, shared by the Trainer's loop methods."""
+    """The state of one training run, shared by the Trainer's methods."""
 
     context: DistContext
     lam_config: object
@@ -178,23 +109,15 @@ class _Run:
     """``objective``, or its DistributedDataParallel wrapper under torchrun."""
     per_rank_batch: int
     step: int
+    """The step the run starts from (then the loop's)."""
     history: list
     seconds_before: float
     """Training seconds of the run before it was resumed."""
-    clip_params: list
     sampler: ResumableDistributedSampler | None = None
     loader: object = None
     epoch_batches: int = 0
     val_subset: object = None
-    progress: object = None
-    started: float = 0.0
-    window: dict = field(default_factory=dict)
-    """Statistic name -> tensor sum over the steps since the last train record."""
-    window_steps: int = 0
-    window_start: float = 0.0
-
-    def elapsed_s(self) -> float:
-        return self.seconds_before + time.perf_counter() - self.started
+    loop: TrainingLoop | None = None
 
 
 class Trainer:
@@ -270,31 +193,27 @@ class Trainer:
             torch.set_num_threads(threads_before)
 
     def _fit(self, context: DistContext, stops: StopRequests) -> TrainResult:
+        cfg = self.config
         run = self._start_run(context)
-        finished = next((r for r in reversed(run.history) if r["split"] == "val" and r["step"] == self.config.steps), None)
-        if run.step >= self.config.steps and finished is not None:
+        finished = next((r for r in reversed(run.history) if r["split"] == "val" and r["step"] == cfg.steps), None)
+        if run.step >= cfg.steps and finished is not None:
             # A finished run resumed: nothing to train, and nothing rewritten (other processes may read it).
-            if run.progress is not None:
-                run.progress.close()
             final_validation = {k: v for k, v in finished.items() if k not in ("split", "step")}
-            return TrainResult(step=run.step, stop_reason="completed", out=self.config.out_path,
+            return TrainResult(step=run.step, stop_reason="completed", out=cfg.out_path,
                                final_validation=final_validation, history=run.history)  # fmt: skip
-        try:
-            stop_reason = self._train(run, stops)
-        finally:
-            if run.progress is not None:
-                run.progress.close()
-        if stop_reason.startswith("signal"):
-            self._save(run)
-            raise stops.stop(f"LAM training at step {run.step} of {self.config.steps}")
+        run.loop = loop = TrainingLoop(
+            run.forward, run.optimizer, _schedule(cfg), steps=cfg.steps, step=run.step, grad_clip=cfg.grad_clip,
+            context=context, metrics=Metrics.of_run(cfg.out_path, run.history, context),
+            log_every=cfg.log_every, samples_per_step=cfg.batch_size, record=lambda step: {"epoch": (step - 1) // run.epoch_batches},
+            progress="train-lam" if cfg.progress else None, save=lambda: self._save(run), save_every=cfg.save_every,
+            what="LAM training", max_minutes=cfg.max_minutes, seconds_before=run.seconds_before, step_fn=optimizer_step,
+        )  # fmt: skip
+        run.model.train()
+        stop_reason = loop.run(self._batches(run, stops), stops, after_step=lambda step: self._validate_if_due(run, step))
         final_validation = self._validate(run)
         self._save(run)
         return TrainResult(
-            step=run.step,
-            stop_reason=stop_reason,
-            out=self.config.out_path,
-            final_validation=final_validation,
-            history=run.history,
+            step=loop.step, stop_reason=stop_reason, out=cfg.out_path, final_validation=final_validation, history=loop.history
         )
 
     # -- setup of one run ---------------------------------------------------------------------
@@ -311,13 +230,6 @@ class Trainer:
             self._check_resumed_model_config(resume["state"], lam_config)
         run = self._build_model(context, lam_config, resume, per_rank_batch)
         self._attach_data(run, train_set, val_set)
-        if context.is_main:
-            cfg.out_path.mkdir(parents=True, exist_ok=True)
-            ckpt.write_metrics_history(cfg.out_path / METRICS_FILE, run.history)
-            if cfg.progress:
-                from tqdm.auto import tqdm
-
-                run.progress = tqdm(total=cfg.steps, initial=run.step, desc="train-lam", dynamic_ncols=True)
         return run
 
     def _check_resumed_model_config(self, state: dict, lam_config) -> None:
@@ -363,8 +275,7 @@ class Trainer:
             step=step,
             history=history,
             seconds_before=seconds_before,
-            clip_params=optimizer_parameters(optimizer),
-        )  # load_state_dict keeps the same tensors
+        )
 
     def _attach_data(self, run: _Run, train_set, val_set) -> None:
         """This rank's resumable training loader and validation subset."""
@@ -384,136 +295,52 @@ class Trainer:
             )
         run.val_subset = validation_subset(val_set, cfg.val_samples, cfg.seed, context)
 
-    # -- the loop -----------------------------------------------------------------------------
-    def _train(self, run: _Run, stops: StopRequests) -> str:
-        """Optimizer steps until cfg.steps, a stop signal or the time budget; the stop reason."""
-        cfg = self.config
-        run.model.train()
-        run.started = run.window_start = time.perf_counter()
-        while run.step < cfg.steps:
-            epoch = run.step // run.epoch_batches
-            for batch in self._epoch_batches(run, epoch, stops):
-                if batch is None:  # a Ctrl-C reached the DataLoader workers first
-                    return f"signal:{stops.signal_name}"
-                lr = learning_rate(cfg, run.step)
-                self._train_step(run, batch, lr)
-                if run.step % cfg.log_every == 0 or run.step == cfg.steps:
-                    self._log_train_window(run, epoch, lr)
-                if run.progress is not None:
-                    run.progress.update(1)
-                if cfg.val_every and run.step % cfg.val_every == 0 and run.step < cfg.steps:
-                    self._validate(run)
-                if cfg.save_every and run.step % cfg.save_every == 0 and run.step < cfg.steps:
-                    self._save(run)
-                stop_reason = self._stop_requested(run, stops)
-                if stop_reason:
-                    return stop_reason
-                if run.step >= cfg.steps:
-                    break
-        return "completed"
-
-    def _epoch_batches(self, run: _Run, epoch: int, stops: StopRequests):
-        """This rank's batches of ``epoch`` from the current step on (resumes mid-epoch exactly);
-        yields None when the loader fails because of a stop signal."""
+    # -- batches, validation, checkpoints ------------------------------------------------------
+    def _batches(self, run: _Run, stops: StopRequests):
+        """This rank's batches from the loop's step on, epoch after epoch (resumes mid-epoch
+        exactly); yields None when the loader fails because of a stop signal."""
         cfg, context = self.config, run.context
-        run.sampler.set_epoch(epoch)
-        run.sampler.set_start_index(run.step % run.epoch_batches * run.per_rank_batch)
-        run.loader.generator.manual_seed(loader_seed(cfg.seed, epoch, context.rank))
-        batches = iter(run.loader)
         while True:
-            try:
-                batch = next(batches)
-            except StopIteration:
-                return
-            except Exception:
-                if stops.signal_name:
-                    yield None
-                    return
-                raise
-            yield prepare_batch(batch, context.device, run.lam_config.image_size)
+            epoch = run.loop.step // run.epoch_batches
+            run.sampler.set_epoch(epoch)
+            run.sampler.set_start_index(run.loop.step % run.epoch_batches * run.per_rank_batch)
+            run.loader.generator.manual_seed(loader_seed(cfg.seed, epoch, context.rank))
+            batches = iter(run.loader)
+            while True:
+                try:
+                    batch = next(batches)
+                except StopIteration:
+                    break
+                except Exception:
+                    if stops.signal_name:
+                        yield None
+                        return
+                    raise
+                yield prepare_batch(batch, context.device, run.lam_config.image_size)
 
-    def _train_step(self, run: _Run, batch: dict, lr: float) -> None:
-        """One optimizer step; its statistics are summed as tensors into the log window."""
-        stats = optimizer_step(run.forward, run.optimizer, lr, self.config.grad_clip, batch, run.clip_params)
-        run.step += 1
-        run.window_steps += 1
-        for name, value in stats.items():
-            run.window[name] = run.window.get(name, 0.0) + value.float()
-
-    def _log_train_window(self, run: _Run, epoch: int, lr: float) -> None:
-        """Turn the window's summed statistics into means (once per log interval) and log them."""
-        cfg, context = self.config, run.context
-        seconds = time.perf_counter() - run.window_start
-        # One device-to-host copy for the whole window, not one per statistic.
-        sums = torch.stack([value.to(context.device) for value in run.window.values()]).tolist()
-        means = {name: total / run.window_steps for name, total in zip(run.window, sums)}
-        # Alone, sum_across_ranks copies and v / 1 is exact: means are unchanged.
-        means = {k: v / context.world_size for k, v in sum_across_ranks(means, context).items()}
-        if not math.isfinite(means["loss"]):
-            raise FloatingPointError(
-                f"training loss became {means['loss']} by step {run.step} (lr={lr:g}); "
-                f"window stats {means}; lower --lr or check the data"
-            )
-        self._log(
-            run,
-            {
-                "split": "train",
-                "step": run.step,
-                "epoch": epoch,
-                "lr": lr,
-                "elapsed_s": run.elapsed_s(),
-                "samples_per_s": run.window_steps * cfg.batch_size / max(seconds, 1e-9),
-                **means,
-            },
-        )
-        if run.progress is not None:
-            run.progress.set_postfix(loss=f"{means['loss']:.4g}")
-        run.window, run.window_steps, run.window_start = {}, 0, time.perf_counter()
-
-    def _stop_requested(self, run: _Run, stops: StopRequests) -> str | None:
-        """'signal:<NAME>' or 'time_budget' once any rank must stop, else None."""
+    def _validate_if_due(self, run: _Run, step: int) -> None:
         cfg = self.config
-        out_of_time = cfg.max_minutes > 0 and time.perf_counter() - run.started > cfg.max_minutes * 60
-        signalled, out_of_time = any_rank_true([bool(stops.signal_name), out_of_time], run.context)
-        if signalled:
-            return f"signal:{stops.signal_name or 'on another rank'}"
-        return "time_budget" if out_of_time else None
+        if cfg.val_every and step % cfg.val_every == 0 and step < cfg.steps:
+            self._validate(run)
 
-    # -- validation, logging, checkpoints -----------------------------------------------------
     def _validate(self, run: _Run) -> dict:
         rng = ckpt.capture_rng_state()  # validation must not shift the training RNG stream
         results = validate(run.objective, run.val_subset, run.per_rank_batch, run.context, run.lam_config.image_size)
         ckpt.restore_rng_state(*rng)
-        self._log(run, {"split": "val", "step": run.step, **results})
+        run.loop.metrics.log({"split": "val", "step": run.loop.step, **results})
         return results
 
-    def _log(self, run: _Run, record: dict) -> None:
-        # NaN (an undefined metric) is not JSON: store it as null.
-        record = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in record.items()}
-        run.history.append(record)
-        if run.context.is_main:
-            with open(self.config.out_path / METRICS_FILE, "a") as handle:
-                handle.write(json.dumps(record) + "\n")
-
     def _save(self, run: _Run) -> None:
-        cfg, context, out = self.config, run.context, self.config.out_path
-        rng_states = gather_to_main(ckpt.capture_rng_state(), context)
-        if context.is_main:
-            state = {
-                "step": run.step,
-                "train_seconds": run.elapsed_s(),
-                "train_config": cfg.to_dict(),
-                "lam_config": run.lam_config.to_dict(),
-                "world_size": context.world_size,
-                "history": run.history,
-            }
-            last_val = next((r for r in reversed(run.history) if r["split"] == "val"), None)
-            extra = {"training": {"step": run.step, "validation": last_val}}
-            ckpt.save_checkpoint(
-                out, lambda folder: self.components.save_model(run.model, folder, extra), run.optimizer, rng_states, state
-            )
-            plot_training_curve(run.history, out / CURVE_FILE, title=_title(run.lam_config))
-        barrier(context)
+        loop = run.loop
+        last_val = next((r for r in reversed(loop.history) if r["split"] == "val"), None)
+        extra = {"training": {"step": loop.step, "validation": last_val}}
+        state = {"step": loop.step, "train_seconds": loop.elapsed_s(), "train_config": self.config.to_dict(),
+                 "lam_config": run.lam_config.to_dict(), "history": loop.history}  # fmt: skip
+
+        def save_model(folder: Path) -> None:
+            self.components.save_model(run.model, folder, extra)
+
+        checkpoint_run(self.config.out_path, save_model, run.optimizer, run.context, state, _title(run.lam_config))
 
     def _restore(self, resume: dict, model: nn.Module, optimizer, context: DistContext):
         state, tensors = resume["state"], resume["tensors"]
@@ -523,18 +350,7 @@ class Trainer:
             model.load_state_dict(loaded.state_dict())
         except Exception as error:
             raise ckpt.CheckpointError(f"cannot restore the model from {out}: {error}") from error
-        try:
-            optimizer.load_state_dict(ckpt.optimizer_state_join(tensors, state["optimizer"]))
-        except (KeyError, ValueError, RuntimeError) as error:
-            raise ckpt.CheckpointError(
-                f"corrupt checkpoint: optimizer state in {out} does not fit this model ({error})"
-            ) from error
-        _match_parameter_layouts(optimizer)
-        rng = ckpt.rng_state_of_rank(state, tensors, context.rank)
-        if rng is not None and state.get("world_size") == context.world_size:
-            ckpt.restore_rng_state(*rng)
-        else:  # a different process count cannot replay the old streams; stay seeded
-            seed_rank(self.config.seed, context.rank, int(state["step"]))
+        resume_run(out, state, tensors, optimizer, context, self.config.seed)
         return int(state["step"]), list(state.get("history", []))
 
 

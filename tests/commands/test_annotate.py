@@ -46,7 +46,7 @@ def test_labels_then_resumes(recordings, lam_dir, tmp_path, capsys):
          "collect it with --strip-actions"),
         ("missing LAM", "--lam '{tmp}/nowhere' does not exist"),
         ("existing output", "--out {tmp}/taken exists and is not empty; pass --resume to continue an annotation or choose a new folder"),
-        ("bad batch size", "batch_size must be a positive integer, got 0"),
+        ("bad batch size", "batch_size must be an int >= 1, got 0"),
     ],
 )  # fmt: skip
 def test_failures_exit_2_with_one_line(recordings, lam_dir, tmp_path, capsys, case, problem):

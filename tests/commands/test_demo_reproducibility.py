@@ -9,7 +9,9 @@ from fakes.scripts import load_script
 from latent_gym.pipeline import PipelineConfig
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "demo_reproducibility.py"
-TINY = PipelineConfig(episodes=3, steps=4, batch_size=4, image_size=32, latent_dim=4, score_episodes=2, decoder_steps=10, progress=False)
+TINY = PipelineConfig(
+    episodes=3, steps=4, batch_size=4, image_size=32, latent_dim=4, score_episodes=2, decoder_steps=10, progress=False
+)
 
 
 @pytest.mark.slow

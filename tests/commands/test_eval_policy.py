@@ -35,6 +35,45 @@ def test_evaluates_one_env_and_writes_eval_info(loaded, tmp_path, capsys):
     assert len(info["video_paths"]) == 1 and "| latent_gym/FrankaPressButton-v0 | default | 3 |" in capsys.readouterr().out
 
 
+@pytest.fixture(scope="module")
+def tiny_policies(tmp_path_factory) -> dict[str, str]:
+    """A scratch policy per robot, trained for two steps on two random 4-step episodes at 16 px."""
+    from fakes.policies import tiny_policy, tiny_stage
+    from latent_gym.data.collection import CollectConfig, collect
+    from latent_gym.policies import TrainPolicyConfig, train_policy
+
+    root, policies = tmp_path_factory.mktemp("policies"), {}
+    for robot, env_id in (("franka", "latent_gym/FrankaLiftCube-v0"), ("aloha", "latent_gym/AlohaTransferCube-v0")):
+        demos, policy = root / f"{robot}-demos", root / robot
+        collect(CollectConfig(env_id, str(demos), 2, policy="random", image_size=16, max_steps=4, show_progress=False))
+        stage = tiny_stage(steps=2, batch_size=4)
+        train_policy(TrainPolicyConfig("scratch", str(demos), str(policy), policy=tiny_policy(), stage=stage, pretrain=stage))
+        policies[env_id] = str(policy)
+    return policies
+
+
+@pytest.mark.parametrize("env_id", ["latent_gym/FrankaLiftCube-v0", "latent_gym/AlohaTransferCube-v0"])
+def test_a_trained_policy_is_filmed_at_256_px_with_a_contact_sheet(tiny_policies, env_id, tmp_path):
+    import imageio.v2 as imageio
+
+    out = tmp_path / "eval"
+    argv = ["eval-policy", "--policy", tiny_policies[env_id], "--env", env_id, "--episodes", "2", "--out", str(out)]
+    assert main([*argv, "--videos", "1", "--num-envs", "2", "--env-kwargs", '{"max_episode_steps": 4}', "--no-progress"]) == 0
+    info = json.loads((out / "eval_info.json").read_text())
+    assert info["env_kwargs"]["image_size"] == 16  # the policy still sees its own 16 px frames
+    with imageio.get_reader(info["video_paths"][0]) as reader:
+        frames = [frame for frame in reader]
+    assert len(frames) == info["per_episode"][0]["length"] + 1 and frames[0].shape == (256, 256, 3)
+    assert (out / "videos" / "contact_sheet.png").is_file()
+    report = (out / "report.md").read_text()
+    assert "(videos/contact_sheet.png)" in report and "(videos/eval_episode_0.mp4)" in report
+
+
+def test_a_video_size_below_16_px_is_refused(capsys):
+    assert main(["eval-policy", "--policy", "p", "--env", PRESS, "--out", "o", "--video-size", "8"]) == 2
+    assert "video_size must be an integer >= 16 (pixels), got 8" in capsys.readouterr().err
+
+
 def test_evaluates_a_suite_with_the_first_seeds_of_each_entry(loaded, tmp_path, monkeypatch):
     from latent_gym import suites
     from latent_gym.evaluation import seeds
@@ -43,10 +82,15 @@ def test_evaluates_a_suite_with_the_first_seeds_of_each_entry(loaded, tmp_path, 
     monkeypatch.setattr(seeds, "get_suite", lambda name: two)
     out = tmp_path / "eval"
     argv = ["eval-policy", "--policy", str(tmp_path / "policy"), "--suite", "franka-10", "--episodes", "1", "--out", str(out)]
-    assert main([*argv, "--sync", "--env-kwargs", TINY, "--no-progress"]) == 0
+    assert main([*argv, "--sync", "--env-kwargs", TINY, "--no-progress", "--videos", "1", "--video-size", "32"]) == 0
     info = json.loads((out / "eval_info.json").read_text())
     assert info["suite"] == "franka-10" and info["overall"]["n_episodes"] == 2
     assert [t["task_group"] for t in info["per_task"]] == [entry.env_id for entry in two.entries]
+    # Each task's videos and contact sheet sit in its folder; the overall report links the sheets.
+    report = (out / "report.md").read_text()
+    for task in info["per_task"]:
+        assert (out / task["folder"] / "videos" / "contact_sheet.png").is_file() and len(task["video_paths"]) == 1
+        assert f"]({task['folder']}/videos/contact_sheet.png)" in report
 
 
 @pytest.mark.parametrize(

@@ -97,7 +97,7 @@ def test_merge_compares_episodes_without_settings(tmp_path):
 def test_config_errors_quote_the_value(tmp_path):
     with pytest.raises(ValueError, match="policy must be one of .* got 'smart'"):
         config(tmp_path, policy="smart")
-    with pytest.raises(ValueError, match="episodes must be a positive integer, got 0"):
+    with pytest.raises(ValueError, match="episodes must be an int >= 1, got 0"):
         config(tmp_path, episodes=0)
     with pytest.raises(ValueError, match="shard must look like I/N"):
         Shard.parse("2of3")

@@ -112,3 +112,30 @@ def test_early_stopping_keeps_the_best_step_on_set_aside_training_episodes(episo
         DecoderConfig(fake_lam.latent_dim, 2), train, val, FitConfig(steps=5, early_stopping_fraction=0.0), progress=False
     )
     assert without["early_stopping"] is None
+
+
+# Recorded from the pre-refactor fit (commit 47b3109, its own loop) on this machine: the loss of
+# every optimizer step, and what early stopping and the held-out error reported.
+DECODER_REFERENCE = {
+    "steps": [1.2544891834259033, 1.0527628660202026, 0.8673443794250488, 0.7453661561012268,
+              1.0702465772628784, 0.7464853525161743, 0.9344791173934937, 0.7592889666557312],
+    "early_stopping": {"best_step": 8, "mse": 0.07497546076774597, "pairs": 48},
+    "val_mse": 0.09015011787414551,
+}  # fmt: skip
+
+
+def test_the_shared_loop_leaves_a_fixed_seed_fit_unchanged(episodes, fake_lam, monkeypatch):
+    """An o_t-conditioned decoder with early stopping fits to the very losses of the pre-refactor
+    fit (reference recorded from commit 47b3109 on this machine)."""
+    from fakes.losses import record_losses
+
+    pairs = encode_episode_pairs(fake_lam, episodes, frame_size=16, progress=False)
+    train, val = split_by_episode(pairs, 0.2, seed=0)
+    config = DecoderConfig(
+        fake_lam.latent_dim, 2, hidden_sizes=(16,), condition_on_obs=True, obs_image_size=16, obs_feature_dim=8
+    )
+    losses = record_losses(monkeypatch)
+    fit = FitConfig(steps=8, batch_size=16, eval_every=3, early_stopping_fraction=0.25)
+    _, report = fit_decoder(config, train, val, fit, progress=False)
+    observed = {"steps": losses, "early_stopping": report["early_stopping"], "val_mse": report["val"]["mse"]}
+    assert observed == DECODER_REFERENCE

@@ -31,6 +31,9 @@ def test_async_evaluation_writes_eval_info_report_and_videos(tmp_path, expert_wr
     assert [p.rsplit("/", 1)[-1] for p in info["video_paths"]] == ["eval_episode_0.mp4", "eval_episode_1.mp4"]
     for episode, path in zip(result.episodes, info["video_paths"]):
         assert _frames(path) == episode.length + 1  # the reset frame, then one per step
+        with imageio.get_reader(path) as reader:
+            assert reader.get_meta_data()["size"] == (256, 256)  # the video size, not the 16 px observation
+    assert info["contact_sheet"].endswith("videos/contact_sheet.png")
 
 
 def test_envs_without_pixel_observations_are_filmed_through_render(tmp_path, random_agent):

@@ -88,7 +88,7 @@ def test_a_stop_in_either_stage_ends_the_run_and_resumes_to_the_same_weights(
 ):
     import latent_gym.policies.training as training
     from fakes.signals import signal_at_call
-    from latent_gym.policies.pipeline import PRETRAIN_DIR
+    from latent_gym.policies.strategy_training import PRETRAIN_DIR
     from latent_gym.stops import Stopped
 
     stages = dict(pretrain=tiny_stage(steps=6), stage=tiny_stage(steps=4))  # optimizer steps 1-6, then 7-10
@@ -216,3 +216,87 @@ def test_acting_settings_may_change_when_a_stage_resumes(tmp_path, demos):
     ensemble = dataclasses.replace(tiny_policy(), execution="ensemble", action_steps=2)
     result = train_policy(_config("scratch", tmp_path / "p", demos, policy=ensemble, stage=tiny_stage(steps=4)))
     assert result.final.steps == 4
+
+
+# Recorded from the pre-refactor stage trainer (commit 47b3109, its own loop) on this machine: the
+# loss of every optimizer step of JAP-DAP's joint pretraining and final stage, and the logged windows.
+POLICY_REFERENCE = {
+    "steps": [2.5639312267303467, 2.987450122833252, 3.1625921726226807, 2.373589515686035,
+              1.8525199890136719, 1.8817663192749023, 2.292712688446045, 2.3319380283355713],
+    "pretrain": [2.7756906747817993, 2.768090844154358],
+    "final": [1.867143154144287, 2.312325358390808],
+}  # fmt: skip
+
+
+def test_the_shared_loop_leaves_a_fixed_seed_policy_run_unchanged(tmp_path, demos, raw_videos, monkeypatch):
+    """JAP-DAP (L_latent + L_act, then L_act; warm-up, random shift) trains to the very losses of the
+    pre-refactor stage trainer (reference recorded from commit 47b3109 on this machine)."""
+    import torch
+
+    from fakes.losses import record_losses
+    from latent_gym.data import AnnotateConfig, annotate
+    from latent_gym.lam import build, save
+
+    torch.manual_seed(0)  # the session's LAM fixture depends on the tests run before it
+    lam_dir = save(build(tiny_config()), tmp_path / "lam")
+    videos = tmp_path / "videos"
+    annotate(AnnotateConfig(lam=str(lam_dir), data=str(raw_videos), out=str(videos), show_progress=False))
+    losses = record_losses(monkeypatch)
+    stages = dict(pretrain=tiny_stage(steps=4, log_every=2, warmup_steps=2), stage=tiny_stage(steps=4, log_every=2))
+    result = train_policy(_config("jap-dap", tmp_path / "jap-dap", demos, videos, lam_dir, **stages))
+    observed = {
+        "steps": losses,
+        "pretrain": [r["loss"] for r in result.pretraining.history],
+        "final": [r["loss"] for r in result.final.history],
+    }
+    assert observed["steps"] == POLICY_REFERENCE["steps"]
+    for name in ("pretrain", "final"):
+        np.testing.assert_allclose(observed[name], POLICY_REFERENCE[name], rtol=0, atol=1e-7)
+
+
+def test_a_stage_resumed_in_another_world_size_does_not_replay_step_zeros_order(tmp_path, demos, monkeypatch):
+    """Saved by 2 processes, resumed by 1: the saved RNG streams cannot be replayed, so the stage
+    reseeds with the step as the LAM trainer does (seed_rank(seed, rank, step)), not as at step 0."""
+    import torch
+
+    import latent_gym.policies.training as training
+    from latent_gym.training.loop import seed_rank
+
+    real, drawn = training.batch_images, []
+
+    def recording(samples, index, shift, device):
+        drawn.append((len(samples), index.clone()))
+        return real(samples, index, shift, device)
+
+    monkeypatch.setattr(training, "batch_images", recording)
+    train_policy(_config("scratch", tmp_path / "whole", demos, stage=tiny_stage(steps=4)))
+    whole = [index for _, index in drawn]
+
+    def first_draw_resumed(name: str, saved_world_size: int) -> tuple[int, torch.Tensor]:
+        """(samples, first batch index) of a 4-step stage resumed from a step-2 checkpoint."""
+        train_policy(_config("scratch", tmp_path / name, demos, stage=tiny_stage(steps=2)))
+        state_path = tmp_path / name / "trainer_state.json"
+        state_path.write_text(json.dumps({**json.loads(state_path.read_text()), "world_size": saved_world_size}))
+        drawn.clear()
+        train_policy(_config("scratch", tmp_path / name, demos, stage=tiny_stage(steps=4)))
+        return drawn[0]
+
+    assert torch.equal(first_draw_resumed("same", 1)[1], whole[2])  # the saved stream goes on
+    count, first = first_draw_resumed("other", 2)
+
+    def first_draw(step: int) -> torch.Tensor:
+        seed_rank(0, 0, step)
+        return torch.randint(0, count, (len(first),))
+
+    assert torch.equal(whole[0], first_draw(0)) and torch.equal(first, first_draw(2))
+    assert not torch.equal(first, whole[0])
+
+
+def test_a_finished_stage_is_returned_as_it_is(tmp_path, demos):
+    first = train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=4)))
+    times = {path.name: path.stat().st_mtime_ns for path in (tmp_path / "p").iterdir()}
+    again = train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=4)))
+    assert again.final.steps == 4 and again.final.history == first.final.history
+    assert {path.name: path.stat().st_mtime_ns for path in (tmp_path / "p").iterdir() if path.name != "metrics.jsonl"} == {
+        name: time for name, time in times.items() if name != "metrics.jsonl"
+    }

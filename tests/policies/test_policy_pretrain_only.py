@@ -4,7 +4,7 @@ import pytest
 
 from fakes.policies import tiny_policy, tiny_stage
 from latent_gym.policies import TrainPolicyConfig, load_policy, train_policy
-from latent_gym.policies.pipeline import PRETRAIN_DIR
+from latent_gym.policies.strategy_training import PRETRAIN_DIR
 
 
 def _config(strategy, out, demos, videos, lam, **overrides):

@@ -9,7 +9,7 @@ import pytest
 from fakes.study import micro_spec
 from latent_gym.study import build_plan, write_report
 from latent_gym.study.cache import RECORD_FILE, stage_dir
-from latent_gym.study.runner import write_plan
+from latent_gym.study.layout import write_plan
 
 GRID = """
 [[grids]]

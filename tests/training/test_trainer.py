@@ -4,6 +4,7 @@ import json
 import os
 import signal
 
+import numpy as np
 import pytest
 import torch
 
@@ -237,7 +238,7 @@ def test_dataloader_workers_do_not_change_the_result(square_data, tmp_path):
 
 
 def test_restored_optimizer_moments_take_their_parameters_memory_layout():
-    from latent_gym.training.trainer import _match_parameter_layouts
+    from latent_gym.training.loop import match_parameter_layouts
 
     conv = torch.nn.Conv2d(3, 4, 3).to(memory_format=torch.channels_last)
     optimizer = torch.optim.AdamW(conv.parameters())
@@ -250,7 +251,7 @@ def test_restored_optimizer_moments_take_their_parameters_memory_layout():
     weight_state = optimizer.state[conv.weight]
     assert weight_state["exp_avg"].stride() != conv.weight.stride()
     expected = {key: value.clone() for key, value in weight_state.items()}
-    _match_parameter_layouts(optimizer)
+    match_parameter_layouts(optimizer)
     for key in ("exp_avg", "exp_avg_sq"):
         assert weight_state[key].stride() == conv.weight.stride()
         assert torch.equal(weight_state[key], expected[key])
@@ -259,7 +260,7 @@ def test_restored_optimizer_moments_take_their_parameters_memory_layout():
 def test_seed_rank_gives_each_rank_and_each_resume_step_its_own_stream():
     import torch
 
-    from latent_gym.training.trainer import seed_rank
+    from latent_gym.training.loop import seed_rank
 
     def first_draws(rank: int, step: int) -> torch.Tensor:
         seed_rank(7, rank, step)
@@ -268,3 +269,36 @@ def test_seed_rank_gives_each_rank_and_each_resume_step_its_own_stream():
     assert torch.equal(first_draws(0, 0), first_draws(0, 0))  # reproducible
     assert not torch.equal(first_draws(0, 0), first_draws(1, 0))  # ranks differ
     assert not torch.equal(first_draws(0, 0), first_draws(0, 12))  # a resume does not replay step 0's order
+
+
+# Recorded from the pre-refactor trainer (commit 47b3109, its own loop) on this machine: the loss of
+# every optimizer step, the logged train windows (means of 2 steps) and the validation losses.
+LAM_REFERENCE = {
+    "steps": [
+        0.06031796336174011,
+        0.05049595609307289,
+        0.03487395495176315,
+        0.04637850448489189,
+        0.052382692694664,
+        0.04904633015394211,
+    ],
+    "train": [0.05540695786476135, 0.04062622785568237, 0.050714511424303055],
+    "val": [0.02715173289179802, 0.02610616534948349],
+}
+
+
+def test_the_shared_loop_leaves_a_fixed_seed_lam_run_unchanged(square_data, tmp_path, monkeypatch):
+    """A VAE LAM (noise from the global RNG) trains to the very losses the pre-refactor trainer gave
+    (reference recorded from commit 47b3109 on this machine)."""
+    from fakes.losses import record_losses
+
+    losses = record_losses(monkeypatch)
+    result = train(config(square_data, tmp_path, steps=6, val_every=3, save_every=0, log_every=2), TINY_LAM)
+    observed = {
+        "steps": losses,
+        "train": [r["loss"] for r in result.history if r["split"] == "train"],
+        "val": [r["loss"] for r in result.history if r["split"] == "val"],
+    }
+    assert observed["steps"] == LAM_REFERENCE["steps"]
+    assert observed["val"] == LAM_REFERENCE["val"]
+    np.testing.assert_allclose(observed["train"], LAM_REFERENCE["train"], rtol=0, atol=1e-7)

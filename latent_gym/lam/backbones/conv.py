@@ -18,10 +18,6 @@ def _norm(channels: int) -> nn.GroupNorm:
     return nn.GroupNorm(min(8, channels), channels)
 
 
-FDM_HEADS = ("gated", "plain")
-"""FDM output heads (``LAMConfig.fdm_head``): ``gated`` blends predicted content with o_t through a
-per-pixel copy gate (``blend_prediction``); ``plain`` predicts the frame itself, ô = sigmoid(c), as
-a Genie-style decoder does (the paper's setting: o_t enters only as an input)."""
 PREDICTION_CHANNELS = 4
 """Gated FDM heads output RGB content logits plus one copy-gate logit per pixel."""
 _GATE_BIAS = -3.0  # sigmoid(-3) ~ 0.05: an untrained FDM nearly copies o_t

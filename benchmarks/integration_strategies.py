@@ -34,15 +34,18 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from latent_gym.policies.strategies import STRATEGIES
+from latent_gym.study import paper
+
 RESULTS = Path(__file__).resolve().parent / "results"
-STRATEGY_ORDER = (
-    "scratch", "dap", "lap", "jap", "jap-dap", "jap-lap", "upper", "scratch-noshift", "jap-noshift", "upper-noshift"
-)  # fmt: skip
+STRATEGY_ORDER = (*STRATEGIES.names(), "upper", "scratch-noshift", "jap-noshift", "upper-noshift")
+"""The strategies, then cells that are not strategies: ``upper`` (scratch on every episode, labelled)
+and ``-noshift`` variants."""
 DEFAULT_STRATEGIES = tuple(name for name in STRATEGY_ORDER if name != "jap-noshift")
 """What a run trains unless told; ``jap-noshift`` asks whether JAP's lead holds without the shift."""
 NO_SHIFT_SUFFIX = "-noshift"
 """Cells trained without the random-shift augmentation (the paper's setting)."""
-PAPER_RANKING = "JAP family (JAP, JAP-DAP, JAP-LAP) > LAP > DAP (the paper's Fig. on action heads)"
+PAPER_RANKING = f"{paper.strategy_ranking()} (the paper's Fig. on action heads)"
 
 
 @dataclass(frozen=True)
@@ -170,6 +173,7 @@ def annotate(lam: Path, videos: Path, out: Path) -> Path:
 # -------------------------------------------------------------------------------- policies
 def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int, args, root: Path) -> Path:
     from latent_gym.policies import PolicyConfig, StageConfig, TrainPolicyConfig, train_policy
+    from latent_gym.policies.strategy_training import PRETRAIN_DIR
 
     runs = policies_dir(family, seed, args, root)
     out, cell = runs / name, name
@@ -185,12 +189,11 @@ def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int,
     strategy, demos, pretrained = name, paths["demos"], None
     if name == "upper":
         strategy, demos = "scratch", paths["all"]
-    elif name == "lap":
-        train_strategy("dap", family, paths, seed, args, root)  # its Stage II model serves LAP too
-        pretrained = runs / "dap" / "pretrain"
-    elif name in ("jap-dap", "jap-lap"):
-        pretrained = train_strategy("jap", family, paths, seed, args, root)  # the JAP model is their pretraining
-    uses_videos = strategy != "scratch"
+    source = STRATEGIES[strategy].pretraining
+    if source is not None and source.trained_by != strategy:  # another strategy's run trains it: share that one
+        trained = train_strategy(source.trained_by, family, paths, seed, args, root)
+        pretrained = trained / PRETRAIN_DIR if source.alone else trained
+    uses_videos = STRATEGIES[strategy].uses_latents
     config = TrainPolicyConfig(
         strategy=strategy, demos=str(demos), out=str(out), videos=str(paths["annotated"]) if uses_videos else None,
         lam=str(paths["lam"]) if uses_videos else None, pretrained=None if pretrained is None else str(pretrained),

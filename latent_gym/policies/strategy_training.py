@@ -30,7 +30,8 @@ class TrainPolicyConfig:
     """One ``latent-gym train-policy`` run."""
 
     strategy: str
-    """``scratch``, ``dap``, ``lap``, ``jap``, ``jap-dap`` or ``jap-lap`` (docs/policies.md)."""
+    """A name in :data:`~latent_gym.policies.strategies.STRATEGIES`: ``scratch``, ``dap``, ``lap``, ``jap``, ``jap-dap``,
+    ``jap-lap`` (docs/policies.md)."""
     demos: str
     """Action-labelled recording (Stage III's few demos)."""
     out: str
@@ -40,7 +41,8 @@ class TrainPolicyConfig:
     lam: str | None = None
     """The LAM checkpoint that annotated ``videos`` (checked against the annotation)."""
     pretrained: str | None = None
-    """A Stage II (dap, lap) or JAP (jap-dap, jap-lap) policy to start from instead of training one in OUT/pretrain."""
+    """The strategy's pretraining (a Stage II model for dap and lap, a JAP policy for jap-dap and jap-lap) to start
+    from instead of training one in OUT/pretrain."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     """Architecture; its head, sizes and instructions are filled in from the strategy and the data."""
     stage: StageConfig = field(default_factory=StageConfig)
@@ -94,9 +96,9 @@ def _check_videos(videos: str, lam_dir: str) -> dict[str, Any]:
 
 
 def _check_pretrained(model: Policy, strategy: Strategy, path: str, latent_dim: int | None) -> None:
-    wanted = "latent" if strategy.pretraining == "latent" else "joint"
+    wanted, _ = strategy.pretraining.layout()
     if model.config.head != wanted:
-        kind = "a Stage II model (head 'latent')" if wanted == "latent" else "a JAP model (head 'joint')"
+        kind = f"a {strategy.pretraining.title} model (head {wanted!r})"
         raise ValueError(f"--pretrained {path} has head {model.config.head!r}; strategy {strategy.name!r} starts from {kind}")
     if latent_dim is not None and model.config.latent_dim != latent_dim:
         raise ValueError(
@@ -174,13 +176,12 @@ def train_policy(config: TrainPolicyConfig, pretrain_only: bool = False) -> Trai
 
     pretraining = None
     if strategy.pretraining is not None and pretrained is None:
-        head = "latent" if strategy.pretraining == "latent" else "joint"
+        head, losses = strategy.pretraining.layout()
         torch.manual_seed(config.pretrain.seed)  # the initial weights follow the stage's seed
         pretrained = Policy(dataclasses.replace(architecture, head=head))
         pretrained.set_latent_statistics(videos.latents.numpy())
         set_statistics(pretrained)
-        losses = ("latent",) if head == "latent" else ("latent", "act")
-        if head == "joint":
+        if "act" in losses:
             pretrained.set_action_statistics(demos.actions[:, 0].numpy())
         pretrain_extra = {**provenance, "strategy": f"{strategy.name} pretraining ({head})", "stage": config.pretrain.to_dict()}
         pretraining = train_stage(

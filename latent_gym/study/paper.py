@@ -3,10 +3,9 @@ Learning": Table main_results, the Q1-Q5 findings), with where each comes from."
 
 from __future__ import annotations
 
-STRATEGIES = ("dap", "lap", "jap", "jap-dap", "jap-lap")
 BENCHMARKS = ("LIBERO", "LIBERO-Plus", "RoboTwin2.0")
 
-# Table main_results: success per benchmark, per strategy in STRATEGIES order.
+# Table main_results: success per benchmark, per column (a strategy's ``paper_column``, see columns()).
 DESIGN_I = {
     "RAFT": ((0.676, 0.714, 0.838, 0.836, 0.837), (0.310, 0.359, 0.340, 0.346, 0.356), (0.785, 0.773, 0.825, 0.831, 0.815)),
     "SEA-RAFT": ((0.673, 0.764, 0.847, 0.868, 0.858), (0.289, 0.339, 0.336, 0.315, 0.351), (0.787, 0.804, 0.769, 0.820, 0.833)),
@@ -45,7 +44,8 @@ DZ_SWEEP = (8, 16, 32, 64, 128, 256, 512, 1024)
 DZ_OPTIMUM = 32
 NORMALIZATION = {"better_unnormalized": 28, "cases": 33, "mean_gain": 0.0115}
 """Unnormalized minus normalized success, averaged over DAP and LAP, per method and benchmark."""
-STRATEGY_FINDING = "the JAP family (JAP, JAP-DAP, JAP-LAP) is best, and LAP beats DAP"
+FAMILY_RANKING = ("JAP", "LAP", "DAP")
+"""The paper's finding on strategies (``Strategy.family``): the JAP family is best, and LAP beats DAP."""
 PROXY_FINDING = "Pearson r is consistently high while Spearman rho is noticeably lower (coarse screening, not fine ranking)"
 
 
@@ -54,12 +54,38 @@ def mean(values) -> float:
     return sum(values) / len(values)
 
 
+def columns() -> dict[str, int]:
+    """Strategy -> its column in Table main_results (each says its ``paper_column``), in column order."""
+    from latent_gym.policies.strategies import STRATEGIES
+
+    return dict(sorted(((s.name, s.paper_column) for s in STRATEGIES if s.paper_column is not None), key=lambda item: item[1]))
+
+
+def family_labels(family: str) -> list[str]:
+    """The labels of the paper's strategies in ``family``."""
+    from latent_gym.policies.strategies import STRATEGIES
+
+    return [STRATEGIES[name].label for name in columns() if STRATEGIES[name].family == family]
+
+
+def strategy_finding() -> str:
+    """FAMILY_RANKING in words (``the JAP family (JAP, JAP-DAP, JAP-LAP) is best, and LAP beats DAP``)."""
+    best, *rest = FAMILY_RANKING
+    return f"the {best} family ({', '.join(family_labels(best))}) is best, and {' beats '.join(rest)}"
+
+
+def strategy_ranking() -> str:
+    """FAMILY_RANKING as a ranking (``JAP family (JAP, JAP-DAP, JAP-LAP) > LAP > DAP``)."""
+    best, *rest = FAMILY_RANKING
+    return " > ".join([f"{best} family ({', '.join(family_labels(best))})", *rest])
+
+
 def paradigm_strategy_means() -> dict[str, dict[str, float]]:
     """Paradigm -> strategy -> the mean over the three benchmarks (the paper's action-head heatmap)."""
-    return {name: {s: mean(row[i] for row in rows) for i, s in enumerate(STRATEGIES)} for name, rows in DESIGN_I.items()}
+    return {name: {s: mean(row[i] for row in rows) for s, i in columns().items()} for name, rows in DESIGN_I.items()}
 
 
 def strategy_means() -> dict[str, float]:
     """Strategy -> mean success over every Design I and II row and benchmark."""
     rows = [row for table in (DESIGN_I, DESIGN_II) for benchmark_rows in table.values() for row in benchmark_rows]
-    return {s: mean(row[i] for row in rows) for i, s in enumerate(STRATEGIES)}
+    return {s: mean(row[i] for row in rows) for s, i in columns().items()}

@@ -6,13 +6,14 @@ comes from a chain of stages:
 
     collect (per task: videos, demos, probe) -> dataset (the tasks' episodes joined)
       -> lam (Stage I) -> score (proxy metrics)      -> annotate (Stage II labels)
-      -> pretrain (Stage II: DAP, LAP) or the JAP model (JAP, JAP-DAP, JAP-LAP)
+      -> the strategy's pretraining: Stage II (DAP, LAP) or the JAP model (JAP-DAP, JAP-LAP)
       -> policy (Stage III) -> eval (closed-loop success)
 
 Every stage has a key: the hash of its kind, its full config and its inputs' keys. Cells that
 need the same computation get the same key, so one collection serves every LAM, one LAM every
-strategy and seed, one Stage II model DAP and LAP, one JAP model JAP-DAP and JAP-LAP; a change
-of one axis changes the keys of the stages that depend on it and of no others.
+strategy and seed, one pretraining every strategy that declares it (``Strategy.pretraining``:
+one Stage II model DAP and LAP, one JAP model JAP-DAP and JAP-LAP); a change of one axis
+changes the keys of the stages that depend on it and of no others.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ class Stage:
 
 @dataclass(frozen=True)
 class Cell:
-    """One point of the study; LAM fields are None for ``scratch`` (no latent actions)."""
+    """One point of the study; LAM fields are None for a strategy without latent actions (``scratch``)."""
 
     id: str
     strategy: str
@@ -241,34 +242,42 @@ class _Builder:
         return values
 
     def policy(self, strategy: str, seed: int, data: dict[str, str], lam: dict[str, str] | None, normalize, label: str) -> dict:
+        """The cell's training and evaluation stages, as its :class:`~latent_gym.policies.strategies.Strategy` says."""
+        from latent_gym.policies.strategies import STRATEGIES
+
         spec = self.spec
         policy = self.policy_config(normalize)
-        latent_inputs = {} if lam is None else {"videos": lam["annotate"], "lam": lam["lam"]}
+        inputs = {"demos": data["demos"], **({} if lam is None else {"videos": lam["annotate"], "lam": lam["lam"]})}
         roles: dict[str, str] = {}
-        if strategy in ("dap", "lap"):
+
+        def final(entry) -> str:
+            pretrained = {}
+            if entry.pretraining is not None:
+                pretrained = {"pretrained": pretraining(entry.pretraining)}
+            budget = spec.pretrain if entry.budget == "pretrain" else spec.final
+            return self.add(
+                "policy",
+                f"policy {entry.name} {label} s{seed}",
+                {"strategy": entry.name, "policy": policy, "stage": self.stage_config(budget, seed)},
+                {**inputs, **pretrained},
+            )
+
+        def pretraining(source) -> str:
+            # Its stage names the strategy that trains it, so strategies with equal pretraining share one stage.
+            if not source.alone:
+                roles[source.trained_by] = final(STRATEGIES[source.trained_by])
+                return roles[source.trained_by]
+            if STRATEGIES[source.trained_by].pretraining != source:  # that run would train another model
+                raise ValueError(f"pretraining {source.title!r} names {source.trained_by!r}, which pretrains something else")
             roles["pretrain"] = self.add(
                 "pretrain",
-                f"pretrain (Stage II) {label} s{seed}",
-                {"strategy": "dap", "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
-                {"demos": data["demos"], **latent_inputs},
+                f"pretrain ({source.title}) {label} s{seed}",
+                {"strategy": source.trained_by, "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
+                inputs,
             )
-        if strategy in ("jap", "jap-dap", "jap-lap"):
-            roles["jap"] = self.add(
-                "policy",
-                f"policy jap {label} s{seed}",
-                {"strategy": "jap", "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
-                {"demos": data["demos"], **latent_inputs},
-            )
-        if strategy == "jap":
-            roles["policy"] = roles["jap"]
-        else:
-            pretrained = {"pretrained": roles[next(iter(roles))]} if roles else {}
-            roles["policy"] = self.add(
-                "policy",
-                f"policy {strategy} {label} s{seed}",
-                {"strategy": strategy, "policy": policy, "stage": self.stage_config(spec.final, seed)},
-                {"demos": data["demos"], **latent_inputs, **pretrained},
-            )
+            return roles["pretrain"]
+
+        roles["policy"] = final(STRATEGIES[strategy])
         tasks = spec.tasks.suite if spec.tasks.suite is not None else list(spec.tasks.envs)
         roles["eval"] = self.add(
             "eval",
@@ -282,6 +291,8 @@ class _Builder:
 def build_plan(spec: StudySpec) -> Plan:
     """The cells of ``spec`` (the union of its grids, exclusions removed, duplicates merged) and
     the stages they need."""
+    from latent_gym.policies.strategies import STRATEGIES
+
     builder = _Builder(spec)
     data = builder.datasets()
     cells: dict[str, Cell] = {}
@@ -299,7 +310,7 @@ def build_plan(spec: StudySpec) -> Plan:
             axes.seed,
         )
         for paradigm, regularizer, latent_dim, head, reduction, normalize, strategy, seed in combos:
-            if strategy == "scratch":  # no latent actions: the LAM axes do not apply
+            if not STRATEGIES[strategy].uses_latents:  # the LAM axes do not apply
                 paradigm = regularizer = latent_dim = head = reduction = normalize = None
             probe = Cell(
                 "",

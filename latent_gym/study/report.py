@@ -56,8 +56,29 @@ def _mean(values) -> float:
     return sum(values) / len(values) if values else float("nan")
 
 
+def _registry():
+    from latent_gym.policies.strategies import STRATEGIES  # lazily: importing latent_gym.study loads no torch
+
+    return STRATEGIES
+
+
+def _strategy(name: str):
+    return _registry()[name]
+
+
+def _ordered(names) -> list[str]:
+    """``names`` in the strategy registry's order."""
+    names = set(names)
+    return [name for name in _registry().names() if name in names]
+
+
+def _proxy_strategies() -> list[str]:
+    """The strategies whose policies the proxy correlation and the normalization gap read (the paper: DAP, LAP)."""
+    return [s.name for s in _registry() if s.proxy_study]
+
+
 def _lam_rows(rows: list[dict]) -> list[dict]:
-    return [row for row in rows if row["strategy"] != "scratch"]
+    return [row for row in rows if _strategy(row["strategy"]).uses_latents]
 
 
 def matched(rows: list[dict], vary: Sequence[str]) -> tuple[list[dict], int, bool]:
@@ -146,7 +167,7 @@ def _cells_table(pooled: list[dict]) -> list[str]:
     for row in sorted(
         pooled,
         key=lambda r: (
-            r["strategy"] == "scratch",
+            not _strategy(r["strategy"]).uses_latents,
             r["paradigm"],
             r["regularizer"],
             str(r["reg_weight"]),
@@ -156,12 +177,13 @@ def _cells_table(pooled: list[dict]) -> list[str]:
             r["strategy"],
         ),
     ):
-        name = "scratch (no LAM)" if row["strategy"] == "scratch" else _config_name(row)
+        lam = _strategy(row["strategy"]).uses_latents
+        name = _config_name(row) if lam else f"{row['strategy']} (no LAM)"
         per_task = "".join(
             f"{_pct(row['tasks'][t]['n_success'] / max(row['tasks'][t]['n_episodes'], 1)) if t in row['tasks'] else 'n/a'} | "
             for t in tasks
         )
-        strength = "" if row["strategy"] == "scratch" else f"{row['reg_weight']:g} ({row['effective_reg_strength']:.3g})"
+        strength = f"{row['reg_weight']:g} ({row['effective_reg_strength']:.3g})" if lam else ""
         lines.append(
             f"| {name} | {row['strategy']} | {','.join(map(str, row['seeds']))} | {_num(-row['linear_probe'])} | {_num(-row['mlp_probe'])} | "
             f"{_num(row['ssim_gain'])} | {_num(row['mse_gain'])} | {_num(row['composite'])} | "
@@ -184,7 +206,7 @@ def _paradigms(pooled: list[dict], figures: _Figures) -> list[str]:
     if len(choices) < 2:
         return lines + ["Fewer than two paradigms in this study: no comparison.", ""]
     kept, contexts, balanced = matched(rows, ("paradigm_choice",))
-    strategies = [s for s in ("dap", "lap", "jap", "jap-dap", "jap-lap") if any(r["strategy"] == s for r in kept)]
+    strategies = _ordered(r["strategy"] for r in kept)
     table = {
         (c, s): _mean(r["success"] for r in kept if r["paradigm_choice"] == c[1] and r["strategy"] == s)
         for c in choices
@@ -325,46 +347,57 @@ def _strengths(pooled: list[dict], figures: _Figures) -> list[str]:
 def _strategies(pooled: list[dict]) -> list[str]:
     rows = _lam_rows(pooled)
     lines = ["## Q3: integration strategies", ""]
-    strategies = [s for s in paper.STRATEGIES if any(r["strategy"] == s for r in rows)]
+    strategies = _ordered(r["strategy"] for r in rows)
     if len(strategies) < 2:
         return lines + ["Fewer than two integration strategies in this study: no ranking.", ""]
     kept, contexts, balanced = matched(rows, ("strategy",))
     ours = {s: _mean(r["success"] for r in kept if r["strategy"] == s) for s in strategies}
     theirs = paper.strategy_means()
-    scratch = [r for r in pooled if r["strategy"] == "scratch"]
+    baselines = _ordered(r["strategy"] for r in pooled if not _strategy(r["strategy"]).uses_latents)
     lines += [
         f"Mean success over {contexts} matched LAM configuration(s){'' if balanced else ' (NOT balanced)'}.",
         "",
         "| strategy | ours | the paper (mean of Design I-II rows, 3 benchmarks) |",
         "|---|---|---|",
         *(
-            f"| {s} | {_pct(ours[s])} | {theirs[s]:.3f} |"
+            f"| {_strategy(s).label} | {_pct(ours[s])} | {_num(theirs[s], 3) if s in theirs else '-'} |"
             for s in sorted(strategies, key=lambda s: -ours[s] if _finite(ours[s]) else 0)
         ),
+        *(
+            f"| {_strategy(s).label} (no latent actions) | {_pct(_mean(r['success'] for r in pooled if r['strategy'] == s))} | - |"
+            for s in baselines
+        ),
     ]
-    if scratch:
-        lines.append(f"| scratch (no latent actions) | {_pct(_mean(r['success'] for r in scratch))} | - |")
+    best_family, *ranked = paper.FAMILY_RANKING
+    families = {family: [s for s in strategies if _strategy(s).family == family] for family in paper.FAMILY_RANKING}
     checks: list[tuple[str, bool | None]] = []  # (what ours shows, whether it matches the paper)
-    if "dap" in ours and "lap" in ours:
-        lap, dap = ours["lap"], ours["dap"]
-        checks.append(("LAP " + (">" if lap > dap else "=" if lap == dap else "<") + " DAP", None if lap == dap else lap > dap))
-    jap_family = [s for s in strategies if s.startswith("jap")]
-    if jap_family and len(jap_family) < len(strategies):
+    for higher, lower in zip(ranked, ranked[1:]):
+        if families[higher] and families[lower]:
+            high, low = (_mean(ours[s] for s in families[family]) for family in (higher, lower))
+            sign = ">" if high > low else "=" if high == low else "<"
+            checks.append((f"{higher} {sign} {lower}", None if high == low else high > low))
+    members = families[best_family]
+    if members and len(members) < len(strategies):
         best = max(strategies, key=lambda s: ours[s] if _finite(ours[s]) else -1)
-        checks.append((f"our best is {best} ({'in' if best in jap_family else 'outside'} the JAP family)", best in jap_family))
+        where = "in" if best in members else "outside"
+        checks.append((f"our best is {best} ({where} the {best_family} family)", best in members))
     verdicts = [verdict for _, verdict in checks]
     agrees = None if not checks or None in verdicts else all(verdicts)
     rank = ""
-    if len(strategies) >= 3:
-        rho = _spearman([ours[s] for s in strategies], [theirs[s] for s in strategies])
-        rank = f"; Spearman ρ = {_num(rho, 2)} with the paper's strategy means over {len(strategies)} strategies"
-    text = f"the paper: {paper.STRATEGY_FINDING}. Ours: {'; '.join(t for t, _ in checks) or 'n/a'}{rank}; {len(kept)} configurations."
+    compared = [s for s in strategies if s in theirs]
+    if len(compared) >= 3:
+        rho = _spearman([ours[s] for s in compared], [theirs[s] for s in compared])
+        rank = f"; Spearman ρ = {_num(rho, 2)} with the paper's strategy means over {len(compared)} strategies"
+    text = f"the paper: {paper.strategy_finding()}. Ours: {'; '.join(t for t, _ in checks) or 'n/a'}{rank}; {len(kept)} configurations."
     lines += ["", _agreement(agrees, text), "", _stand_ins(kept), ""]
     return lines
 
 
 def _proxies(pooled: list[dict], figures: _Figures) -> list[str]:
-    rows = [r for r in _lam_rows(pooled) if r["strategy"] in ("dap", "lap")]
+    subsets = _proxy_strategies()
+    labels = [_strategy(s).label for s in subsets]
+    pooled_name = "+".join(subsets)
+    rows = [r for r in _lam_rows(pooled) if r["strategy"] in subsets]
     lines = ["## Q4: proxy metrics vs closed-loop success", ""]
     flagged = [r for r in rows if r["correlation"]]
     chosen = flagged or rows
@@ -373,7 +406,7 @@ def _proxies(pooled: list[dict], figures: _Figures) -> list[str]:
     configurations = {tuple(_hashable(r[k]) for k in LAM_KEYS) for r in chosen}
     lines += [
         f"Points: {len(configurations)} LAM configurations ({'the grids marked correlation = true' if flagged else 'every LAM configuration'}"
-        f"{', unnormalized latents' if unnormalized else ''}) x their DAP / LAP policies. The paper: 29 configurations (AE; "
+        f"{', unnormalized latents' if unnormalized else ''}) x their {' / '.join(labels)} policies. The paper: 29 configurations (AE; "
         "λ ∈ {1e-2, 1e-4, 1e-6, 1e-8} x {VAE, Sparsity, SIGReg, VQ}; the 4 recommended strengths; d_z ∈ {8, ..., 1024}); "
         f"{paper.PROXY_FINDING}. Intervals: {BOOTSTRAP_SAMPLES} bootstrap resamples of the points (95%).",
         "",
@@ -385,8 +418,8 @@ def _proxies(pooled: list[dict], figures: _Figures) -> list[str]:
     summary = []
     figure, axes = figures.plt.subplots(1, len(PROXY_SIGNS), figsize=(3.2 * len(PROXY_SIGNS), 3.2), squeeze=False)
     for (title, column, sign), axis in zip(PROXY_SIGNS, axes[0]):
-        for subset in ("dap", "lap", "dap+lap"):
-            points = [(sign * r[column], r["success"]) for r in chosen if subset == "dap+lap" or r["strategy"] == subset]
+        for subset in (*subsets, pooled_name):
+            points = [(sign * r[column], r["success"]) for r in chosen if subset == pooled_name or r["strategy"] == subset]
             points = [p for p in points if _finite(p[0]) and _finite(p[1])]
             if len(points) < 3:
                 lines.append(f"| {title} | {subset} | {len(points)} | n/a | n/a |")
@@ -398,9 +431,9 @@ def _proxies(pooled: list[dict], figures: _Figures) -> list[str]:
             lines.append(
                 f"| {title} | {subset} | {len(points)} | {_num(r, 2)} [{_num(r_low, 2)}, {_num(r_high, 2)}] | {_num(rho, 2)} [{_num(rho_low, 2)}, {_num(rho_high, 2)}] |"
             )
-            if subset == "dap+lap":
+            if subset == pooled_name:
                 summary.append((title, r, rho))
-                for strategy, marker in (("dap", "o"), ("lap", "^")):
+                for strategy, marker in zip(subsets, "o^sDvP*"):
                     own = [
                         (sign * q[column], q["success"])
                         for q in chosen
@@ -416,7 +449,7 @@ def _proxies(pooled: list[dict], figures: _Figures) -> list[str]:
         finite = [(t, r, rho) for t, r, rho in summary if _finite(r) and _finite(rho)]
         higher = sum(r > rho for _, r, rho in finite)
         text = (
-            f"Pearson r exceeds Spearman ρ for {higher} of {len(finite)} proxies (pooled DAP+LAP); mean r = {_num(_mean(r for _, r, _ in finite), 2)}, "
+            f"Pearson r exceeds Spearman ρ for {higher} of {len(finite)} proxies (pooled {'+'.join(labels)}); mean r = {_num(_mean(r for _, r, _ in finite), 2)}, "
             f"mean ρ = {_num(_mean(rho for _, _, rho in finite), 2)}; {len(configurations)} configurations, {sum(r['cells'] for r in chosen)} cells."
         )
         agrees = None if not finite else (higher > len(finite) / 2 and _mean(r for _, r, _ in finite) > 0)
@@ -443,7 +476,7 @@ def _latent_dims(pooled: list[dict], figures: _Figures) -> list[str]:
     if len(dims) < 2:
         return lines + ["Only one d_z in this study: no sweep.", ""]
     kept, contexts, balanced = matched(rows, ("latent_dim",))
-    strategies = sorted({r["strategy"] for r in kept}, key=lambda s: paper.STRATEGIES.index(s) if s in paper.STRATEGIES else 9)
+    strategies = _ordered(r["strategy"] for r in kept)
     means = {d: _mean(r["success"] for r in kept if r["latent_dim"] == d) for d in dims}
     lines += [
         f"Mean over {contexts} matched context(s){'' if balanced else ' (NOT balanced)'}.",
@@ -476,8 +509,10 @@ def _latent_dims(pooled: list[dict], figures: _Figures) -> list[str]:
 
 
 def _normalization(pooled: list[dict], figures: _Figures) -> list[str]:
-    rows = [r for r in _lam_rows(pooled) if r["strategy"] in ("dap", "lap")]
-    lines = ["## Q5: latent normalization (unnormalized - normalized, mean of DAP and LAP)", ""]
+    subsets = _proxy_strategies()
+    rows = [r for r in _lam_rows(pooled) if r["strategy"] in subsets]
+    labels = " and ".join(_strategy(s).label for s in subsets)
+    lines = [f"## Q5: latent normalization (unnormalized - normalized, mean of {labels})", ""]
     others = [k for k in CONFIG_KEYS if k not in ("normalize_latents", "strategy", "paradigm")]
     methods: dict[tuple, dict] = {}
     for row in rows:

@@ -269,6 +269,7 @@ def bare_env_steps_per_s(env: str, args, steps: int = 400) -> float:
 def report(cells: dict, speeds: dict, args) -> None:
     """Markdown + JSON of success per family, task and strategy (pooled over seeds), plus a PNG."""
     from latent_gym.evaluation.results import wilson_interval
+    from latent_gym.policies import PolicyConfig
 
     rows, table = [], {}
     for (family, seed, strategy), per_task in sorted(cells.items()):
@@ -292,6 +293,8 @@ def report(cells: dict, speeds: dict, args) -> None:
         f"{args.pretrain_steps} steps, final stages {args.steps} steps, batch 64, random shift {args.random_shift} px; "
         f"{args.eval_episodes} evaluation episodes per task and seed from seed 1,000,000). `upper` is scratch trained on "
         "every episode with its labels.",
+        "",
+        f"Stand-ins: the policy is a small {PolicyConfig().backbone} (width {PolicyConfig().width}) trained from scratch, not the paper's pretrained Qwen3-VL-4B VLM; the LAM is a small conv LAPO, not the paper's 700M transformer. Augmentation: a {args.random_shift} px random shift on every stage except the final stage of `-noshift` rows (0 px, the paper's setting: it uses no augmentation).",  # fmt: skip
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, no GPU. Success pooled over the seeds listed, "
         "with a 95% Wilson interval.",

@@ -13,6 +13,17 @@ from latent_gym.lam.registries import BACKBONES, DELTAS, FEATURE_ENCODERS, FLOW_
 
 STAND_INS = {"random_conv": "DINOv2", "dis": "RAFT", "farneback": "RAFT"}
 """Frozen components that need no weights, standing in for the pretrained one named here."""
+COMPONENT_LABELS = {
+    "random_conv": "random-conv",
+    "dinov2": "DINOv2",
+    "dis": "DIS flow",
+    "farneback": "Farneback flow",
+    "raft": "RAFT",
+    "sea_raft": "SEA-RAFT",
+}
+"""The name a report gives the method a frozen component really runs (a row is named after it)."""
+SEA_RAFT_MODELS = ("sea_raft_s", "sea_raft_m", "sea_raft_l")
+"""ptlflow's SEA-RAFT variants (``LAMConfig.raft_model`` where ``flow_backend='sea_raft'``)."""
 FDM_HEADS = ("gated", "plain")
 """FDM output heads (``LAMConfig.fdm_head``): ``gated`` blends predicted content with o_t through a
 per-pixel copy gate (``latent_gym.lam.backbones.conv.blend_prediction``); ``plain`` predicts the
@@ -85,11 +96,15 @@ class LAMConfig:
     """Channels of the random_conv feature map (dinov2 sets its own)."""
     flow_backend: str = "dis"
     """Optical flow estimator for laof targets and the flow delta: "dis" (OpenCV DIS, default,
-    no weights), "farneback" (OpenCV) or "raft" (torchvision RAFT, needs ``raft_weights``)."""
+    no weights), "farneback" (OpenCV), "raft" (torchvision RAFT, needs ``raft_weights``) or
+    "sea_raft" (SEA-RAFT through ``ptlflow``, needs the package and ``raft_weights``). The OpenCV
+    backends are stand-ins for RAFT and are reported as "DIS flow" / "Farneback flow"."""
     raft_weights: str | None = None
-    """Local RAFT state-dict file (torchvision raft_large/raft_small layout)."""
+    """Local RAFT state-dict file (torchvision raft_large/raft_small layout), or for "sea_raft"
+    a local ptlflow SEA-RAFT checkpoint file."""
     raft_model: str = "raft_small"
-    """torchvision RAFT variant matching ``raft_weights``: "raft_small" or "raft_large"."""
+    """torchvision RAFT variant matching ``raft_weights``: "raft_small" or "raft_large"; for
+    "sea_raft" one of :data:`SEA_RAFT_MODELS` (a torchvision name means "sea_raft_s")."""
     seed: int = 0
     """Seed of the frozen random feature encoder and of regularizers that draw randomness
     (SIGReg's direction stream)."""
@@ -163,7 +178,8 @@ class LAMConfig:
         check_choice("fdm_head", self.fdm_head, FDM_HEADS)
         check_choice("recon_reduction", self.recon_reduction, RECON_REDUCTIONS)
         check_choice("feature_encoder", self.feature_encoder, ("auto", *FEATURE_ENCODERS.names()))
-        check_choice("raft_model", self.raft_model, ("raft_small", "raft_large"))
+        raft_models = ("raft_small", "raft_large") + (SEA_RAFT_MODELS if self.flow_backend == "sea_raft" else ())
+        check_choice("raft_model", self.raft_model, raft_models)
         if self.reg_weight is not None:
             check_number("reg_weight", self.reg_weight, minimum=0.0)
         check_int("latent_dim", self.latent_dim)
@@ -242,6 +258,13 @@ def describe_components(components: dict[str, str] | None) -> str:
         f"{key}={value}" + (f" (stand-in for {STAND_INS[value]})" if value in STAND_INS else "")
         for key, value in components.items()
     )
+
+
+def stand_in_notes(components: dict[str, str] | None) -> list[str]:
+    """What ran in place of the paper's component, one note per stand-in in ``components``
+    (:meth:`LAMConfig.resolved_components`): e.g. ["random-conv for DINOv2", "DIS flow for RAFT"];
+    empty when every frozen component is the real one (or there are none)."""
+    return [f"{COMPONENT_LABELS[value]} for {STAND_INS[value]}" for value in (components or {}).values() if value in STAND_INS]
 
 
 # Version-1 LAMConfig fields -> (regularizer, option): options were flat fields then.

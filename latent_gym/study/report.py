@@ -127,9 +127,19 @@ def _stand_ins(rows: list[dict]) -> str:
     return f"Frozen components: {used}."
 
 
-def _agreement(agrees: bool | None, text: str) -> str:
+def _agreement(agrees: bool | None, text: str, stand_in: str = "") -> str:
+    """The verdict line; with ``stand_in`` ("random-conv for DINOv2") it is "cannot say
+    (stand-in: ...)" whatever ``agrees`` is: our cells did not run the paper's method."""
+    if stand_in:
+        return f"Ours vs the paper: **cannot say (stand-in: {stand_in})**: {text}"
     verdict = {True: "**agrees**", False: "**does not agree**", None: "**cannot say**"}[agrees]
     return f"Ours vs the paper: {verdict}: {text}"
+
+
+def _stand_in_note(rows: list[dict]) -> str:
+    """The stand-ins the LAMs of ``rows`` ran ("random-conv for DINOv2; DIS flow for RAFT"), "" for none."""
+    notes = sorted({note for row in rows for note in (row.get("stand_ins") or "").split("; ") if note})
+    return "; ".join(notes)
 
 
 class _Figures:
@@ -220,15 +230,19 @@ def _paradigms(pooled: list[dict], figures: _Figures) -> list[str]:
         "| paradigm | " + " | ".join(strategies) + " | mean | the paper's mean |",
         "|" + "---|" * (len(strategies) + 3),
     ]
+    # A choice whose LAMs ran a stand-in (random-conv for DINOv2, OpenCV flow for RAFT) is not the
+    # paper's method: it is named so in the table and left out of the comparison ("cannot say").
+    stand_in = {c: _stand_in_note([r for r in kept if r["paradigm_choice"] == c[1]]) for c in choices}
     for choice in sorted(choices, key=lambda c: -overall[c] if _finite(overall[c]) else 0):
         label = choice[0]
         theirs = paper.PARADIGM_RANKING.get(label)
+        shown = "-" if theirs is None else f"{theirs} (not compared: stand-in)" if stand_in[choice] else f"{theirs}"
+        named = f"{label} ({choice[1]})" + (f", stand-in: {stand_in[choice]}" if stand_in[choice] else "")
         lines.append(
-            f"| {label} ({choice[1]}) | "
-            + " | ".join(_pct(table[choice, s]) for s in strategies)
-            + f" | {_pct(overall[choice])} | {theirs if theirs is not None else '-'} |"
+            f"| {named} | " + " | ".join(_pct(table[choice, s]) for s in strategies) + f" | {_pct(overall[choice])} | {shown} |"
         )
-    common = [c for c in choices if c[0] in paper.PARADIGM_RANKING and _finite(overall[c])]
+    left_out = {c[0]: stand_in[c] for c in choices if c[0] in paper.PARADIGM_RANKING and stand_in[c]}
+    common = [c for c in choices if c[0] in paper.PARADIGM_RANKING and c[0] not in left_out and _finite(overall[c])]
     # Several choices may share a paper label (two flow backends): compare their mean.
     labels = sorted({c[0] for c in common})
     ours = [_mean(overall[c] for c in common if c[0] == label) for label in labels]
@@ -241,16 +255,25 @@ def _paradigms(pooled: list[dict], figures: _Figures) -> list[str]:
         f"The paper (d_z=64, λ=1e-6, mean over LIBERO, LIBERO-Plus, RoboTwin2.0 and five strategies): {paper_order}.",
         "",
     ]
+    excluded = (
+        " Left out, their cells ran a stand-in for the paper's component: "
+        + "; ".join(f"{label} ({note})" for label, note in sorted(left_out.items()))
+        + "."
+        if left_out
+        else ""
+    )
     if len(labels) >= 3:
-        text = f"Spearman ρ = {rho:.2f} between our and the paper's paradigm means over {len(labels)} paradigms ({', '.join(labels)}); our best is {best} (the paper's: LAPO); {len(kept)} configurations, {sum(r['cells'] for r in kept)} cells."
+        text = f"Spearman ρ = {rho:.2f} between our and the paper's paradigm means over {len(labels)} paradigms ({', '.join(labels)}); our best is {best} (the paper's: LAPO); {len(kept)} configurations, {sum(r['cells'] for r in kept)} cells.{excluded}"
         lines.append(_agreement(rho > 0, text))
     else:
-        lines.append(
-            _agreement(
-                None,
-                f"only {len(labels)} of our paradigms are in the paper's ranking ({', '.join(labels) or 'none'}); a rank correlation needs 3.",
-            )
+        text = (
+            f"only {len(labels)} of our paradigms that run the paper's components are in its ranking ({', '.join(labels) or 'none'}); "
+            f"a rank correlation needs 3.{excluded}"
         )
+        lines.append(_agreement(None, text, "; ".join(sorted(set(left_out.values())))))
+    for label, note in sorted(left_out.items()):
+        claim = f"the paper ranks {label} at {paper.PARADIGM_RANKING[label]:.4f}; our {label} cells ran {note.replace(' for ', ' in place of ')}."
+        lines += ["", f"{label}: " + _agreement(None, claim, note)]
     lines += ["", _stand_ins(kept), ""]
     plt = figures.plt
     theirs_map = paper.paradigm_strategy_means()
@@ -637,8 +660,10 @@ def write_report(root: str | os.PathLike) -> Path:
         "**Stand-ins.** The policy backbone is a small "
         f"{summary['policy_backbone']} (width {summary['policy_width']}) trained from scratch, standing in for the paper's "
         f"Qwen3-VL-4B; the LAMs are {summary['lam_backbone']} models, not the paper's 700M transformer. {_stand_ins(_lam_rows(rows))} "
-        "A random-conv encoder stands in for DINOv2 wherever no DINOv2 weights were given, and OpenCV flow for RAFT wherever no "
-        "RAFT weights were given: such rows are not the paper's components.",
+        "A random-conv encoder stands in for DINOv2 wherever no DINOv2 weights were given, and OpenCV flow (DIS flow, Farneback "
+        "flow) for RAFT wherever no RAFT weights were given: such rows are named after what they ran, and the paper's claims "
+        'about the real methods get "cannot say (stand-in: ...)". SEA-RAFT runs only through `flow_backend = "sea_raft"` '
+        "(ptlflow and a local checkpoint); a study without it has no SEA-RAFT row.",
         "",
         "## Cells",
         "",

@@ -45,10 +45,12 @@ PARADIGM_LABELS = {
     ("como", "dino", None): "CoMo",
     ("cfd_ae", "rgb", None): "dRGB",
     ("cfd_ae", "dino", None): "dDINO",
-    ("cfd_ae", "flow", None): "RAFT",
 }
-"""Default report labels (the paper's names) of paradigm choices; a flow choice is labelled by
-the paper's RAFT whatever backend computes it (the report names the backend as a stand-in)."""
+"""Default report labels (the paper's names) of paradigm choices. A flow-delta choice is named
+after the flow method it really runs (``COMPONENT_LABELS``: "DIS flow", "Farneback flow", "RAFT",
+"SEA-RAFT"), never after one it does not run (see :data:`FLOW_METHOD_LABELS`)."""
+FLOW_METHOD_LABELS = {"RAFT": "raft", "SEA-RAFT": "sea_raft"}
+"""Labels that name a flow method: a choice may carry one only when its flow backend runs it."""
 
 _SECTIONS = (
     "name",
@@ -100,7 +102,7 @@ class ParadigmChoice:
 
     Written in a spec as ``"lapo"``, ``"como"`` (its default delta), ``"como+rgb"``,
     ``"cfd_ae+rgb"``, ``"cfd_ae+dino"``, ``"cfd_ae+flow@farneback"`` (``+delta``, ``@flow
-    backend``), or as a table ``{paradigm = "cfd_ae", delta = "flow", flow_backend = "dis", label = "SEA-RAFT"}``.
+    backend``), or as a table ``{paradigm = "cfd_ae", delta = "flow", flow_backend = "farneback", label = "Farneback flow"}``.
     """
 
     paradigm: str
@@ -162,6 +164,18 @@ def parse_paradigm(value: Any, default_flow: str, where: str = "[axes] paradigm"
     if flow is not None and not uses_flow:
         _fail(where, f"{value!r} names flow backend {flow!r} but computes no optical flow (only laof and the flow delta do)")
     flow = (flow or default_flow) if uses_flow else None
+    if label in FLOW_METHOD_LABELS and flow != FLOW_METHOD_LABELS[label]:
+        from latent_gym.lam.config import COMPONENT_LABELS
+
+        _fail(
+            where,
+            f"{value!r} is labelled {label!r} but runs flow backend {flow!r}: a row is named after the method it runs "
+            f"(label it {COMPONENT_LABELS.get(flow, flow)!r}, or set flow_backend = {FLOW_METHOD_LABELS[label]!r} with its weights)",
+        )
+    if not label and delta == "flow":
+        from latent_gym.lam.config import COMPONENT_LABELS
+
+        label = COMPONENT_LABELS.get(flow, f"{flow} flow")
     label = label or PARADIGM_LABELS.get((paradigm, delta, None), paradigm + (f"+{delta}" if delta else ""))
     return ParadigmChoice(paradigm, delta, flow, label)
 

@@ -34,7 +34,7 @@ def _number(value) -> float:
 
 def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
     """One row per cell of the study folder's plan, in plan order; metrics not computed yet are NaN."""
-    from latent_gym.lam.config import describe_components
+    from latent_gym.lam.config import describe_components, stand_in_notes
 
     root = Path(root)
     plan = read_plan(root)
@@ -69,6 +69,7 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
             "normalize_latents": "" if cell["normalize_latents"] is None else bool(cell["normalize_latents"]),
             "effective_reg_strength": _number(lam.get("loss_scale", {}).get("effective_reg_strength")),
             "components": describe_components(lam["components"]) if lam else ("none" if paradigm is None else "n/a"),
+            "stand_ins": "; ".join(stand_in_notes(lam.get("components"))) if lam else "",
         }
         for name in PROXIES:
             row[name] = _number(score.get(name))

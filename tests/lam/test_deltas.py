@@ -51,6 +51,20 @@ def test_raft_needs_local_weights_and_torchvision(tmp_path):
         FlowEstimator("lucas-kanade")
 
 
+def test_sea_raft_needs_ptlflow_and_a_local_checkpoint_and_is_never_a_stand_in(tmp_path):
+    with pytest.raises(ValueError, match="'sea_raft' needs raft_weights: a local ptlflow SEA-RAFT checkpoint"):
+        FlowEstimator("sea_raft")
+    with pytest.raises(FileNotFoundError, match="SEA-RAFT checkpoint file not found"):
+        FlowEstimator("sea_raft", raft_weights=str(tmp_path / "sea_raft_s.ckpt"))
+    checkpoint = tmp_path / "sea_raft_s.ckpt"
+    checkpoint.write_bytes(b"")
+    try:
+        import ptlflow  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match=r"needs the ptlflow package \(pip install ptlflow\)"):
+            FlowEstimator("sea_raft", raft_weights=str(checkpoint))
+
+
 def test_random_conv_features_are_seeded_and_frozen():
     images = torch.rand(2, 3, 16, 16)
     first, again, other = RandomConvFeatures(16, 8, seed=1), RandomConvFeatures(16, 8, seed=1), RandomConvFeatures(16, 8, seed=2)

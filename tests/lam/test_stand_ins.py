@@ -7,7 +7,7 @@ import pytest
 
 from fakes import tiny_config
 from latent_gym.lam import FlowEstimator, LAMConfig, build, read_checkpoint_info, save
-from latent_gym.lam.config import describe_components
+from latent_gym.lam.config import describe_components, stand_in_notes
 from latent_gym.lam.deltas import StandInWarning, stand_ins
 
 
@@ -65,6 +65,14 @@ def test_resolved_components_say_what_auto_became():
     assert describe_components({"feature_encoder": "random_conv"}) == "feature_encoder=random_conv (stand-in for DINOv2)"
     assert describe_components({"feature_encoder": "dinov2"}) == "feature_encoder=dinov2"
     assert describe_components({}) == "none" and describe_components(None) == "n/a"
+    assert LAMConfig(paradigm="laof", flow_backend="sea_raft", raft_model="sea_raft_m").resolved_components() == {
+        "flow_backend": "sea_raft"
+    }
+    assert stand_in_notes({"feature_encoder": "random_conv", "flow_backend": "farneback"}) == [
+        "random-conv for DINOv2",
+        "Farneback flow for RAFT",
+    ]
+    assert stand_in_notes({"feature_encoder": "dinov2", "flow_backend": "sea_raft"}) == [] and stand_in_notes(None) == []
 
 
 def test_the_checkpoint_records_the_resolved_components(tmp_path):

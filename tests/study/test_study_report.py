@@ -49,11 +49,11 @@ def _finish(root, stage, result):
     (folder / RECORD_FILE).write_text(json.dumps({**stage.to_dict(), "state": "done", "seconds": 2.0, "result": result}))
 
 
-@pytest.fixture(scope="module")
-def made_up(tmp_path_factory):
+def _made_up_study(root, como_encoder: str = "random_conv"):
+    """A finished made-up study in ``root`` whose CoMo LAMs record ``como_encoder`` as their
+    feature encoder (random_conv: the stand-in; dinov2: the paper's), and its report."""
     spec = micro_spec(**{'[[grids]]\nname = "main"\ncorrelation = true': GRID})
     plan = build_plan(spec)
-    root = tmp_path_factory.mktemp("made-up") / "study"
     write_plan(root, spec, plan)
     finished = set()
     for cell in plan.cells:
@@ -65,7 +65,7 @@ def made_up(tmp_path_factory):
             stage = plan.stages[key]
             result = {}
             if stage.kind == "lam":
-                result = {"components": {"feature_encoder": "random_conv"} if cell.paradigm.paradigm == "como" else {}}
+                result = {"components": {"feature_encoder": como_encoder} if cell.paradigm.paradigm == "como" else {}}
                 result["loss_scale"] = {"effective_reg_strength": cell.regularizer.weight * 768}
             elif stage.kind == "score":
                 quality = _quality(cell)
@@ -93,11 +93,23 @@ def made_up(tmp_path_factory):
     return root, (root / "report.md").read_text()
 
 
+@pytest.fixture(scope="module")
+def made_up(tmp_path_factory):
+    return _made_up_study(tmp_path_factory.mktemp("made-up") / "study")
+
+
 def test_every_section_compares_with_the_paper(made_up):
     root, report = made_up
-    # Q1: our LAPO > CoMo > dRGB ranking agrees with the paper's order of those three.
-    assert "Spearman ρ = 1.00 between our and the paper's paradigm means over 3 paradigms (CoMo, LAPO, dRGB)" in report
-    assert "our best is LAPO" in report
+    # Q1: CoMo's LAMs ran the random-conv stand-in, so the paper's claims about CoMo (DINOv2
+    # features) get "cannot say", and LAPO and dRGB alone are too few for a rank correlation.
+    assert (
+        "Ours vs the paper: **cannot say (stand-in: random-conv for DINOv2)**: only 2 of our paradigms that run the "
+        "paper's components are in its ranking (LAPO, dRGB)" in report
+    )
+    assert "CoMo: Ours vs the paper: **cannot say (stand-in: random-conv for DINOv2)**: the paper ranks CoMo at 0.7167" in report
+    assert "| CoMo (como+dino), stand-in: random-conv for DINOv2 |" in report
+    assert "0.7167 (not compared: stand-in)" in report
+    assert "Spearman ρ" not in report.split("## Q1")[1].split("## Q2")[0]
     # Q2: the composite peaks at 1e-7 for VAE, as the paper recommends.
     assert "vae: our composite picks λ=1e-07 and our success peaks at λ=1e-07; the paper picks 1e-07" in report
     # Q3: LAP > DAP and the best strategy is in the JAP family.
@@ -119,7 +131,16 @@ def test_every_section_compares_with_the_paper(made_up):
         "normalization.png",
     ):
         assert (root / "figures" / name).is_file() and f"(figures/{name})" in report
-    assert report.count("Ours vs the paper: **agrees**") >= 5
+    assert report.count("Ours vs the paper: **agrees**") >= 4
+
+
+def test_paradigms_with_the_real_components_are_ranked_against_the_paper(tmp_path):
+    """The same cells with CoMo's LAMs on DINOv2: our LAPO > CoMo > dRGB agrees with the paper's order."""
+    _, report = _made_up_study(tmp_path / "study", como_encoder="dinov2")
+    q1 = report.split("## Q1")[1].split("## Q2")[0]
+    assert "Spearman ρ = 1.00 between our and the paper's paradigm means over 3 paradigms (CoMo, LAPO, dRGB)" in q1
+    assert "our best is LAPO" in q1 and "Ours vs the paper: **agrees**" in q1
+    assert "stand-in" not in q1
 
 
 def test_results_csv_has_a_row_per_cell(made_up):

@@ -18,11 +18,48 @@ def test_paradigm_shorthand_and_labels():
     assert parse_paradigm("lapo", "dis").label == "LAPO"
     como = parse_paradigm("como", "dis")
     assert (como.delta, como.flow_backend, como.label) == ("dino", None, "CoMo")
+    # A flow row is named after the flow method it runs, never after one it does not run.
     flow = parse_paradigm("cfd_ae+flow@farneback", "dis")
-    assert (flow.delta, flow.flow_backend, flow.label, flow.text) == ("flow", "farneback", "RAFT", "cfd_ae+flow@farneback")
+    assert (flow.delta, flow.flow_backend, flow.label, flow.text) == (
+        "flow",
+        "farneback",
+        "Farneback flow",
+        "cfd_ae+flow@farneback",
+    )
+    assert parse_paradigm("cfd_ae+flow", "dis").label == "DIS flow"
+    assert parse_paradigm("cfd_ae+flow", "raft").label == "RAFT"
+    assert parse_paradigm("cfd_ae+flow@sea_raft", "dis").label == "SEA-RAFT"
     assert parse_paradigm("laof", "dis").flow_backend == "dis"  # the [lam] default backend
-    table = parse_paradigm({"paradigm": "cfd_ae", "delta": "flow", "flow_backend": "farneback", "label": "SEA-RAFT"}, "dis")
-    assert table.label == "SEA-RAFT"
+    table = parse_paradigm({"paradigm": "cfd_ae", "delta": "flow", "flow_backend": "sea_raft", "label": "SEA-RAFT"}, "dis")
+    assert (table.label, table.flow_backend) == ("SEA-RAFT", "sea_raft")
+
+
+@pytest.mark.parametrize(
+    "value, backend",
+    [
+        ({"paradigm": "cfd_ae", "delta": "flow", "flow_backend": "farneback", "label": "SEA-RAFT"}, "farneback"),
+        ({"paradigm": "cfd_ae", "delta": "flow", "label": "RAFT"}, "dis"),
+        ({"paradigm": "cfd_ae", "delta": "flow", "flow_backend": "raft", "label": "SEA-RAFT"}, "raft"),
+    ],
+)
+def test_a_label_naming_a_flow_method_it_does_not_run_is_refused(value, backend):
+    with pytest.raises(SpecError, match=f"labelled '{value['label']}' but runs flow backend '{backend}'"):
+        parse_paradigm(value, "dis")
+
+
+def test_the_paper_preset_names_no_row_after_a_method_it_does_not_run():
+    from latent_gym.lam.config import COMPONENT_LABELS
+    from latent_gym.study.spec import FLOW_METHOD_LABELS
+
+    choices = {cell.paradigm for cell in build_plan(load_spec("paper")).cells if cell.paradigm is not None}
+    flow_rows = {choice for choice in choices if choice.delta == "flow"}
+    assert {(c.label, c.flow_backend) for c in flow_rows} == {("DIS flow", "dis"), ("Farneback flow", "farneback")}
+    for choice in choices:
+        if choice.label in FLOW_METHOD_LABELS:  # "RAFT" / "SEA-RAFT" only where that backend runs
+            assert choice.flow_backend == FLOW_METHOD_LABELS[choice.label]
+        if choice.delta == "flow":
+            assert choice.label == COMPONENT_LABELS[choice.flow_backend]
+    assert "SEA-RAFT" not in {c.label for c in choices} and "RAFT" not in {c.label for c in choices}
 
 
 def test_recommended_strengths_are_resolved_so_equal_lams_are_one_cell():

@@ -1,5 +1,7 @@
-"""Optical flow between frame pairs: OpenCV DIS (default) or Farneback, or torchvision RAFT
-from a local weights file. Flow is (B, 2, H, W) float32 in pixels (dx, dy)."""
+"""Optical flow between frame pairs: OpenCV DIS (default) or Farneback, torchvision RAFT from a
+local weights file, or SEA-RAFT through ``ptlflow`` from a local checkpoint file. Flow is
+(B, 2, H, W) float32 in pixels (dx, dy). The OpenCV backends are stand-ins for RAFT; no backend
+silently replaces another: RAFT and SEA-RAFT raise when their weights or package are missing."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import numpy as np
 import torch
 
 from latent_gym.frames import tensor_to_frames
+from latent_gym.lam.config import SEA_RAFT_MODELS
 from latent_gym.lam.deltas.stand_ins import announce_stand_in
 from latent_gym.lam.registries import FLOW_BACKENDS
 
@@ -80,7 +83,13 @@ class RAFTFlow:
     """torchvision RAFT from a local state-dict file (nothing is downloaded)."""
 
     def __init__(self, raft_weights: str | None = None, raft_model: str = "raft_small") -> None:
-        self._raft = _load_raft(raft_weights, raft_model)
+        self._raft = self._load(raft_weights, raft_model)
+
+    def _load(self, weights: str | None, model_name: str):
+        return _load_raft(weights, model_name)
+
+    def _predict(self, model, first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+        return model(first * 2 - 1, second * 2 - 1)[-1]
 
     @torch.no_grad()
     def __call__(self, obs, next_obs) -> torch.Tensor:
@@ -94,9 +103,45 @@ class RAFTFlow:
         def resize(x):
             return torch.nn.functional.interpolate(x, size=(work, work), mode="bilinear", align_corners=False)
 
-        flow = model(resize(first) * 2 - 1, resize(second) * 2 - 1)[-1]
+        flow = self._predict(model, resize(first), resize(second))
         flow = torch.nn.functional.interpolate(flow, size=(side, side), mode="bilinear", align_corners=False)
         return flow * (side / work)
+
+
+@FLOW_BACKENDS.register("sea_raft")
+class SEARAFTFlow(RAFTFlow):
+    """SEA-RAFT (Wang et al. 2024) through ``ptlflow``, from a local checkpoint file given as
+    ``raft_weights`` (nothing is downloaded); ``raft_model`` picks the variant (``sea_raft_s``
+    when it is left at a torchvision name). Raises when ``ptlflow`` or the file is missing: it is
+    never replaced by a stand-in."""
+
+    def _load(self, weights: str | None, model_name: str):
+        return _load_sea_raft(weights, model_name if model_name in SEA_RAFT_MODELS else "sea_raft_s")
+
+    def _predict(self, model, first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+        # ptlflow models take {"images": (B, 2, 3, H, W)} in [0, 1] and return flows (B, 1, 2, H, W).
+        return model({"images": torch.stack([first, second], dim=1)})["flows"][:, 0]
+
+
+def _load_sea_raft(weights: str | None, model_name: str):
+    if not weights:
+        raise ValueError(
+            "flow backend 'sea_raft' needs raft_weights: a local ptlflow SEA-RAFT checkpoint file "
+            f"(for {model_name}, e.g. {model_name}-things.ckpt; latent-gym train-lam: --lam.raft-weights PATH); "
+            "nothing is downloaded. Use flow_backend='dis' or 'farneback' (stand-ins, labelled as such) to run without."
+        )
+    path = Path(weights)
+    if not path.is_file():
+        raise FileNotFoundError(f"SEA-RAFT checkpoint file not found: {path}")
+    try:
+        import ptlflow
+    except ImportError as error:
+        raise ImportError(
+            "flow backend 'sea_raft' needs the ptlflow package (pip install ptlflow), which provides SEA-RAFT; "
+            f"it is not installed here ({error}). Use flow_backend='dis' or 'farneback' (stand-ins) to run without."
+        ) from error
+    model = ptlflow.get_model(model_name, ckpt_path=str(path))
+    return model.eval().requires_grad_(False)
 
 
 def _as_uint8(images) -> np.ndarray:

@@ -37,6 +37,9 @@ def _worker(rank: int, port: int, queue) -> None:
             restarts += float(stats["vq/restarts"])  # stats are tensors; a float travels by value
         # numpy copies travel by value (shared tensor storage dies with the worker)
         queue.put((rank, {k: v.numpy().copy() for k, v in model.state_dict().items()}, restarts))
+        # Both ranks done before either tears gloo down: a rank that exits first can abort the
+        # other's gloo threads at exit ("terminate called without an active exception", seen in CI).
+        dist.barrier()
     finally:
         dist.destroy_process_group()
 

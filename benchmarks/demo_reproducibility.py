@@ -122,11 +122,23 @@ def run_setting(name: str, args: Args) -> dict:
     return {"setting": name, "env": SETTINGS[name], "seconds": round(time.perf_counter() - started, 1), **figures(out)}
 
 
+def demo_settings(pipeline: PipelineConfig) -> str:
+    """What the figures depend on besides the numeric paths: task, data, pace, budget, seed."""
+    return (
+        f"{pipeline.env}, {pipeline.episodes} {pipeline.expert_style}-paced expert episodes with noise {pipeline.noise} "
+        f"at {pipeline.image_size} px, LAPO + {pipeline.regularizer} d_z {pipeline.latent_dim}, {pipeline.steps} LAM steps "
+        f"(batch {pipeline.batch_size}), {pipeline.decoder_steps} decoder steps, {pipeline.score_episodes} env-loop episodes, "
+        f"seed {pipeline.seed} (one run per setting)"
+    )
+
+
 def markdown(rows: list[dict], args: Args, meta: dict) -> str:
     lines = [
         "# How far the demo's figures move with the machine's numeric paths",
         "",
-        f"{meta['provenance']}; {meta.get('versions') or 'torch ' + meta['torch']}. Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
+        f"{meta['provenance']}; {meta['versions']}. Each row is a fresh child process running `latent-gym demo` with the environment variables shown.",
+        "",
+        f"Demo settings: {demo_settings(args.pipeline)}.",
         "",
         "| setting | environment | " + " | ".join(title for _, title in FIGURES) + " |",
         "|---|---|" + "---|" * len(FIGURES),

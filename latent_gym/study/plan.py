@@ -167,16 +167,29 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     return int(match.group(1)), int(match.group(2))
 
 
-class _Builder:
-    def __init__(self, spec: StudySpec) -> None:
-        self.spec = spec
+class StageGraph:
+    """Stages added by kind, config and inputs; equal computations get one key and one stage.
+    Every pipeline (a study, the demo, a benchmark) builds one and hands ``stages`` (dependencies
+    first) to :func:`~latent_gym.study.backends.run_stages`."""
+
+    def __init__(self) -> None:
         self.stages: dict[str, Stage] = {}
 
     def add(self, kind: str, name: str, config: dict, inputs: dict[str, str] | None = None) -> str:
+        """The key of the stage (added unless an equal one is there); ``inputs``: role -> key."""
         inputs = dict(inputs or {})
+        missing = sorted(role for role, key in inputs.items() if key not in self.stages)
+        if missing:
+            raise ValueError(f"stage {name!r} reads {missing}, which are not stages of this graph (add them first)")
         key = stage_key(kind, config, inputs)
         self.stages.setdefault(key, Stage(kind, key, name, config, inputs))
         return key
+
+
+class _Builder(StageGraph):
+    def __init__(self, spec: StudySpec) -> None:
+        super().__init__()
+        self.spec = spec
 
     # -- data ---------------------------------------------------------------------------------
     def datasets(self) -> dict[str, str]:

@@ -9,9 +9,10 @@ from typing import Any
 
 from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int
 
-HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint")
+HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint", "frame")
 """What a policy predicts from h_t: ``latent`` ẑ (Stage II), ``action`` a chunk of actions (DAP,
-scratch), ``latent-action`` ẑ then actions from ẑ (LAP), ``joint`` [ẑ, actions] from one head (JAP)."""
+scratch), ``latent-action`` ẑ then actions from ẑ (LAP), ``joint`` [ẑ, actions] from one head (JAP),
+``frame`` the next frame at ``frame_size`` (the video-pretraining control, no latent actions)."""
 BACKBONES = ("resnet", "vit")
 EXECUTIONS = ("open-loop", "ensemble")
 ACTING_FIELDS = ("execution", "action_steps", "ensemble_decay")
@@ -51,10 +52,15 @@ class PolicyConfig:
     instructions: tuple[str, ...] = ()
     """Instructions seen in training: their words are the learned embedding's vocabulary (other
     words share an unknown-word token); with exactly one, it is the default when acting."""
+    frame_size: int = 8
+    """Side of the next frame the ``frame`` head predicts (the video-pretraining control's target)."""
     text_dim: int = 64
     """Size of the instruction embedding that produces the FiLM scales and shifts."""
     proprio_dim: int = 0
     """Size of the proprioceptive state appended to h_t (0: front view only, as in the paper)."""
+    clamp_in_training: bool = False
+    """Clamp ẑ_t to the annotated latent range before the action head in training too (LAP,
+    JAP-LAP). Off: the paper's LAP, unclamped in training; acting always clamps."""
     normalize_latents: bool = False
     """Standardize latent targets with the annotated latents' mean/std (the paper's Q5 ablation);
     False keeps the LAM's own scale (the paper's recommendation)."""
@@ -72,7 +78,7 @@ class PolicyConfig:
         check_choice("head", self.head, HEAD_LAYOUTS)
         check_choice("backbone", self.backbone, BACKBONES)
         check_choice("execution", self.execution, EXECUTIONS)
-        for name in ("chunk_size", "image_size", "width", "feature_dim", "text_dim"):
+        for name in ("chunk_size", "image_size", "width", "feature_dim", "text_dim", "frame_size"):
             check_int(name, getattr(self, name), minimum=1)
         for name in ("action_dim", "latent_dim", "codebook_size", "proprio_dim", "action_steps"):
             check_int(name, getattr(self, name), minimum=0)
@@ -97,7 +103,7 @@ class PolicyConfig:
 
     @property
     def predicts_actions(self) -> bool:
-        return self.head != "latent"
+        return self.head not in ("latent", "frame")
 
     @property
     def executed_steps(self) -> int:
@@ -140,6 +146,9 @@ class StageConfig:
     data sizes it matters, see docs/policies.md)."""
     latent_weight: float = 1.0
     """Weight of L_latent beside L_act where a stage optimizes both (JAP)."""
+    latent_loss_per_dimension: bool = False
+    """L_latent as the mean over d_z instead of the sum (its scale then does not grow with d_z
+    beside L_act's; JAP's two terms are logged apart as ``latent_mse`` and ``act_mse``)."""
     seed: int = 0
     """Seed of the weights, the batch order and the augmentation."""
     log_every: int = 50

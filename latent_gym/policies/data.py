@@ -4,6 +4,8 @@
   It never reads actions; the annotation's source recording must be action-free.
 - :func:`load_demo_samples`: an action-labelled recording: (o_t, a_t:t+k, l), chunks past an
   episode's end padded with its last action and masked out of L_act.
+- :func:`load_frame_samples`: an action-free recording: (o_t, o_t+1 at a low resolution, l), the
+  video-pretraining control's samples (no LAM, no latent actions).
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ class Samples:
     """float (N, chunk): 1 where the chunk step exists in the demo."""
     states: torch.Tensor | None = None
     """float (N, d_s) state vectors (with ``proprio``)."""
+    next_frames: torch.Tensor | None = None
+    """uint8 (N, F, F, 3): o_t+1 at the ``frame`` head's size (frame samples)."""
     task_ids: tuple[str, ...] = ()
     """Tasks the samples come from."""
     data_image_size: int = 0
@@ -131,6 +135,29 @@ def load_demo_samples(path, image_size: int, chunk_size: int, proprio: bool = Fa
         states=_states([episode.get("state") for episode in episodes], proprio, "--demos", path),
         task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
         data_image_size=int(episodes[0]["pixels"].shape[1]),
+    )
+
+
+def load_frame_samples(path, image_size: int, frame_size: int, proprio: bool = False) -> Samples:
+    """(o_t, o_t+1, l) of every step of an action-free recording, o_t+1 resized to ``frame_size``."""
+    from latent_gym.data.action_labels import require_action_free
+    from latent_gym.data.episodes import load_episodes
+
+    require_action_free(path, "--videos")
+    episodes = load_episodes(path)
+    if not episodes:
+        raise ValueError(f"--videos {path} holds no episodes")
+    texts = [episode.get("instruction", "") for episode in episodes]
+    instructions, index = _instruction_table(texts)
+    pixels = [episode["pixels"] for episode in episodes]
+    return Samples(
+        frames=torch.from_numpy(np.concatenate([resize_frames(p[:-1], image_size) for p in pixels])),
+        instruction_ids=torch.from_numpy(np.concatenate([np.full(len(p) - 1, index[t]) for p, t in zip(pixels, texts)])).long(),
+        instructions=instructions,
+        next_frames=torch.from_numpy(np.concatenate([resize_frames(p[1:], frame_size) for p in pixels])),
+        states=_states([episode.get("state") for episode in episodes], proprio, "--videos", path),
+        task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
+        data_image_size=int(pixels[0].shape[1]),
     )
 
 

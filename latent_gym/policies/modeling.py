@@ -5,11 +5,14 @@ Heads (``PolicyConfig.head``), each an MLP of ``head_hidden``:
 
 - ``latent``: ẑ_t = Head_z(h_t) (the Stage II model).
 - ``action``: a chunk â_t:t+k = Head_a(h_t) (scratch, DAP, JAP-DAP).
-- ``latent-action``: ẑ_t = Head_z(h_t), â = Head_a(ẑ_t) (LAP, JAP-LAP); ẑ_t is clamped to the
-  latent range seen in annotation, so the latent head is an agent in the unit box of
+- ``latent-action``: ẑ_t = Head_z(h_t), â = Head_a(ẑ_t) (LAP, JAP-LAP); when acting, ẑ_t is clamped
+  to the latent range seen in annotation (in training too with ``clamp_in_training``; the paper
+  does not clamp, and a clamped dimension passes no gradient), so the latent head is an agent in the unit box of
   :class:`~latent_gym.wrappers.LatentActionSpace` and Head_a its decoder (:meth:`Policy.latent_agent`,
   :meth:`Policy.action_decoder`).
 - ``joint``: [ẑ_t, â] = Head_z,a(h_t) (JAP).
+- ``frame``: ô_t+1 = Head_f(h_t), the next frame at ``frame_size`` (the video-pretraining control:
+  pretraining on the same videos with an objective that uses no latent actions).
 
 Latents are predicted in "target space": the LAM's units, or standardized with the annotated
 latents' mean/std when ``normalize_latents``. Actions are predicted standardized with the labelled
@@ -58,6 +61,8 @@ class Policy(CheckpointMixin, nn.Module):
             self.action_head = mlp(d_z if config.head == "latent-action" else config.feature_dim, hidden, chunk_out)
         if config.head == "joint":
             self.joint_head = mlp(config.feature_dim, hidden, d_z + codes + chunk_out)
+        if config.head == "frame":
+            self.frame_head = mlp(config.feature_dim, hidden, 3 * config.frame_size**2)
         for name, size in (("latent", d_z), ("action", d_a), ("state", config.proprio_dim)):
             self.register_buffer(f"{name}_mean", torch.zeros(size))
             self.register_buffer(f"{name}_std", torch.ones(size))
@@ -109,14 +114,16 @@ class Policy(CheckpointMixin, nn.Module):
 
     def forward(self, images: torch.Tensor, tokens: torch.Tensor, state: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """Images (B, 3, S, S) in [0, 1], tokens (B, L), optional raw state -> a dict of
-        ``latents`` (B, d_z, target space), ``code_logits`` (B, K) for a VQ LAM and ``actions``
-        (B, chunk, d_a, standardized), as the head layout predicts them."""
+        ``latents`` (B, d_z, target space), ``code_logits`` (B, K) for a VQ LAM, ``actions``
+        (B, chunk, d_a, standardized) and ``next_frames`` (B, 3, F, F), as the head layout predicts them."""
         config = self.config
         d_z, codes = config.latent_dim, config.codebook_size
         if state is not None and config.proprio_dim:
             state = (state - self.state_mean) / self.state_std
         h = self.backbone(images, tokens, state)
         out: dict[str, torch.Tensor] = {}
+        if config.head == "frame":
+            return {"next_frames": self.frame_head(h).view(-1, 3, config.frame_size, config.frame_size)}
         if config.head == "joint":
             joint = self.joint_head(h)
             out["latents"], logits, actions = joint[:, :d_z], joint[:, d_z : d_z + codes], joint[:, d_z + codes :]
@@ -128,24 +135,36 @@ class Policy(CheckpointMixin, nn.Module):
             if config.head == "action":
                 actions = self.action_head(h)
             elif config.head == "latent-action":
-                low, high = self.target_range()
-                actions = self.action_head(torch.maximum(torch.minimum(out["latents"], high), low))
+                latents = out["latents"]
+                if not self.training or config.clamp_in_training:
+                    low, high = self.target_range()
+                    latents = torch.maximum(torch.minimum(latents, high), low)
+                actions = self.action_head(latents)
         if codes and logits is not None:
             out["code_logits"] = logits
         if actions is not None:
             out["actions"] = actions.view(-1, config.chunk_size, config.action_dim)
         return out
 
-    def latent_loss(self, out: dict[str, torch.Tensor], targets: torch.Tensor, codes: torch.Tensor | None = None):
-        """L_latent = ||z_t - ẑ_t||² (summed over d_z, mean over the batch) on target-space
-        latents; plus the cross-entropy over code indices for a VQ LAM."""
-        loss = (out["latents"] - targets).square().sum(-1).mean()
+    def latent_loss(
+        self, out: dict[str, torch.Tensor], targets: torch.Tensor, codes: torch.Tensor | None = None, per_dimension: bool = False
+    ):
+        """L_latent = ||z_t - ẑ_t||² (summed over d_z, mean over the batch; ``per_dimension``: mean
+        over d_z, so its scale does not grow with d_z) on target-space latents; plus the
+        cross-entropy over code indices for a VQ LAM."""
+        squared = (out["latents"] - targets).square()
+        loss = (squared.mean(-1) if per_dimension else squared.sum(-1)).mean()
         stats = {"latent_mse": loss.detach()}
         if "code_logits" in out and codes is not None:
             ce = F.cross_entropy(out["code_logits"], codes)
             stats["code_ce"] = ce.detach()
             loss = loss + ce
         return loss, stats
+
+    def frame_loss(self, out: dict[str, torch.Tensor], next_frames: torch.Tensor):
+        """L_frame = mean squared error of the predicted next frame (B, 3, F, F) in [0, 1]."""
+        loss = (out["next_frames"] - next_frames).square().mean()
+        return loss, {"frame_mse": loss.detach()}
 
     def action_loss(self, out: dict[str, torch.Tensor], actions: torch.Tensor, mask: torch.Tensor):
         """L_act = ||a - â||² over the chunk's standardized actions (summed over d_a, mean over
@@ -230,7 +249,10 @@ class Policy(CheckpointMixin, nn.Module):
     def predict_chunks(self, frames: np.ndarray, instructions: list[str], state: np.ndarray | None = None) -> np.ndarray:
         """Action chunks (B, chunk, d_a) in physical units."""
         if not self.config.predicts_actions:
-            raise ValueError("this is a Stage II model (head='latent'): it predicts latent actions, not actions")
+            what = {"latent": "latent actions", "frame": "the next frame"}[self.config.head]
+            raise ValueError(
+                f"this is a pretraining model (a Stage II model, head {self.config.head!r}): it predicts {what}, not actions"
+            )
         actions = self.predict_outputs(frames, instructions, state)["actions"]
         return (actions * self.action_std + self.action_mean).cpu().numpy()
 

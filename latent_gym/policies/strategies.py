@@ -8,6 +8,12 @@
 | ``jap`` | none (one stage) | joint | nothing | L_latent (videos) + L_act (demos) |
 | ``jap-dap`` | JAP: L_latent + L_act | action (new) | backbone | L_act |
 | ``jap-lap`` | JAP: L_latent + L_act | latent-action (new) | backbone | L_act |
+| ``video-dap`` | video pretraining: L_frame on the videos (no latents) | action (new) | backbone | L_act |
+
+``video-dap`` is a control beyond the paper: Stage II on the same action-free videos with an
+objective that uses no latent actions (predicting the next frame at low resolution), then
+Stage III like DAP. DAP against it separates "latent actions help" from "any pretraining on these
+videos helps".
 
 An entry is everything the rest of the library knows about a strategy: ``train_policy`` trains
 it from the entry, a study plans its stages from it (sharing what its pretraining shares) and
@@ -54,6 +60,8 @@ STAGE_II = Pretraining("Stage II", "dap", head="latent", losses=("latent",))
 """Stage II alone: backbone + latent head, L_latent on the annotated videos (one model serves DAP and LAP)."""
 JAP_MODEL = Pretraining("JAP", "jap")
 """A JAP policy (one model serves JAP-DAP and JAP-LAP)."""
+VIDEO_MODEL = Pretraining("video pretraining", "video-dap", head="frame", losses=("frame",))
+"""The control's pretraining: backbone + frame head, L_frame (next frame) on the action-free videos."""
 
 
 @dataclass(frozen=True)
@@ -79,13 +87,25 @@ class Strategy:
 
     @property
     def uses_latents(self) -> bool:
-        return self.pretraining is not None or "latent" in self.losses
+        """It learns from a LAM's latent actions (in its final stage or its pretraining)."""
+        pretraining_losses = self.pretraining.layout()[1] if self.pretraining is not None else ()
+        return "latent" in self.losses or "latent" in pretraining_losses
 
     @property
-    def budget(self) -> str:
-        """The study's budget of its final stage: ``pretrain`` where that stage learns from the
-        videos like Stage II does (JAP's one stage), else ``final``."""
-        return "pretrain" if "latent" in self.losses else "final"
+    def videos(self) -> str | None:
+        """What it reads of the action-free videos: ``annotation`` (their latent actions),
+        ``recording`` (their frames alone), or None (demos only)."""
+        if self.uses_latents:
+            return "annotation"
+        return "recording" if self.pretraining is not None else None
+
+    @property
+    def budgets(self) -> tuple[str, ...]:
+        """The study budgets (``pretrain``, ``final``) its final stage runs: the first gives the
+        settings, all of them together the optimizer steps. A stage that learns from the videos
+        like Stage II does (JAP's one stage) runs ``pretrain`` and ``final``: it gets the steps of
+        JAP-DAP's two stages together (step-matched); every other final stage runs ``final``."""
+        return ("pretrain", "final") if "latent" in self.losses else ("final",)
 
 
 STRATEGIES: Registry[Strategy] = Registry("strategy", Strategy)
@@ -150,6 +170,15 @@ for _strategy in (
         "JAP backbone, its head discarded, a new LAP head",
         family="JAP",
         paper_column=4,
+    ),
+    Strategy(
+        "video-dap",
+        "video-pretraining control",
+        VIDEO_MODEL,
+        "action",
+        ("backbone",),
+        ("act",),
+        "control: backbone pretrained to predict the next frame of the same videos (no latent actions), a new action head",
     ),
 ):
     STRATEGIES.add(_strategy.name, _strategy)

@@ -16,7 +16,7 @@ from typing import Any
 import torch
 
 from latent_gym.policies.config import PolicyConfig, StageConfig
-from latent_gym.policies.data import Samples, load_demo_samples, load_video_samples
+from latent_gym.policies.data import Samples, load_demo_samples, load_frame_samples, load_video_samples
 from latent_gym.policies.modeling import Policy, load_policy
 from latent_gym.policies.strategies import STRATEGIES, Strategy
 from latent_gym.policies.training import StageResult, train_stage
@@ -37,7 +37,8 @@ class TrainPolicyConfig:
     out: str
     """Folder of the policy checkpoint (resumed when rerun)."""
     videos: str | None = None
-    """Annotated action-free set (``latent-gym annotate --out``); every strategy but scratch reads it."""
+    """Annotated action-free set (``latent-gym annotate --out``) for the strategies with latent
+    actions; the action-free recording itself for ``video-dap`` (the control); scratch reads none."""
     lam: str | None = None
     """The LAM checkpoint that annotated ``videos`` (checked against the annotation)."""
     pretrained: str | None = None
@@ -62,8 +63,10 @@ class TrainPolicyConfig:
                 raise ValueError(
                     f"strategy {self.strategy!r} learns from latent actions: pass --videos (an annotated action-free set) and --lam"
                 )
-        elif self.pretrained is not None:
+        elif strategy.pretraining is None and self.pretrained is not None:
             raise ValueError(f"strategy {self.strategy!r} has no pretraining: drop --pretrained")
+        elif strategy.pretraining is not None and self.pretrained is None and self.videos is None:
+            raise ValueError(f"strategy {self.strategy!r} pretrains on action-free videos: pass --videos (a recording)")
 
 
 @dataclass
@@ -159,7 +162,11 @@ def train_policy(config: TrainPolicyConfig, pretrain_only: bool = False) -> Trai
     proprio = config.proprio or (pretrained is not None and pretrained.config.proprio_dim > 0)
     demos = load_demo_samples(config.demos, image_size, chunk, proprio)
     needs_videos = "latent" in strategy.losses or (strategy.pretraining is not None and pretrained is None)
-    videos = load_video_samples(config.videos, image_size, lam, proprio) if needs_videos else None
+    videos = None
+    if needs_videos and strategy.videos == "recording":
+        videos = load_frame_samples(config.videos, image_size, config.policy.frame_size, proprio)
+    elif needs_videos:
+        videos = load_video_samples(config.videos, image_size, lam, proprio)
     architecture = _architecture(config, demos, videos, lam, pretrained)
     provenance = {
         "strategy": strategy.name,
@@ -179,7 +186,8 @@ def train_policy(config: TrainPolicyConfig, pretrain_only: bool = False) -> Trai
         head, losses = strategy.pretraining.layout()
         torch.manual_seed(config.pretrain.seed)  # the initial weights follow the stage's seed
         pretrained = Policy(dataclasses.replace(architecture, head=head))
-        pretrained.set_latent_statistics(videos.latents.numpy())
+        if videos.latents is not None:
+            pretrained.set_latent_statistics(videos.latents.numpy())
         set_statistics(pretrained)
         if "act" in losses:
             pretrained.set_action_statistics(demos.actions[:, 0].numpy())
@@ -204,7 +212,7 @@ def train_policy(config: TrainPolicyConfig, pretrain_only: bool = False) -> Trai
     policy = Policy(dataclasses.replace(architecture, head=strategy.head))
     policy.set_action_statistics(demos.actions[:, 0].numpy())
     set_statistics(policy)
-    if videos is not None:
+    if videos is not None and videos.latents is not None:
         policy.set_latent_statistics(videos.latents.numpy())
     if pretrained is not None:
         # One target space for inherited latent heads: the pretrained model's statistics.

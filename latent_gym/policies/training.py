@@ -21,6 +21,7 @@ import torch
 from safetensors.torch import load_file
 from torch import nn
 
+from latent_gym.frames import frames_to_tensor
 from latent_gym.policies.config import ACTING_FIELDS, StageConfig
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
@@ -28,7 +29,8 @@ from latent_gym.stops import StopRequests
 from latent_gym.training.checkpointing import has_checkpoint, read_checkpoint
 from latent_gym.training.loop import Metrics, Schedule, TrainingLoop, checkpoint_run, optimizer_step, resume_run, seed_rank
 
-LOSSES = ("latent", "act")
+LOSSES = ("latent", "act", "frame")
+"""L_latent (video samples), L_act (demo samples), L_frame (next frames of video samples: the control)."""
 
 
 @dataclass
@@ -51,9 +53,10 @@ class StageResult:
 class _Objective(nn.Module):
     """The stage's loss as a module (so DistributedDataParallel can wrap it)."""
 
-    def __init__(self, policy: Policy, losses: tuple[str, ...], latent_weight: float):
+    def __init__(self, policy: Policy, losses: tuple[str, ...], stage: StageConfig):
         super().__init__()
-        self.policy, self.losses, self.latent_weight = policy, losses, latent_weight
+        self.policy, self.losses = policy, losses
+        self.latent_weight, self.per_dimension = stage.latent_weight, stage.latent_loss_per_dimension
 
     def forward(self, batch: dict[str, Any]):
         policy = self.policy
@@ -67,8 +70,10 @@ class _Objective(nn.Module):
             part = {key: value[start : start + count] for key, value in out.items()}
             start += count
             if name == "latent":
-                loss, terms = policy.latent_loss(part, batch["latents"], batch.get("codes"))
+                loss, terms = policy.latent_loss(part, batch["latents"], batch.get("codes"), self.per_dimension)
                 loss = self.latent_weight * loss
+            elif name == "frame":
+                loss, terms = policy.frame_loss(part, batch["next_frames"])
             else:
                 loss, terms = policy.action_loss(part, batch["actions"], batch["mask"])
             total = total + loss
@@ -97,6 +102,8 @@ def _sampler(samples: Samples, policy: Policy, batch_size: int, shift: int, devi
             batch["latents"] = policy.to_target_latents(samples.latents[index].to(device))
             if samples.codes is not None:
                 batch["codes"] = samples.codes[index].to(device)
+        elif name == "frame":
+            batch["next_frames"] = frames_to_tensor(samples.next_frames[index], device)
         else:
             batch["actions"] = samples.actions[index].to(device)
             batch["mask"] = samples.mask[index].to(device)
@@ -150,6 +157,8 @@ def train_stage(
         raise ValueError(f"losses must be a non-empty subset of {LOSSES}, got {losses!r}")
     if "latent" in losses and videos is None:
         raise ValueError("L_latent needs video samples (an annotated action-free set)")
+    if "frame" in losses and (videos is None or videos.next_frames is None):
+        raise ValueError("L_frame needs frame samples of an action-free recording (load_frame_samples)")
     if "act" in losses and demos is None:
         raise ValueError("L_act needs demo samples (an action-labelled set)")
     out = Path(out)
@@ -186,15 +195,16 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
         step, history, seconds_before = int(state["step"]), list(state["history"]), float(state["seconds"])
         completed = bool(state.get("completed"))  # older checkpoints lack it: their final save is redone
     draws = []
-    if "latent" in losses:
-        draws.append(_sampler(videos, policy, stage.batch_size, stage.random_shift, device, "latent"))
+    for name in ("latent", "frame"):
+        if name in losses:
+            draws.append(_sampler(videos, policy, stage.batch_size, stage.random_shift, device, name))
     if "act" in losses:
         draws.append(_sampler(demos, policy, stage.batch_size, stage.random_shift, device, "act"))
     samples_per_step = stage.batch_size * len(draws)
     if completed and step >= stage.steps:  # a finished stage is returned as it is, nothing rewritten
         policy.eval()
         return _result(out, step, seconds_before, samples_per_step, history)
-    objective = _Objective(policy, losses, stage.latent_weight)
+    objective = _Objective(policy, losses, stage)
     forward: nn.Module = objective
     if context.is_distributed:
         forward = nn.parallel.DistributedDataParallel(objective, device_ids=[device.index] if device.type == "cuda" else None)

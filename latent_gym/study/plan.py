@@ -76,6 +76,8 @@ class Cell:
     fdm_head: str | None
     recon_reduction: str | None
     normalize_latents: bool | None
+    random_shift: int
+    """Random-shift pixels of its policy stages (the ``random_shift`` axis, else the ``[final]`` budget's)."""
     grids: tuple[str, ...]
     correlation: bool
     """In a grid marked ``correlation = true``."""
@@ -96,7 +98,12 @@ class Cell:
 
     def match_values(self) -> dict[str, Any]:
         """What ``[[exclude]]`` entries match against."""
-        values: dict[str, Any] = {"strategy": self.strategy, "seed": self.seed, "grid": self.grids}
+        values: dict[str, Any] = {
+            "strategy": self.strategy,
+            "seed": self.seed,
+            "random_shift": self.random_shift,
+            "grid": self.grids,
+        }
         if self.paradigm is not None:
             values.update(
                 paradigm=(self.paradigm.label, self.paradigm.text, self.paradigm.paradigm),
@@ -110,10 +117,11 @@ class Cell:
         return values
 
 
-def _cell_id(strategy: str, seed: int, lam_id: str | None, normalize: bool | None) -> str:
+def _cell_id(strategy: str, seed: int, lam_id: str | None, normalize: bool | None, shift: str = "") -> str:
+    """``shift``: ``.shift<N>`` where the cell's augmentation is not the budget's, else empty."""
     if lam_id is None:
-        return f"{strategy}.s{seed}"
-    return f"{lam_id}.{'norm' if normalize else 'raw'}.{strategy}.s{seed}"
+        return f"{strategy}{shift}.s{seed}"
+    return f"{lam_id}.{'norm' if normalize else 'raw'}.{strategy}{shift}.s{seed}"
 
 
 def stage_closure(stages: dict, keys) -> list[str]:
@@ -245,33 +253,45 @@ class _Builder(StageGraph):
         fields = {"image_size": self.spec.policy_image_size, **self.spec.policy, "normalize_latents": bool(normalize)}
         return PolicyConfig(**fields).to_dict()
 
-    def stage_config(self, budget: dict, seed: int) -> dict:
+    def stage_config(self, budget: dict, seed: int, shift: int | None) -> dict:
         from latent_gym.policies import StageConfig
         from latent_gym.policies.config import STAGE_RUN_FIELDS
 
-        values = StageConfig(**budget, seed=seed).to_dict()
+        values = StageConfig(**{**budget, **({} if shift is None else {"random_shift": shift})}, seed=seed).to_dict()
         for name in STAGE_RUN_FIELDS:
             values.pop(name)
         return values
 
-    def policy(self, strategy: str, seed: int, data: dict[str, str], lam: dict[str, str] | None, normalize, label: str) -> dict:
+    def default_shift(self) -> int:
+        """The ``[final]`` budget's random shift (cells off the ``random_shift`` axis train with it)."""
+        from latent_gym.policies import StageConfig
+
+        return int(self.spec.final.get("random_shift", StageConfig.random_shift))
+
+    def policy(
+        self, strategy: str, seed: int, data: dict[str, str], lam: dict[str, str] | None, normalize, label: str, shift
+    ) -> dict:
         """The cell's training and evaluation stages, as its :class:`~latent_gym.policies.strategies.Strategy` says."""
+        from latent_gym.policies import StageConfig
         from latent_gym.policies.strategies import STRATEGIES
 
         spec = self.spec
         policy = self.policy_config(normalize)
         inputs = {"demos": data["demos"], **({} if lam is None else {"videos": lam["annotate"], "lam": lam["lam"]})}
+        if STRATEGIES[strategy].videos == "recording":  # frames alone (the video-pretraining control)
+            inputs["videos"] = data["videos"]
         roles: dict[str, str] = {}
 
         def final(entry) -> str:
             pretrained = {}
             if entry.pretraining is not None:
                 pretrained = {"pretrained": pretraining(entry.pretraining)}
-            budget = spec.pretrain if entry.budget == "pretrain" else spec.final
+            budgets = [spec.pretrain if name == "pretrain" else spec.final for name in entry.budgets]
+            budget = {**budgets[0], "steps": sum(b.get("steps", StageConfig.steps) for b in budgets)}
             return self.add(
                 "policy",
                 f"policy {entry.name} {label} s{seed}",
-                {"strategy": entry.name, "policy": policy, "stage": self.stage_config(budget, seed)},
+                {"strategy": entry.name, "policy": policy, "stage": self.stage_config(budget, seed, shift)},
                 {**inputs, **pretrained},
             )
 
@@ -285,7 +305,7 @@ class _Builder(StageGraph):
             roles["pretrain"] = self.add(
                 "pretrain",
                 f"pretrain ({source.title}) {label} s{seed}",
-                {"strategy": source.trained_by, "policy": policy, "stage": self.stage_config(spec.pretrain, seed)},
+                {"strategy": source.trained_by, "policy": policy, "stage": self.stage_config(spec.pretrain, seed, shift)},
                 inputs,
             )
             return roles["pretrain"]
@@ -320,9 +340,10 @@ def build_plan(spec: StudySpec) -> Plan:
             axes.recon_reduction,
             axes.normalize_latents,
             axes.strategy,
+            axes.random_shift or (None,),
             axes.seed,
         )
-        for paradigm, regularizer, latent_dim, head, reduction, normalize, strategy, seed in combos:
+        for paradigm, regularizer, latent_dim, head, reduction, normalize, strategy, shift, seed in combos:
             if not STRATEGIES[strategy].uses_latents:  # the LAM axes do not apply
                 paradigm = regularizer = latent_dim = head = reduction = normalize = None
             probe = Cell(
@@ -335,6 +356,7 @@ def build_plan(spec: StudySpec) -> Plan:
                 head,
                 reduction,
                 normalize,
+                builder.default_shift() if shift is None else shift,
                 (grid.name,),
                 grid.correlation,
                 {},
@@ -342,7 +364,8 @@ def build_plan(spec: StudySpec) -> Plan:
             values = probe.match_values()
             if any(exclusion.matches(values) for exclusion in spec.exclude):
                 continue
-            cell_id = _cell_id(strategy, seed, probe.lam_id, normalize)
+            shift = None if shift == builder.default_shift() else shift  # the budget's own: no override, no suffix
+            cell_id = _cell_id(strategy, seed, probe.lam_id, normalize, "" if shift is None else f".shift{shift}")
             if cell_id in cells:  # the same cell from another grid
                 old = cells[cell_id]
                 grids = old.grids + tuple(g for g in (grid.name,) if g not in old.grids)
@@ -359,7 +382,8 @@ def build_plan(spec: StudySpec) -> Plan:
             label = probe.lam_id or "no-lam"
             if paradigm is not None:
                 label += ".norm" if normalize else ".raw"
-            roles.update(builder.policy(strategy, seed, data, lam, normalize, label))
+            label += "" if shift is None else f".shift{shift}"
+            roles.update(builder.policy(strategy, seed, data, lam, normalize, label, shift))
             cells[cell_id] = dataclasses.replace(probe, id=cell_id, stages=roles)
     if not cells:
         raise ValueError(f"spec {spec.name!r} has no cells: its exclusions remove every combination of its grids")

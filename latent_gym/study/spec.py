@@ -33,6 +33,7 @@ AXES = (
     "recon_reduction",
     "normalize_latents",
     "strategy",
+    "random_shift",
     "seed",
 )
 """The axes a grid crosses, in cell-name order."""
@@ -233,6 +234,9 @@ class Axes:
     recon_reduction: tuple[str, ...]
     normalize_latents: tuple[bool, ...]
     strategy: tuple[str, ...]
+    random_shift: tuple[int, ...]
+    """Random-shift pixels of every policy stage of the cell (overriding ``[pretrain]`` and
+    ``[final]``); empty: the budgets' own (the grid does not cross augmentation)."""
     seed: tuple[int, ...]
 
 
@@ -285,6 +289,7 @@ def parse_axes(values: dict, where: str, default_flow: str) -> Axes:
         recon_reduction=choices("recon_reduction", RECON_REDUCTIONS),
         normalize_latents=choices("normalize_latents", (False, True)),
         strategy=choices("strategy", STRATEGIES.names()),
+        random_shift=ints("random_shift", 0) if "random_shift" in values else (),
         seed=ints("seed", 0),
     )
 

@@ -16,14 +16,13 @@ from latent_gym.atomic_files import write_files_together
 from latent_gym.study.cache import read_record
 from latent_gym.study.layout import read_plan
 from latent_gym.study.plan import stage_closure
-from latent_gym.study.spec import AXES
 
 PROXIES = ("linear_probe", "mlp_probe", "ssim_gain", "mse_gain", "composite")
 SECONDS_KINDS = ("collect", "lam", "score", "annotate", "pretrain", "policy", "eval")
-CONFIG_KEYS = ("paradigm", "paradigm_choice", "regularizer", "reg_weight", *AXES[2:-1])
-"""What identifies a configuration (a cell without its seed)."""
-LAM_KEYS = CONFIG_KEYS[1:-2]
+LAM_KEYS = ("paradigm_choice", "regularizer", "reg_weight", "latent_dim", "fdm_head", "recon_reduction")
 """What identifies a LAM design (paradigm choice, regularizer, strength, d_z, head, reduction)."""
+CONFIG_KEYS = ("paradigm", *LAM_KEYS, "normalize_latents", "strategy", "random_shift")
+"""What identifies a configuration (a cell without its seed)."""
 
 NAN = float("nan")
 
@@ -67,6 +66,7 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
             "fdm_head": cell["fdm_head"] or "",
             "recon_reduction": cell["recon_reduction"] or "",
             "normalize_latents": "" if cell["normalize_latents"] is None else bool(cell["normalize_latents"]),
+            "random_shift": cell.get("random_shift", ""),  # plans written before the axis existed lack it
             "effective_reg_strength": _number(lam.get("loss_scale", {}).get("effective_reg_strength")),
             "components": describe_components(lam["components"]) if lam else ("none" if paradigm is None else "n/a"),
             "stand_ins": "; ".join(stand_in_notes(lam.get("components"))) if lam else "",
@@ -153,6 +153,7 @@ CSV_COLUMNS = (
     "fdm_head",
     "recon_reduction",
     "normalize_latents",
+    "random_shift",
     "components",
     *PROXIES,
     "success",

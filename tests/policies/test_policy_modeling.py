@@ -152,3 +152,39 @@ def test_set_execution_changes_how_chunks_run_not_the_weights():
     assert policy.config.execution == "ensemble" and policy.config.action_steps == 1
     with pytest.raises(ValueError, match="execution must be one of"):
         policy.set_execution("closed-loop")
+
+
+def test_lap_passes_gradient_through_latents_outside_the_annotated_range_unless_clamped():
+    images, tokens = torch.rand(4, 3, 16, 16), None
+    for clamp, flows in ((False, True), (True, False)):
+        policy = _policy("latent-action", clamp_in_training=clamp).train()
+        policy.latent_low.fill_(10.0), policy.latent_high.fill_(20.0)  # every prediction lies below the range
+        tokens = policy.tokenize([INSTRUCTION] * 4)
+        out = policy(images, tokens)
+        out["actions"].sum().backward()
+        gradient = policy.latent_head[0].weight.grad
+        assert (gradient.abs().sum() > 0) == flows
+        policy.eval()
+        with torch.no_grad():  # acting always clamps: every latent is at the range's low end
+            clamped = policy.action_head(policy.target_range()[0].expand(4, -1))
+            np.testing.assert_allclose(policy(images, tokens)["actions"].flatten(1), clamped, atol=1e-6)
+
+
+def test_the_latent_loss_per_dimension_is_the_sum_over_d_z_divided_by_d_z():
+    policy = _policy("latent")
+    out = {"latents": torch.randn(5, 4)}
+    targets = torch.randn(5, 4)
+    summed, _ = policy.latent_loss(out, targets)
+    averaged, _ = policy.latent_loss(out, targets, per_dimension=True)
+    assert averaged.item() == pytest.approx(summed.item() / 4)
+
+
+def test_the_frame_head_predicts_the_next_frame_at_its_own_size():
+    policy = _policy("frame", frame_size=6, latent_dim=0)
+    out = policy(torch.rand(3, 3, 16, 16), policy.tokenize([INSTRUCTION] * 3))
+    assert set(out) == {"next_frames"} and out["next_frames"].shape == (3, 3, 6, 6)
+    target = torch.rand(3, 3, 6, 6)
+    loss, stats = policy.frame_loss(out, target)
+    assert loss.item() == pytest.approx(((out["next_frames"] - target) ** 2).mean().item()) and "frame_mse" in stats
+    with pytest.raises(ValueError, match="predicts latent actions, not actions|Stage II|does not act|frame"):
+        policy.predict({"pixels": _frames(1)})

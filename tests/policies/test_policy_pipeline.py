@@ -22,9 +22,11 @@ def _config(strategy, out, demos, videos=None, lam=None, **overrides):
 
 
 @pytest.mark.parametrize("strategy", STRATEGIES.names())
-def test_every_strategy_trains_and_its_loss_falls(tmp_path, strategy, demos, videos, lam_dir):
-    uses = strategy != "scratch"
-    result = train_policy(_config(strategy, tmp_path / strategy, demos, videos if uses else None, lam_dir if uses else None))
+def test_every_strategy_trains_and_its_loss_falls(tmp_path, strategy, demos, videos, raw_videos, lam_dir):
+    entry = STRATEGIES[strategy]
+    uses = entry.uses_latents
+    video_input = {"annotation": videos, "recording": raw_videos, None: None}[entry.videos]
+    result = train_policy(_config(strategy, tmp_path / strategy, demos, video_input, lam_dir if uses else None))
     losses = [record["loss"] for record in result.final.history]
     assert losses[-1] < losses[0]
     policy = load_policy(tmp_path / strategy)
@@ -300,3 +302,28 @@ def test_a_finished_stage_is_returned_as_it_is(tmp_path, demos):
     assert {path.name: path.stat().st_mtime_ns for path in (tmp_path / "p").iterdir() if path.name != "metrics.jsonl"} == {
         name: time for name, time in times.items() if name != "metrics.jsonl"
     }
+
+
+def test_the_video_pretraining_control_learns_the_next_frame_without_latents(tmp_path, demos, raw_videos, videos, lam_dir):
+    result = train_policy(_config("video-dap", tmp_path / "control", demos, raw_videos, pretrain=tiny_stage(steps=10)))
+    frames = [record["frame_mse"] for record in result.pretraining.history]
+    assert frames[-1] < frames[0]
+    pretrained = load_policy(tmp_path / "control" / "pretrain")
+    assert pretrained.config.head == "frame" and pretrained.config.latent_dim == 0
+    policy = load_policy(tmp_path / "control")
+    for name, value in pretrained.backbone.state_dict().items():  # inherited, then trained on: not equal, same shape
+        assert policy.backbone.state_dict()[name].shape == value.shape
+    assert policy.checkpoint_extra["lam"] is None
+    with pytest.raises(ValueError, match="pass --videos"):
+        _config("video-dap", tmp_path / "x", demos)
+    with pytest.raises(ValueError, match="action-free|actions"):  # an annotation is not a recording of frames
+        train_policy(_config("video-dap", tmp_path / "y", demos, demos))
+
+
+def test_jap_logs_its_two_loss_terms_apart(tmp_path, demos, videos, lam_dir):
+    result = train_policy(
+        _config("jap", tmp_path / "jap", demos, videos, lam_dir, stage=tiny_stage(latent_loss_per_dimension=True))
+    )
+    record = result.final.history[-1]
+    assert {"latent_mse", "act_mse"} <= set(record)
+    assert record["loss"] == pytest.approx(record["latent_mse"] + record["act_mse"], rel=1e-4)

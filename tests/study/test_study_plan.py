@@ -66,3 +66,43 @@ def test_shards_partition_the_cells_and_keep_a_lams_cells_together():
 def test_bad_shards_are_quoted(text):
     with pytest.raises(ValueError, match=f"--shard must be I/N .*got '{text}'"):
         parse_shard(text)
+
+
+def test_the_random_shift_axis_makes_cells_that_differ_only_in_augmentation():
+    plan = _plan(**{'strategy = ["scratch", "dap", "lap"]': 'strategy = ["scratch", "dap"]\nrandom_shift = [0, 4]'})
+    cells = {cell.id: cell for cell in plan.cells}
+    # the budgets' own shift (StageConfig's default 4, the micro spec sets none) keeps the plain id
+    assert set(cells) == {
+        "scratch.s0", "scratch.shift0.s0",
+        "lapo.vae(1e-07).d4.gated.raw.dap.s0", "lapo.vae(1e-07).d4.gated.raw.dap.shift0.s0",
+    }  # fmt: skip
+    plain, no_shift = cells["lapo.vae(1e-07).d4.gated.raw.dap.s0"], cells["lapo.vae(1e-07).d4.gated.raw.dap.shift0.s0"]
+    assert (plain.random_shift, no_shift.random_shift) == (4, 0)
+    for role in ("pretrain", "policy"):
+        assert plan.stages[plain.stages[role]].config["stage"]["random_shift"] == 4
+        assert plan.stages[no_shift.stages[role]].config["stage"]["random_shift"] == 0
+    assert plain.stages["lam"] == no_shift.stages["lam"]  # only the policy stages differ
+
+
+def test_jap_runs_the_steps_of_jap_daps_two_stages():
+    plan = _plan(
+        **{
+            'strategy = ["scratch", "dap", "lap"]': 'strategy = ["jap", "jap-dap"]',
+            "[final]\nsteps = 3": "[final]\nsteps = 5",
+        }
+    )
+    cells = {cell.strategy: cell for cell in plan.cells}
+    jap = plan.stages[cells["jap"].stages["policy"]].config["stage"]
+    jap_dap = plan.stages[cells["jap-dap"].stages["policy"]].config["stage"]
+    assert (jap["steps"], jap_dap["steps"]) == (3 + 5, 5)
+    assert jap["batch_size"] == 8  # the settings are the pretraining budget's
+
+
+def test_the_video_pretraining_control_reads_the_raw_videos_and_no_lam():
+    plan = _plan(**{'strategy = ["scratch", "dap", "lap"]': 'strategy = ["dap", "video-dap"]'})
+    cells = {cell.strategy: cell for cell in plan.cells}
+    control = cells["video-dap"]
+    assert control.id == "video-dap.s0" and control.paradigm is None and "lam" not in control.stages
+    pretrain = plan.stages[control.stages["pretrain"]]
+    assert pretrain.inputs == {"demos": control.stages["demos_data"], "videos": control.stages["videos_data"]}
+    assert pretrain.key != cells["dap"].stages["pretrain"]

@@ -2,7 +2,7 @@
 
     DIR/stages/<kind>/<key>/
         stage.json    {"kind", "key", "name", "config", "inputs", "state", "attempts", "seconds",
-                       "started", "finished", "host", "pid", "result", "error"}
+                       "started", "finished", "host", "pid", "result", "error", "fingerprint"}
         output/       what the stage made (a recording, a checkpoint, eval files)
         log.txt       everything the stage printed, and the traceback of a failure
         lock          held while a process runs the stage (host, pid; touched every 20 s)
@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from latent_gym.atomic_files import write_text
+from latent_gym.study.fingerprints import output_fingerprint
 from latent_gym.study.plan import Stage
 
 STAGES_DIR = "stages"
@@ -248,7 +249,14 @@ def execute(
                 )
                 _write_json(folder / RECORD_FILE, record)
                 return record
-        record.update(state="done", result=result, seconds=record["seconds"] + time.perf_counter() - start, finished=time.time())
+        fingerprint = output_fingerprint(context.out) if context.out.is_dir() else None
+        record.update(
+            state="done",
+            result=result,
+            fingerprint=fingerprint,
+            seconds=record["seconds"] + time.perf_counter() - start,
+            finished=time.time(),
+        )
         _write_json(folder / RECORD_FILE, record)
         return record
     finally:

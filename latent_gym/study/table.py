@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from latent_gym.atomic_files import write_files_together
-from latent_gym.study.cache import read_record
+from latent_gym.study.cache import output_dir, read_record
+from latent_gym.study.fingerprints import combined, stage_fingerprint
 from latent_gym.study.layout import read_plan
 from latent_gym.study.plan import stage_closure
 
@@ -39,6 +40,12 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
     plan = read_plan(root)
     stages = plan["stages"]
     records = {key: read_record(root, stage) or {} for key, stage in stages.items()}
+    fingerprints: dict[str, str | None] = {}
+
+    def fingerprint(key: str | None) -> str | None:
+        if key is not None and key not in fingerprints:
+            fingerprints[key] = stage_fingerprint(records[key], output_dir(root, stages[key]))
+        return fingerprints.get(key)
 
     def result(key: str | None) -> dict:
         if key is None or records[key].get("state") != "done":
@@ -81,6 +88,10 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
         row["avg_task_success"] = _number(overall.get("avg_task_pc_success")) / 100
         row["tasks"] = {task: values for task, values in evaluation.get("per_task", {}).items()}
         keys = stage_closure(stages, roles.values())
+        # What the cell learned from, as bytes: its recordings (every collection it reads), LAM and annotation.
+        row["data_fingerprint"] = combined(fingerprint(key) for key in keys if stages[key]["kind"] == "collect")
+        row["lam_fingerprint"] = fingerprint(roles.get("lam"))
+        row["annotation_fingerprint"] = fingerprint(roles.get("annotate"))
         for kind in SECONDS_KINDS:
             row[f"{kind}_s"] = sum(float(records[key].get("seconds") or 0.0) for key in keys if stages[key]["kind"] == kind)
         row["training_s"] = sum(row[f"{kind}_s"] for kind in ("lam", "annotate", "pretrain", "policy"))
@@ -100,6 +111,34 @@ def configuration(row: dict) -> tuple:
     return tuple(row[key] if not (isinstance(row[key], float) and math.isnan(row[key])) else None for key in CONFIG_KEYS)
 
 
+GENERATION_KEYS = ("data_fingerprint", "lam_fingerprint", "annotation_fingerprint")
+"""A cell's generation: the content of the data, LAM and annotation it learned from."""
+
+
+class GenerationError(ValueError):
+    """Rows of one configuration learned from different data, LAMs or annotations."""
+
+
+def check_one_generation(rows: list[dict], what: str) -> None:
+    """Raise :class:`GenerationError` naming the generations when ``rows`` (to be pooled as ``what``)
+    learned from different data / LAM / annotation bytes (rows without fingerprints are not checked)."""
+    generations: dict[tuple, list[str]] = {}
+    for row in rows:
+        key = tuple(row.get(name) for name in GENERATION_KEYS)
+        if any(value is not None for value in key):
+            generations.setdefault(key, []).append(str(row.get("cell", "?")))
+    if len(generations) > 1:
+        listed = "; ".join(
+            f"{', '.join(cells)}: "
+            + ", ".join(f"{name.split('_')[0]} {value or '-'}" for name, value in zip(GENERATION_KEYS, key))
+            for key, cells in generations.items()
+        )
+        raise GenerationError(
+            f"{what}: its rows come from {len(generations)} generations of data/LAM/annotation ({listed}); "
+            "rerun them from one generation, or report the generations apart"
+        )
+
+
 def by_configuration(rows: list[dict]) -> list[dict]:
     """Rows with a success pooled over their seeds: ``success`` the mean over seeds, the interval
     and counts over all episodes, ``seeds`` the seeds that have a result."""
@@ -111,6 +150,7 @@ def by_configuration(rows: list[dict]) -> list[dict]:
             groups.setdefault(configuration(row), []).append(row)
     pooled = []
     for members in groups.values():
+        check_one_generation(members, f"configuration {members[0]['cell']}")
         first = dict(members[0])
         successes, episodes = sum(m["n_success"] for m in members), sum(m["n_episodes"] for m in members)
         low, high = wilson_interval(successes, episodes)
@@ -155,6 +195,7 @@ CSV_COLUMNS = (
     "normalize_latents",
     "random_shift",
     "components",
+    *GENERATION_KEYS,
     *PROXIES,
     "success",
     "success_low",

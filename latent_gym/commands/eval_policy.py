@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from latent_gym.config_checks import json_object
+from latent_gym.config_checks import check_int, json_object
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, UnknownSuiteError, get_suite
 
 
@@ -63,16 +63,13 @@ class Config:
             except UnknownSuiteError as error:
                 raise ValueError(str(error)) from None
         for name in ("episodes", "num_envs"):
-            value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or value < 1):
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if self.videos < 0:
-            raise ValueError(f"videos must be an integer >= 0, got {self.videos!r}")
+            if getattr(self, name) is not None:
+                check_int(name, getattr(self, name), minimum=1)
+        check_int("videos", self.videos, minimum=0)
         from latent_gym.evaluation.video import check_video_size
 
         check_video_size(self.video_size)
-        if self.seed_start < 0:
-            raise ValueError(f"seed_start must be an integer >= 0, got {self.seed_start!r}")
+        check_int("seed_start", self.seed_start, minimum=0)
         self.parsed_env_kwargs()
 
     def parsed_env_kwargs(self) -> dict:

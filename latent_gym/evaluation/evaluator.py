@@ -22,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
+from latent_gym.config_checks import check_int, is_int
 from latent_gym.evaluation.results import EvalResult, MultiEvalResult, task_folder
 from latent_gym.evaluation.rollout import Agent, agent_description, run_episodes
 from latent_gym.evaluation.seeds import EvalTask, eval_seeds, eval_tasks
@@ -51,8 +52,7 @@ def make_eval_envs(
 
     if vectorization_mode not in VECTORIZATION_MODES:
         raise ValueError(f"vectorization_mode must be one of {VECTORIZATION_MODES}, got {vectorization_mode!r}")
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    check_int("num_envs", num_envs, minimum=1)
     vector_kwargs: dict[str, Any] = {"autoreset_mode": AutoresetMode.DISABLED}
     if vectorization_mode == "async":
         vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
@@ -95,7 +95,7 @@ def _check_action_size(agent: Any, envs, env_id: str) -> None:
     """An agent that declares ``action_dim`` must match the env's 1-D Box action space."""
     action_dim = getattr(agent, "action_dim", None)
     space = envs.single_action_space
-    if isinstance(action_dim, int) and getattr(space, "shape", None) and tuple(space.shape) != (action_dim,):
+    if is_int(action_dim) and getattr(space, "shape", None) and tuple(space.shape) != (action_dim,):
         raise ValueError(
             f"the agent outputs {action_dim}-dim actions but {env_id}'s action space is {space}: "
             "evaluate it on a task of the robot it was trained for"
@@ -119,8 +119,7 @@ def _evaluate_task(
 
     from latent_gym.evaluation.video import EpisodeVideos
 
-    if isinstance(video_episodes, bool) or not isinstance(video_episodes, int) or video_episodes < 0:
-        raise ValueError(f"video_episodes must be an integer >= 0, got {video_episodes!r}")
+    check_int("video_episodes", video_episodes, minimum=0)
     if video_episodes and out is None:
         raise ValueError(f"video_episodes={video_episodes} needs an output folder (out=...)")
     check_video_size(video_size)

@@ -15,15 +15,14 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
+from latent_gym.config_checks import check_int, is_int
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, Suite, SuiteEntry, get_suite
 
 
 def eval_seeds(episodes: int, seed_start: int = EVAL_SEED_START) -> tuple[int, ...]:
     """The reset seeds of ``episodes`` evaluation episodes: ``seed_start, seed_start + 1, ...``."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if isinstance(seed_start, bool) or not isinstance(seed_start, int) or seed_start < 0:
-        raise ValueError(f"seed_start must be an integer >= 0, got {seed_start!r}")
+    check_int("episodes", episodes, minimum=1)
+    check_int("seed_start", seed_start, minimum=0)
     return tuple(range(seed_start, seed_start + episodes))
 
 
@@ -47,7 +46,7 @@ class EvalTask:
         if not isinstance(self.env_id, str) or not self.env_id:
             raise ValueError(f"env_id must be a registered Gymnasium id, got {self.env_id!r}")
         seeds = tuple(self.seeds)
-        if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+        if not seeds or not all(is_int(s, 0) for s in seeds):
             raise ValueError(f"seeds must be a non-empty sequence of integers >= 0, got {self.seeds!r}")
         if len(set(seeds)) != len(seeds):
             raise ValueError(f"seeds must not repeat (each seed is one episode), got {self.seeds!r}")
@@ -57,8 +56,8 @@ class EvalTask:
     @classmethod
     def from_entry(cls, entry: SuiteEntry, episodes: int | None = None) -> EvalTask:
         """The suite entry's setting with its seeds (the first ``episodes`` of them when given)."""
-        if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
-            raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        if episodes is not None:
+            check_int("episodes", episodes, minimum=1)
         return cls(entry.env_id, entry.kwargs, entry.seeds[:episodes], entry.label)
 
     @property

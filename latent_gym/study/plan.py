@@ -26,7 +26,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from latent_gym.study.spec import TRAIN_OWNED, ParadigmChoice, RegularizerChoice, StudySpec
+from latent_gym.study.spec import ParadigmChoice, RegularizerChoice, StudySpec
 
 CACHE_VERSION = 1
 """Part of every key: bumped when a stage's meaning changes, so old results are not reused."""
@@ -225,7 +225,7 @@ class _Builder(StageGraph):
     # -- Stage I --------------------------------------------------------------------------------
     def lam(self, data: dict[str, str], paradigm: ParadigmChoice, regularizer: RegularizerChoice, latent_dim, head, reduction):
         from latent_gym.lam import LAMConfig
-        from latent_gym.training import TrainConfig
+        from latent_gym.training.config import TRAIN_OWNED, TrainConfig
 
         spec = self.spec
         fields = {"image_size": spec.lam_image_size, **spec.lam, **paradigm.lam_fields()}

@@ -70,7 +70,7 @@ _SECTIONS = (
     "eval",
     "resources",
 )
-STAGE_KINDS = ("collect", "dataset", "lam", "score", "annotate", "pretrain", "policy", "eval")
+STAGE_KINDS = ("collect", "dataset", "lam", "score", "annotate", "pretrain", "policy", "eval", "decoder", "loop_score", "bc_demos", "ppo", "rl_throughput")  # fmt: skip
 """Stage kinds, in pipeline order (``[resources.<kind>]`` tables name them)."""
 
 
@@ -465,8 +465,6 @@ class Resources:
 
 # Fields of library configs that the study sets itself (paths, seeds from the axis, progress).
 _LAM_OWNED = ("paradigm", "delta", "regularizer", "reg_weight", "latent_dim", "fdm_head", "recon_reduction")
-TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
-"""TrainConfig fields of a LAM stage that the study sets: paths and run control, none of them in the stage's key."""
 
 
 def _library_fields(where: str, values: dict, cls, owned: tuple[str, ...], required: dict | None = None) -> dict:
@@ -528,7 +526,7 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
     from latent_gym.lam import LAMConfig
     from latent_gym.policies import PolicyConfig, StageConfig
     from latent_gym.policies.config import DERIVED_FIELDS, STAGE_RUN_FIELDS
-    from latent_gym.training import TrainConfig
+    from latent_gym.training.config import TRAIN_OWNED, TrainConfig
 
     if not isinstance(document, dict):
         _fail("spec", f"must be a TOML table, got {document!r}")

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from latent_gym.config_checks import check_int, check_number, is_int, is_number
 
 LR_SCHEDULES = ("constant", "cosine")
 
@@ -26,6 +27,11 @@ RESUMABLE_OVERRIDES = frozenset(
         "progress",
     }
 )
+
+
+TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
+"""TrainConfig fields a pipeline sets itself (paths, resumption, where and how visibly it runs),
+so a study spec or a stage config never carries them."""
 
 
 @dataclass
@@ -110,8 +116,7 @@ class TrainConfig:
             "val_samples": self.val_samples,
         }
         for name, value in positive_ints.items():
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"TrainConfig.{name} must be a positive integer, got {value!r}")
+            check_int(f"TrainConfig.{name}", value, minimum=1)
         non_negative_ints = {
             "val_every": self.val_every,
             "save_every": self.save_every,
@@ -121,14 +126,11 @@ class TrainConfig:
             "seed": self.seed,
         }
         for name, value in non_negative_ints.items():
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {value!r}")
-        if not (isinstance(self.lr, (int, float)) and math.isfinite(self.lr) and self.lr > 0):
+            check_int(f"TrainConfig.{name}", value, minimum=0)
+        if not (is_number(self.lr, 0.0) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr must be a finite number > 0, got {self.lr!r}")
         for name in ("weight_decay", "grad_clip", "max_minutes"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"TrainConfig.{name} must be a finite number >= 0, got {value!r}")
+            check_number(f"TrainConfig.{name}", getattr(self, name), minimum=0.0)
         if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
             raise ValueError(f"TrainConfig.betas must be two numbers in [0, 1), got {self.betas!r}")
         if self.lr_schedule not in LR_SCHEDULES:
@@ -137,7 +139,7 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.min_lr_ratio must be in [0, 1], got {self.min_lr_ratio!r}")
         for name in ("offsets", "val_offsets"):
             offsets = getattr(self, name)
-            if not offsets or any(k < 1 for k in offsets) or len(set(offsets)) != len(offsets):
+            if not offsets or not all(is_int(k, 1) for k in offsets) or len(set(offsets)) != len(offsets):
                 raise ValueError(f"TrainConfig.{name} must be distinct integers >= 1, got {offsets!r}")
         if not 0.0 < self.val_fraction < 1.0:
             raise ValueError(f"TrainConfig.val_fraction must be in (0, 1), got {self.val_fraction!r}")

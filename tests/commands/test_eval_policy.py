@@ -100,7 +100,7 @@ def test_evaluates_a_suite_with_the_first_seeds_of_each_entry(loaded, tmp_path, 
         (["--env", PRESS, "--suite", "franka-10", "--out", "o"], "exactly one of --env and --suite"),
         (["--suite", "nope", "--out", "o"], "unknown suite 'nope'"),
         (["--env", PRESS, "--out", "o", "--env-kwargs", "[1]"], "JSON object"),
-        (["--env", PRESS, "--out", "o", "--episodes", "0"], "episodes must be a positive integer"),
+        (["--env", PRESS, "--out", "o", "--episodes", "0"], "episodes must be an int >= 1"),
     ],
 )
 def test_bad_flags_exit_2_with_one_line(flags, message, capsys):

@@ -92,7 +92,7 @@ def test_defaults_come_from_the_dataset_and_the_saved_run(data, tmp_path):
 @pytest.mark.parametrize(
     "flags, problem",
     [
-        (["--steps", "0"], "steps must be a positive integer, got 0"),
+        (["--steps", "0"], "steps must be an int >= 1, got 0"),
         (["--lr", "-1"], "lr must be a finite number > 0, got -1.0"),
         (["--latent-dim", "0"], "latent_dim"),
         (["--lam.latent-dim", "0"], "latent_dim"),

@@ -17,7 +17,9 @@ from gymnasium import spaces
 from latent_gym.envs import perturbations as pert
 from latent_gym.envs.rendering import TaskRenderer
 
-OBS_TYPES = ("pixels", "pixels_state", "state")
+OBS_TYPES = ("pixels", "pixels_state", "pixels_agent_pos", "state")
+STATE_KEYS = {"pixels_state": "state", "pixels_agent_pos": "agent_pos"}
+"""The dict key of the state vector per obs_type: ``agent_pos`` is LeRobot's and gym-aloha's name."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,9 @@ class MujocoTaskEnv(gym.Env):
     ):
         """
         Args:
-            obs_type: ``"pixels"``, ``"pixels_state"`` or ``"state"``.
+            obs_type: ``"pixels"``, ``"pixels_state"`` (keys ``pixels``, ``state``),
+                ``"pixels_agent_pos"`` (keys ``pixels``, ``agent_pos``: LeRobot's convention, the
+                same vector) or ``"state"``.
             cameras: camera name(s) to observe (default: the task's default camera).
             image_size: square image side in pixels.
             render_mode: None or ``"rgb_array"``.
@@ -268,7 +272,7 @@ class MujocoTaskEnv(gym.Env):
         state = spaces.Box(-np.inf, np.inf, (self._state_vector().shape[0],), np.float64)
         if self.obs_type == "pixels":
             return spaces.Dict({"pixels": pixels})
-        return spaces.Dict({"pixels": pixels, "state": state})
+        return spaces.Dict({"pixels": pixels, STATE_KEYS[self.obs_type]: state})
 
     def _low_dim_state(self) -> np.ndarray:
         """The ``obs_type="state"`` observation: proprioception followed by the task objects' state."""
@@ -313,8 +317,8 @@ class MujocoTaskEnv(gym.Env):
         if self.obs_type == "state":
             return self._low_dim_state()
         obs = {"pixels": self._pixels()}
-        if self.obs_type == "pixels_state":
-            obs["state"] = self._state_vector().copy()
+        if self.obs_type in STATE_KEYS:
+            obs[STATE_KEYS[self.obs_type]] = self._state_vector().copy()
         return obs
 
     # ---------------------------------------------------------------------------- gym API

@@ -32,6 +32,7 @@ from torch import nn
 from latent_gym.checkpoints import CheckpointMixin
 from latent_gym.decoders.heads import mlp
 from latent_gym.frames import frames_to_tensor, resize_frames
+from latent_gym.observations import observed_state
 from latent_gym.policies.acting import ChunkExecutor
 from latent_gym.policies.backbone import Backbone
 from latent_gym.policies.config import PolicyConfig
@@ -208,7 +209,7 @@ class Policy(CheckpointMixin, nn.Module):
 
     def _inputs(self, obs) -> tuple[np.ndarray, np.ndarray | None, bool]:
         """(frames (B, H, W, 3), state (B, d_s) or None, whether obs was batched)."""
-        pixels, state = (obs.get("pixels"), obs.get("state")) if isinstance(obs, dict) else (obs, None)
+        pixels, state = (obs.get("pixels"), observed_state(obs)) if isinstance(obs, dict) else (obs, None)
         if isinstance(pixels, dict):
             pixels = next(iter(pixels.values()))
         if pixels is None:
@@ -216,7 +217,9 @@ class Policy(CheckpointMixin, nn.Module):
         array = np.asarray(pixels)
         batched = array.ndim == 4
         if self.config.proprio_dim and state is None:
-            raise ValueError("this policy reads proprioception: make the env with obs_type='pixels_state'")
+            raise ValueError(
+                "this policy reads proprioception: make the env with obs_type='pixels_state' (or 'pixels_agent_pos')"
+            )
         if state is not None and self.config.proprio_dim:
             state = np.asarray(state, dtype=np.float32).reshape(len(array) if batched else 1, -1)
         return resize_frames(array, self.config.image_size, "obs['pixels']"), state if self.config.proprio_dim else None, batched

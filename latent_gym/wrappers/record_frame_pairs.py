@@ -10,6 +10,7 @@ import numpy as np
 
 from latent_gym.data.minari_io import EpisodeInfo, write_episode
 from latent_gym.frames import is_image_space, resize_frames
+from latent_gym.observations import observed_state
 from latent_gym.wrappers._constant_frames import ConstantFrameWatch
 
 PIXEL_SOURCES = ("auto", "observation", "render")
@@ -101,7 +102,7 @@ class RecordFramePairs(gym.Wrapper):
         self._instruction = str(info.get("instruction", getattr(self.env.unwrapped, "instruction", "")) or "")
         self._episode = {
             "pixels": [self._frame(obs)],
-            "state": [obs["state"]] if self._has_state(obs) else None,
+            "state": [observed_state(obs)] if self._has_state(obs) else None,
             "actions": [],
             "rewards": [],
             "terminations": [],
@@ -117,7 +118,7 @@ class RecordFramePairs(gym.Wrapper):
         episode = self._episode
         episode["pixels"].append(self._frame(obs))
         if episode["state"] is not None:
-            episode["state"].append(obs["state"])
+            episode["state"].append(observed_state(obs))
         # Action-free: only the count of steps is kept, never the values.
         episode["actions"].append(None if self.strip_actions else self._executed_action(action))
         episode["rewards"].append(float(reward))
@@ -151,7 +152,7 @@ class RecordFramePairs(gym.Wrapper):
 
     @staticmethod
     def _has_state(obs) -> bool:
-        return isinstance(obs, dict) and isinstance(obs.get("state"), np.ndarray)
+        return observed_state(obs) is not None
 
     def _success(self, info: dict) -> bool:
         return bool(info.get(self.success_key, False))

@@ -48,7 +48,7 @@ def test_every_task_is_registered():
         assert env_id in gym.registry
 
 
-@pytest.mark.parametrize("obs_type", ["pixels_state", "state"])
+@pytest.mark.parametrize("obs_type", ["pixels_state", "pixels_agent_pos", "state"])
 @pytest.mark.parametrize("env_id", FRANKA_IDS)
 def test_check_env_passes(env_id, obs_type, make):
     env = make(env_id, obs_type=obs_type, render_mode="rgb_array")
@@ -101,6 +101,9 @@ def test_state_observes_the_task_objects_and_tracks_them(name, make):
     assert not np.allclose(moved[15:], state[15:])
     with_pixels = make(f"latent_gym/{name}", obs_type="pixels_state").reset(seed=0)[0]
     np.testing.assert_allclose(with_pixels["state"], state[:15])
+    lerobot_style = make(f"latent_gym/{name}", obs_type="pixels_agent_pos").reset(seed=0)[0]
+    assert set(lerobot_style) == {"pixels", "agent_pos"}  # LeRobot's name for the same vector
+    np.testing.assert_array_equal(lerobot_style["agent_pos"], with_pixels["state"])
 
 
 @pytest.mark.parametrize("env_id", FRANKA_IDS)

@@ -167,6 +167,7 @@ class FakePixelEnv(gym.Env):
             "state": state,
             "pixels": spaces.Dict({"pixels": pixels}),
             "pixels_state": spaces.Dict({"pixels": pixels, "state": state}),
+            "pixels_agent_pos": spaces.Dict({"pixels": pixels, "agent_pos": state}),
         }[obs_type]
         self._position = np.zeros(2)
 
@@ -183,8 +184,8 @@ class FakePixelEnv(gym.Env):
             return self._position.copy()
         pixels = {name: self._draw(i) for i, name in enumerate(self.cameras)} if self.cameras else self._draw()
         obs = {"pixels": pixels}
-        if self.obs_type == "pixels_state":
-            obs["state"] = self._position.copy()
+        if self.obs_type in ("pixels_state", "pixels_agent_pos"):
+            obs["state" if self.obs_type == "pixels_state" else "agent_pos"] = self._position.copy()
         return obs
 
     def reset(self, *, seed=None, options=None):

@@ -205,6 +205,8 @@ def test_proprio_policies_read_the_recorded_state(tmp_path, lam_dir, demos):
     near, _ = policy.predict({"pixels": frames, "state": np.zeros((1, 2))}, episode_start=np.ones(1, bool))
     far, _ = policy.predict({"pixels": frames, "state": np.full((1, 2), 50.0)}, episode_start=np.ones(1, bool))
     assert not np.allclose(near, far)
+    lerobot_style, _ = policy.predict({"pixels": frames, "agent_pos": np.full((1, 2), 50.0)}, episode_start=np.ones(1, bool))
+    np.testing.assert_array_equal(lerobot_style, far)  # LeRobot's key for the same state
     with pytest.raises(ValueError, match="obs_type='pixels_state'"):
         policy.predict({"pixels": frames})
     with pytest.raises(ValueError, match="has no state vectors"):

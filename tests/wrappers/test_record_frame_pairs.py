@@ -55,14 +55,15 @@ def test_episodes_open_as_minari_datasets(tmp_path):
     assert dataset.storage.metadata["jpeg_encoding"] is False
 
 
-def test_state_is_recorded_with_pixels(tmp_path):
-    env = RecordFramePairs(FakePixelEnv(obs_type="pixels_state"), tmp_path)
+@pytest.mark.parametrize("obs_type, key", [("pixels_state", "state"), ("pixels_agent_pos", "agent_pos")])
+def test_state_is_recorded_with_pixels(tmp_path, obs_type, key):
+    env = RecordFramePairs(FakePixelEnv(obs_type=obs_type), tmp_path)
     obs, _ = env.reset(seed=0)
-    states = [obs["state"]]
+    states = [obs[key]]
     done = False
     while not done:
         obs, _, terminated, truncated, _ = env.step(np.zeros(2, np.float32))
-        states.append(obs["state"])
+        states.append(obs[key])
         done = terminated or truncated
     np.testing.assert_allclose(load_episodes(tmp_path)[0]["state"], np.stack(states))
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int
+from latent_gym.training.tracking import TRACKERS
 
 HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint", "frame")
 """What a policy predicts from h_t: ``latent`` ẑ (Stage II), ``action`` a chunk of actions (DAP,
@@ -19,7 +20,7 @@ ACTING_FIELDS = ("execution", "action_steps", "ensemble_decay")
 """PolicyConfig fields that only steer acting (``Policy.set_execution``), not training."""
 DERIVED_FIELDS = ("head", "action_dim", "latent_dim", "codebook_size", "instructions", "proprio_dim")
 """PolicyConfig fields ``train_policy`` fills in from the strategy, the LAM and the data (so not flags or spec keys)."""
-STAGE_RUN_FIELDS = ("device", "num_threads", "show_progress")
+STAGE_RUN_FIELDS = ("device", "num_threads", "show_progress", "log")
 """StageConfig fields that say where and how visibly a stage runs, not what it computes."""
 
 
@@ -161,8 +162,11 @@ class StageConfig:
     """``cpu``, ``cuda`` or ``cuda:N``."""
     show_progress: bool = True
     """Show a tqdm progress bar."""
+    log: str = "none"
+    """Also log the metrics to ``tensorboard`` (OUT/tensorboard) or an offline ``wandb`` run (OUT/wandb)."""
 
     def __post_init__(self) -> None:
+        check_choice("log", self.log, TRACKERS)
         for name in ("steps", "batch_size", "log_every", "save_every"):
             check_int(name, getattr(self, name), minimum=1)
         for name in ("warmup_steps", "random_shift", "seed", "num_threads"):

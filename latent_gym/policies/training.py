@@ -22,7 +22,7 @@ from safetensors.torch import load_file
 from torch import nn
 
 from latent_gym.frames import frames_to_tensor
-from latent_gym.policies.config import ACTING_FIELDS, StageConfig
+from latent_gym.policies.config import ACTING_FIELDS, STAGE_RUN_FIELDS, StageConfig
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
 from latent_gym.stops import StopRequests
@@ -128,11 +128,7 @@ def _schedule(stage: StageConfig) -> Schedule:
 
 def _identity(policy: Policy, stage: StageConfig, losses: tuple[str, ...]) -> dict:
     """What a resumed run must agree on (steps and logging may change)."""
-    stage_fields = {
-        k: v
-        for k, v in stage.to_dict().items()
-        if k not in ("steps", "log_every", "save_every", "show_progress", "num_threads", "device")
-    }
+    stage_fields = {k: v for k, v in stage.to_dict().items() if k not in ("steps", "log_every", "save_every", *STAGE_RUN_FIELDS)}
     architecture = {k: v for k, v in policy.config.to_dict().items() if k not in ACTING_FIELDS}
     identity = {"policy_config": architecture, "stage": stage_fields, "losses": list(losses)}
     return json.loads(json.dumps(identity))  # as the checkpoint stores it (tuples become lists)
@@ -224,14 +220,17 @@ def _train(policy, stage, out, losses, videos, demos, extra, title, context) -> 
 
     loop = TrainingLoop(
         forward, optimizer, _schedule(stage), steps=stage.steps, step=step, grad_clip=stage.grad_clip, context=context,
-        metrics=Metrics.of_run(out, history, context), log_every=stage.log_every,
+        metrics=Metrics.of_run(out, history, context, stage.log, name=title or None, config=identity), log_every=stage.log_every,
         samples_per_step=samples_per_step, progress=(title or "train-policy") if stage.show_progress else None, save=save,
         save_every=stage.save_every, what=title or "policy training", seconds_before=seconds_before, step_fn=optimizer_step,
     )  # fmt: skip
-    with StopRequests() as stops:
-        loop.run(batches(), stops)
-    result = _result(out, loop.step, loop.elapsed_s(), samples_per_step, loop.history)
-    save({"steps": result.steps, "seconds": round(result.seconds, 2), "samples_per_s": round(result.samples_per_s, 1)})
+    try:
+        with StopRequests() as stops:
+            loop.run(batches(), stops)
+        result = _result(out, loop.step, loop.elapsed_s(), samples_per_step, loop.history)
+        save({"steps": result.steps, "seconds": round(result.seconds, 2), "samples_per_s": round(result.samples_per_s, 1)})
+    finally:
+        loop.metrics.close()
     policy.eval()
     return result
 

@@ -14,8 +14,12 @@ import hashlib
 import os
 from pathlib import Path
 
+from latent_gym.training.tracking import TRACKING_DIRS
+
 RUN_FILES = frozenset({"metrics.jsonl", "trainer_state.json", "trainer_state.safetensors", "training_curve.png", "log.txt"})
 """Files that describe a run (its curve, optimizer and RNG state, timings), not what it made."""
+RUN_DIRS = frozenset(TRACKING_DIRS)
+"""Folders of a run's tracker (TensorBoard events, an offline W&B run)."""
 DIGITS = 16
 
 
@@ -27,7 +31,7 @@ def output_fingerprint(folder: str | os.PathLike) -> str:
         relative = path.relative_to(folder).as_posix()
         if path.is_symlink():
             digest.update(f"link {relative} -> {os.readlink(path)}\n".encode())
-        elif path.is_file() and path.name not in RUN_FILES:
+        elif path.is_file() and path.name not in RUN_FILES and not set(path.relative_to(folder).parts) & RUN_DIRS:
             digest.update(f"file {relative}\n".encode())
             with open(path, "rb") as handle:
                 for block in iter(lambda: handle.read(1 << 20), b""):

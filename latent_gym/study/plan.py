@@ -282,15 +282,17 @@ class _Builder(StageGraph):
             inputs["videos"] = data["videos"]
         roles: dict[str, str] = {}
 
-        def final(entry) -> str:
+        def final(entry, names: tuple[str, ...] | None = None) -> str:
+            """``entry``'s run as a cell's final stage (its own budgets) or as a pretraining (``names``)."""
             pretrained = {}
             if entry.pretraining is not None:
                 pretrained = {"pretrained": pretraining(entry.pretraining)}
-            budgets = [spec.pretrain if name == "pretrain" else spec.final for name in entry.budgets]
+            budgets = [spec.pretrain if name == "pretrain" else spec.final for name in names or entry.budgets]
             budget = {**budgets[0], "steps": sum(b.get("steps", StageConfig.steps) for b in budgets)}
+            role = "pretraining of" if names else "policy"
             return self.add(
                 "policy",
-                f"policy {entry.name} {label} s{seed}",
+                f"{role} {entry.name} {label} s{seed}",
                 {"strategy": entry.name, "policy": policy, "stage": self.stage_config(budget, seed, shift)},
                 {**inputs, **pretrained},
             )
@@ -298,7 +300,9 @@ class _Builder(StageGraph):
         def pretraining(source) -> str:
             # Its stage names the strategy that trains it, so strategies with equal pretraining share one stage.
             if not source.alone:
-                roles[source.trained_by] = final(STRATEGIES[source.trained_by])
+                # A pretraining runs the [pretrain] budget: JAP-DAP's JAP model is not the jap cell's
+                # (step-matched) model, so JAP-DAP gets the steps of its two stages, as JAP does.
+                roles[source.trained_by] = final(STRATEGIES[source.trained_by], ("pretrain",))
                 return roles[source.trained_by]
             if STRATEGIES[source.trained_by].pretraining != source:  # that run would train another model
                 raise ValueError(f"pretraining {source.title!r} names {source.trained_by!r}, which pretrains something else")

@@ -6,7 +6,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from latent_gym.config_checks import check_int, check_number, is_int, is_number
+from latent_gym.config_checks import check_choice, check_int, check_number, is_int, is_number
+from latent_gym.training.tracking import TRACKERS
 
 LR_SCHEDULES = ("constant", "cosine")
 
@@ -29,7 +30,7 @@ RESUMABLE_OVERRIDES = frozenset(
 )
 
 
-TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra")
+TRAIN_OWNED = ("data", "out", "resume", "progress", "device", "num_threads", "extra", "log")
 """TrainConfig fields a pipeline sets itself (paths, resumption, where and how visibly it runs),
 so a study spec or a stage config never carries them."""
 
@@ -98,6 +99,8 @@ class TrainConfig:
     """Pass find_unused_parameters=True to DDP, for models with parameters a loss may skip."""
     progress: bool = True
     """Show a tqdm progress bar (rank 0 only)."""
+    log: str = "none"
+    """Also log the metrics to ``tensorboard`` (OUT/tensorboard) or an offline ``wandb`` run (OUT/wandb); ``none``: metrics.jsonl only."""
     extra: dict = field(default_factory=dict)
     """Free-form notes stored with the checkpoint (for example the command line)."""
 
@@ -133,6 +136,7 @@ class TrainConfig:
             check_number(f"TrainConfig.{name}", getattr(self, name), minimum=0.0)
         if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
             raise ValueError(f"TrainConfig.betas must be two numbers in [0, 1), got {self.betas!r}")
+        check_choice("log", self.log, TRACKERS)
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
         if not 0.0 <= self.min_lr_ratio <= 1.0:

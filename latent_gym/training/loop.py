@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,6 +27,7 @@ import torch
 from latent_gym.stops import StopRequests
 from latent_gym.training import checkpointing as ckpt
 from latent_gym.training.distributed import DistContext, any_rank_true, barrier, gather_to_main, sum_across_ranks
+from latent_gym.training.tracking import Tracker, open_tracker
 
 METRICS_FILE = "metrics.jsonl"
 CURVE_FILE = "training_curve.png"
@@ -157,18 +159,28 @@ def resume_run(out: Path, state: dict, tensors: dict, optimizer: torch.optim.Opt
 
 class Metrics:
     """The records of a run: kept in :attr:`history` and, given a ``path``, appended to that
-    JSON-lines file (which starts as the history, so a resumed run drops what came after its checkpoint)."""
+    JSON-lines file (which starts as the history, so a resumed run drops what came after its
+    checkpoint); a ``tracker`` (:mod:`latent_gym.training.tracking`) gets every new record too."""
 
-    def __init__(self, path: Path | None = None, history: Iterable[dict] = ()):
-        self.path, self.history = None if path is None else Path(path), list(history)
+    def __init__(self, path: Path | None = None, history: Iterable[dict] = (), tracker: Tracker | None = None):
+        self.path, self.history, self.tracker = None if path is None else Path(path), list(history), tracker
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             ckpt.write_metrics_history(self.path, self.history)
 
     @classmethod
-    def of_run(cls, out: Path, history: Iterable[dict], context: DistContext) -> Metrics:
-        """The sink of a run writing into ``out``: its metrics.jsonl, written by the main process only."""
-        return cls(Path(out) / METRICS_FILE if context.is_main else None, history)
+    def of_run(cls, out: Path, history: Iterable[dict], context: DistContext, log: str = "none", **tracking: Any) -> Metrics:
+        """The sink of a run writing into ``out``: its metrics.jsonl and the ``log`` tracker
+        (``name``, ``group``, ``tags``, ``config`` for W&B), written by the main process only."""
+        if not context.is_main:
+            return cls(None, history)
+        return cls(Path(out) / METRICS_FILE, history, open_tracker(log, out, **tracking))
+
+    def close(self) -> None:
+        """Close the tracker (metrics.jsonl needs nothing)."""
+        if self.tracker is not None:
+            self.tracker.close()
+            self.tracker = None
 
     def log(self, record: dict) -> dict:
         # NaN (an undefined metric) is not JSON: store it as null.
@@ -177,6 +189,8 @@ class Metrics:
         if self.path is not None:
             with open(self.path, "a") as handle:
                 handle.write(json.dumps(record) + "\n")
+        if self.tracker is not None:
+            self.tracker.log(record)
         return record
 
 

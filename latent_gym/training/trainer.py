@@ -203,15 +203,18 @@ class Trainer:
                                final_validation=final_validation, history=run.history)  # fmt: skip
         run.loop = loop = TrainingLoop(
             run.forward, run.optimizer, _schedule(cfg), steps=cfg.steps, step=run.step, grad_clip=cfg.grad_clip,
-            context=context, metrics=Metrics.of_run(cfg.out_path, run.history, context),
+            context=context, metrics=Metrics.of_run(cfg.out_path, run.history, context, cfg.log, config=cfg.to_dict()),
             log_every=cfg.log_every, samples_per_step=cfg.batch_size, record=lambda step: {"epoch": (step - 1) // run.epoch_batches},
             progress="train-lam" if cfg.progress else None, save=lambda: self._save(run), save_every=cfg.save_every,
             what="LAM training", max_minutes=cfg.max_minutes, seconds_before=run.seconds_before, step_fn=optimizer_step,
         )  # fmt: skip
         run.model.train()
-        stop_reason = loop.run(self._batches(run, stops), stops, after_step=lambda step: self._validate_if_due(run, step))
-        final_validation = self._validate(run)
-        self._save(run)
+        try:
+            stop_reason = loop.run(self._batches(run, stops), stops, after_step=lambda step: self._validate_if_due(run, step))
+            final_validation = self._validate(run)
+            self._save(run)
+        finally:
+            loop.metrics.close()
         return TrainResult(
             step=loop.step, stop_reason=stop_reason, out=cfg.out_path, final_validation=final_validation, history=loop.history
         )

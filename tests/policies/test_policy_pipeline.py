@@ -329,3 +329,15 @@ def test_jap_logs_its_two_loss_terms_apart(tmp_path, demos, videos, lam_dir):
     record = result.final.history[-1]
     assert {"latent_mse", "act_mse"} <= set(record)
     assert record["loss"] == pytest.approx(record["latent_mse"] + record["act_mse"], rel=1e-4)
+
+
+def test_a_policy_stage_logs_to_tensorboard_when_asked(tmp_path, demos):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    result = train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=10, log="tensorboard")))
+    events = EventAccumulator(str(tmp_path / "p" / "tensorboard"))
+    events.Reload()
+    assert [event.step for event in events.Scalars("train/act_mse")] == [r["step"] for r in result.final.history]
+    # the tracker is a run setting: resuming with it off is not "other settings"
+    assert train_policy(_config("scratch", tmp_path / "p", demos, stage=tiny_stage(steps=10))).final.steps == 10

@@ -27,13 +27,16 @@ def test_shared_stages_are_computed_once():
     assert (kinds["collect"], kinds["dataset"], kinds["lam"], kinds["score"], kinds["annotate"]) == (3, 3, 2, 2, 2)
     # per LAM and seed: one Stage II model (dap + lap) and one JAP model (jap, jap-dap, jap-lap)
     assert kinds["pretrain"] == 2 * 2
-    assert kinds["policy"] == 2 * 2 * 5 + 2  # five strategies per LAM and seed, scratch per seed
+    assert kinds["policy"] == 2 * 2 * 6 + 2  # five strategies and a JAP model per LAM and seed, scratch per seed
     assert len(plan.cells) == 2 * 2 * 5 + 2
     cells = {cell.id: cell for cell in plan.cells}
     dap, lap = cells["lapo.vae(1e-07).d4.gated.raw.dap.s0"], cells["lapo.vae(1e-07).d4.gated.raw.lap.s0"]
     assert dap.stages["pretrain"] == lap.stages["pretrain"] and dap.stages["lam"] == lap.stages["lam"]
-    jap, jap_dap = cells["lapo.vae(1e-07).d4.gated.raw.jap.s0"], cells["lapo.vae(1e-07).d4.gated.raw.jap-lap.s0"]
-    assert jap.stages["policy"] == jap_dap.stages["jap"] == plan.stages[jap_dap.stages["policy"]].inputs["pretrained"]
+    jap, jap_lap = cells["lapo.vae(1e-07).d4.gated.raw.jap.s0"], cells["lapo.vae(1e-07).d4.gated.raw.jap-lap.s0"]
+    jap_dap = cells["lapo.vae(1e-07).d4.gated.raw.jap-dap.s0"]
+    # one JAP model (the [pretrain] budget) serves JAP-DAP and JAP-LAP; the jap cell's own is step-matched
+    assert jap_lap.stages["jap"] == jap_dap.stages["jap"] == plan.stages[jap_lap.stages["policy"]].inputs["pretrained"]
+    assert jap.stages["policy"] != jap_lap.stages["jap"]
     assert cells["scratch.s0"].stages.get("lam") is None
 
 
@@ -94,7 +97,8 @@ def test_jap_runs_the_steps_of_jap_daps_two_stages():
     cells = {cell.strategy: cell for cell in plan.cells}
     jap = plan.stages[cells["jap"].stages["policy"]].config["stage"]
     jap_dap = plan.stages[cells["jap-dap"].stages["policy"]].config["stage"]
-    assert (jap["steps"], jap_dap["steps"]) == (3 + 5, 5)
+    jap_model = plan.stages[cells["jap-dap"].stages["jap"]].config["stage"]
+    assert (jap["steps"], jap_model["steps"] + jap_dap["steps"]) == (3 + 5, 3 + 5)
     assert jap["batch_size"] == 8  # the settings are the pretraining budget's
 
 

@@ -1,58 +1,73 @@
 """Integration strategies benchmark: closed-loop success of policies trained with latent actions.
 
-For each robot family (Franka: LiftCube + OpenDrawer, one multi-task policy conditioned on the
-instruction; ALOHA: PressStapler), with a large action-free set (``--episodes`` per task) and a
-small labelled one (``--demos`` per task), LAPO + VAE d_z=32:
+Per robot family (Franka: LiftCube + OpenDrawer, one policy told apart by the instruction;
+ALOHA: PressStapler) the benchmark builds a study spec and runs it with the study runner
+(``latent_gym.study.run_study``): action-free episodes and a few labelled demos per task from the
+scripted experts, one LAPO + VAE d_z=32 LAM, every strategy of the registry
+(``latent_gym.policies.strategies.STRATEGIES``) crossed with the training seeds and the random
+shift (the study's ``random_shift`` axis: 4 px and none, the paper's setting), each policy
+evaluated on every task's fixed seeds. A second spec per family trains ``upper``: scratch on as
+many labelled episodes as the action-free set has.
 
-1. collect (fast scripted experts, 64 px): the action-free videos, the same episodes with labels
-   (for the upper bound) and the few demos, on disjoint seeds;
-2. train the family's LAM on the videos, annotate them (Stage II labels);
-3. per training seed: ``scratch`` on the demos, the five strategies (one Stage II model serves DAP
-   and LAP, the JAP model serves JAP-DAP and JAP-LAP), and ``upper`` (scratch on every episode with
-   its labels);
-4. evaluate each policy on each task's fixed seeds (``--eval-episodes``) in vector envs.
+    WORK/<family>/          the family's study folder (``latent-gym study status WORK/franka``)
+    WORK/<family>-upper/    its upper bound's study folder
 
-Every stage resumes from what it saved (collections, checkpoints, eval_info.json), so a run that
-stops is continued by running the same command again; the tables are rewritten after every cell.
-Each evaluated cell's record (its settings, evaluations and training speed) is written beside the
-tables, under ``--results-dir/<name>_cells/<family>/seed<k>/<strategy>.json``: the records are
-committed, so the table is rebuilt and finished cells are skipped where the work dir is gone (a
-later session, another machine); a record made with other settings is ignored.
+Every stage is cached by the hash of its config, so a stopped run is resumed by the same
+command, and ``--workers``, ``--backend ray`` and ``--shard I/N`` spread it as they do
+``latent-gym study run``. Each evaluated cell is then exported as a small record
+(:class:`CellRecord`) to ``--results-dir/<name>_cells/<family>/seed<k>/<strategy>.shift<px>.json``,
+and the tables are rendered from those records alone: they are committed with the tables, so
+``--report-only`` rebuilds the tables where the work dir is gone. A record made with other
+settings belongs to another table and is left out. Records of schema 1
+(``<strategy>[-noshift].json``, made before the benchmark ran through the study runner) render
+beside them.
 
-    python benchmarks/integration_strategies.py                       # seed 0, both families
-    python benchmarks/integration_strategies.py --seeds 0 1 2         # the three-seed table
-    python benchmarks/integration_strategies.py --families franka --steps 300 --eval-episodes 4  # a quick look
+    python benchmarks/integration_strategies.py                   # seed 0, both families, shift 4 and none
+    python benchmarks/integration_strategies.py --seeds 0 1 2 --workers 2
+    python benchmarks/integration_strategies.py --families franka --train.steps 300 --eval.episodes 4   # a quick look
+    python benchmarks/integration_strategies.py --report-only --train.lam-steps 1000 --train.steps 2000 \
+        --train.pretrain-steps 2000                               # the committed table, from its records
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+import math
 import os
-import platform
-import time
-from dataclasses import dataclass
+import sys
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Literal
 
+from latent_gym.config_checks import check_choice, check_int
 from latent_gym.policies.strategies import STRATEGIES
-from latent_gym.study import paper
+from latent_gym.study import Cell, Plan, Stage, StudySpec, build_plan, paper, run_study, spec_from_text
+from latent_gym.study.layout import PLAN_FILE
+from latent_gym.study.table import GENERATION_KEYS
 
 RESULTS = Path(__file__).resolve().parent / "results"
-STRATEGY_ORDER = (*STRATEGIES.names(), "upper", "scratch-noshift", "jap-noshift", "upper-noshift")
-"""The strategies, then cells that are not strategies: ``upper`` (scratch on every episode, labelled)
-and ``-noshift`` variants."""
-DEFAULT_STRATEGIES = tuple(name for name in STRATEGY_ORDER if name != "jap-noshift")
-"""What a run trains unless told; ``jap-noshift`` asks whether JAP's lead holds without the shift."""
-NO_SHIFT_SUFFIX = "-noshift"
-"""Cells trained without the random-shift augmentation (the paper's setting)."""
+DEFAULT_NAME = "integration_strategies"
+UPPER = "upper"
+"""Not a strategy: the registry's ``scratch`` trained on as many labelled episodes as the action-free set has."""
+BASELINE = "scratch"
+PAPER_SHIFT = 0
+"""The paper's augmentation: none."""
 PAPER_RANKING = f"{paper.strategy_ranking()} (the paper's Fig. on action heads)"
+RECORD_SCHEMA = 2
+LEGACY_MACHINE = "x86_64, 2 CPU cores, no GPU"
+"""Where the schema-1 records were made (the tables of that version printed it so)."""
+
+
+def strategy_order() -> tuple[str, ...]:
+    """Row order: the registry's strategies (read when asked: tests register toy ones), then ``upper``."""
+    return (*STRATEGIES.names(), UPPER)
 
 
 @dataclass(frozen=True)
 class Family:
     name: str
-    tasks: tuple[tuple[str, int], ...]
-    """(task name, first collection seed): seeds differ so episode folders of tasks never collide."""
+    envs: tuple[str, ...]
+    """Env ids, in collection order (the study gives task i's episodes seeds from 100,000 i)."""
     chunk_size: int
     action_steps: int
     execution: str = "ensemble"
@@ -61,299 +76,571 @@ class Family:
 
 
 FAMILIES = {
-    "franka": Family("franka", (("FrankaLiftCube", 0), ("FrankaOpenDrawer", 100_000)), chunk_size=8, action_steps=4),
-    "aloha": Family("aloha", (("AlohaPressStapler", 0),), chunk_size=16, action_steps=8),
+    "franka": Family("franka", ("latent_gym/FrankaLiftCube-v0", "latent_gym/FrankaOpenDrawer-v0"), chunk_size=8, action_steps=4),
+    "aloha": Family("aloha", ("latent_gym/AlohaPressStapler-v0",), chunk_size=16, action_steps=8),
 }
-DEMO_SEED_OFFSET = 10_000
-DEFAULT_NAME = "integration_strategies"
 
 
-def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work-dir", default="runs/bench_is", help="collections, models and evaluations (reused)")
-    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="training seeds")
-    parser.add_argument("--strategies", nargs="+", default=list(DEFAULT_STRATEGIES), choices=list(STRATEGY_ORDER))
-    parser.add_argument("--episodes", type=int, default=200, help="action-free episodes per task")
-    parser.add_argument("--demos", type=int, default=10, help="labelled demos per task")
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--lam-steps", type=int, default=2000)
-    parser.add_argument("--steps", type=int, default=3000, help="steps of every final stage")
-    parser.add_argument("--pretrain-steps", type=int, default=3000, help="steps of Stage II and of the JAP model")
-    parser.add_argument("--random-shift", type=int, default=4, help="augmentation in pixels (0: off, as in the paper)")
-    parser.add_argument(
-        "--proprio",
-        action="store_true",
-        help="policies read the proprioceptive state beside the front view (the paper: view only)",
-    )
-    parser.add_argument("--eval-episodes", type=int, default=50)
-    parser.add_argument("--num-envs", type=int, default=2)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument(
-        "--name", default=DEFAULT_NAME, help="result file stem under --results-dir (another name trains its own policies)"
-    )
-    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="tables, plot and cell records")
-    parser.add_argument("--report-only", action="store_true", help="rewrite the tables from the cell records; train nothing")
-    return parser.parse_args(argv)
+def task_name(env_id: str) -> str:
+    """``latent_gym/FrankaLiftCube-v0`` -> ``FrankaLiftCube``: how tables and records name a task."""
+    from gymnasium.envs.registration import parse_env_id
+
+    return parse_env_id(env_id.rsplit(":", 1)[-1])[1]
 
 
-# ---------------------------------------------------------------------------------- data
-def collect(env: str, out: Path, episodes: int, seed: int, strip: bool, image_size: int) -> None:
-    """Record one set; the state vectors are kept too, so a ``--proprio`` table shares the data."""
-    from latent_gym.data import CollectConfig
-    from latent_gym.data import collect as run_collect
-    from latent_gym.data.sharding import read_collection
+# ------------------------------------------------------------------------------------ flags
+@dataclass(frozen=True)
+class DataArgs:
+    """The recordings of every task (scripted experts)."""
 
-    config = CollectConfig(
-        env_id=f"latent_gym/{env}-v0", out=str(out), episodes=episodes, seed=seed, expert_style="fast",
-        image_size=image_size, strip_actions=strip, record_state=True, resume=read_collection(out) is not None,
-        show_progress=False,
-    )  # fmt: skip
-    result = run_collect(config)
-    print(f"  {out}: {result.total} episodes ({result.recorded} new)", flush=True)
+    episodes: int = 200
+    """Action-free episodes per task (Stage I trains on them, Stage II labels them)."""
+    demos: int = 10
+    """Labelled demos per task (Stage III)."""
+    probe: int = 10
+    """Labelled episodes per task the LAM's proxy metrics are measured on (the study's score stage; not in the table)."""
+    image_size: int = 64
+    """Frame side in pixels (LAM and policy)."""
+    expert_style: Literal["fast", "human"] = "fast"
+    """The experts' pace: ``fast`` (the committed tables) or ``human`` (the collection default)."""
 
-
-def combine(recordings: list[Path], out: Path) -> Path:
-    """One recording of several tasks' episodes: ``out/episodes/`` links to theirs."""
-    from latent_gym.data.minari_io import EPISODES_DIR, recorded_episode_dirs
-
-    target = out / EPISODES_DIR
-    target.mkdir(parents=True, exist_ok=True)
-    for recording in recordings:
-        for episode in recorded_episode_dirs(recording):
-            link = target / episode.name
-            if not link.exists():
-                link.symlink_to(episode.resolve(), target_is_directory=True)
-    return out
+    def __post_init__(self) -> None:
+        for name in ("episodes", "demos", "probe"):
+            check_int(name, getattr(self, name), minimum=2)
+        check_int("image_size", self.image_size, minimum=16)
 
 
-def prepare_family(family: Family, args, root: Path) -> dict[str, Path]:
-    data = root / "data"
-    sets = {"videos": [], "all": [], "demos": []}
-    for env, seed in family.tasks:
-        print(f"[collect] {env}", flush=True)
-        collect(env, data / env / "videos", args.episodes, seed, True, args.image_size)
-        collect(env, data / env / "all", args.episodes, seed, False, args.image_size)
-        collect(env, data / env / "demos", args.demos, seed + DEMO_SEED_OFFSET, False, args.image_size)
-        for kind in sets:
-            sets[kind].append(data / env / kind)
-    paths = {kind: combine(recordings, root / family.name / kind) for kind, recordings in sets.items()}
-    paths["lam"] = train_lam(paths["videos"], root / family.name / "lam", args)
-    paths["annotated"] = annotate(paths["lam"], paths["videos"], root / family.name / "annotated")
-    return paths
+@dataclass(frozen=True)
+class TrainArgs:
+    """Optimizer steps and batch size of the LAM and of the policy stages."""
+
+    lam_steps: int = 2000
+    """The family's LAM."""
+    pretrain_steps: int = 3000
+    """Each pretraining stage (Stage II, the JAP model, the video pretraining)."""
+    steps: int = 3000
+    """Each final stage; JAP's one stage runs both budgets (pretrain + final steps: step-matched with JAP-DAP)."""
+    batch_size: int = 64
+    """Samples per optimizer step of every stage."""
+
+    def __post_init__(self) -> None:
+        for name in ("lam_steps", "pretrain_steps", "steps", "batch_size"):
+            check_int(name, getattr(self, name), minimum=1)
 
 
-def train_lam(videos: Path, out: Path, args) -> Path:
-    from latent_gym.lam import LAMConfig
-    from latent_gym.training import TrainConfig, train
+@dataclass(frozen=True)
+class EvalArgs:
+    """Closed-loop evaluation of every policy on each task's fixed seeds (the same for every policy)."""
 
-    print(f"[train-lam] {out}", flush=True)
-    lam = LAMConfig(paradigm="lapo", regularizer="vae", latent_dim=32, image_size=args.image_size)
-    config = TrainConfig(
-        data=str(videos), out=str(out), steps=args.lam_steps, batch_size=64, resume=(out / "trainer_state.json").is_file(),
-        num_threads=args.threads, progress=False, val_every=max(args.lam_steps // 4, 1),
-    )  # fmt: skip
-    train(config, lam)
-    return out
+    episodes: int = 50
+    """Episodes per task and policy."""
+    num_envs: int = 2
+    """Sub-envs of the vector env."""
+    vectorization_mode: Literal["async", "sync"] = "async"
+    """``async`` (a process per sub-env) or ``sync``."""
+    videos: int = 2
+    """MP4s of each task's first this many episodes."""
 
-
-def annotate(lam: Path, videos: Path, out: Path) -> Path:
-    from latent_gym.data.annotation import AnnotateConfig
-    from latent_gym.data.annotation import annotate as run_annotate
-
-    print(f"[annotate] {out}", flush=True)
-    run_annotate(
-        AnnotateConfig(
-            lam=str(lam), data=str(videos), out=str(out), resume=(out / "annotation.json").is_file(), show_progress=False
-        )
-    )
-    return out
+    def __post_init__(self) -> None:
+        check_int("episodes", self.episodes, minimum=1)
+        check_int("num_envs", self.num_envs, minimum=1)
+        check_int("videos", self.videos, minimum=0)
 
 
-# -------------------------------------------------------------------------------- policies
-def train_strategy(name: str, family: Family, paths: dict[str, Path], seed: int, args, root: Path) -> Path:
-    from latent_gym.policies import PolicyConfig, StageConfig, TrainPolicyConfig, train_policy
-    from latent_gym.policies.strategy_training import PRETRAIN_DIR
+@dataclass(frozen=True)
+class Args:
+    """Closed-loop success of the integration strategies per robot family, run by the study runner."""
 
-    runs = policies_dir(family, seed, args, root)
-    out, cell = runs / name, name
-    shift = 0 if name.endswith(NO_SHIFT_SUFFIX) else args.random_shift
-    name = name.removesuffix(NO_SHIFT_SUFFIX)
-    stage = StageConfig(steps=args.steps, seed=seed, random_shift=shift, num_threads=args.threads, show_progress=False)
-    pretrain = StageConfig(
-        steps=args.pretrain_steps, seed=seed, random_shift=args.random_shift, num_threads=args.threads, show_progress=False
-    )
-    policy = PolicyConfig(
-        chunk_size=family.chunk_size, action_steps=family.action_steps, execution=family.execution, image_size=args.image_size
-    )
-    strategy, demos, pretrained = name, paths["demos"], None
-    if name == "upper":
-        strategy, demos = "scratch", paths["all"]
-    source = STRATEGIES[strategy].pretraining
-    if source is not None and source.trained_by != strategy:  # another strategy's run trains it: share that one
-        trained = train_strategy(source.trained_by, family, paths, seed, args, root)
-        pretrained = trained / PRETRAIN_DIR if source.alone else trained
-    uses_videos = STRATEGIES[strategy].uses_latents
-    config = TrainPolicyConfig(
-        strategy=strategy, demos=str(demos), out=str(out), videos=str(paths["annotated"]) if uses_videos else None,
-        lam=str(paths["lam"]) if uses_videos else None, pretrained=None if pretrained is None else str(pretrained),
-        policy=policy, stage=stage, pretrain=pretrain, proprio=args.proprio,
-    )  # fmt: skip
-    if not _finished(out):
-        print(f"[train] {family.name} seed {seed} {cell}", flush=True)
-    train_policy(config)  # a stop signal raises latent_gym.stops.Stopped: the cell is not recorded
-    return out
+    work_dir: Path = Path("runs/bench_is")
+    """Study folders, one per family and one per family's upper bound (stage caches, reused)."""
+    families: tuple[str, ...] = tuple(FAMILIES)
+    """Robot families to run (franka, aloha)."""
+    seeds: tuple[int, ...] = (0,)
+    """Training seeds."""
+    strategies: tuple[str, ...] = ()
+    """Registry strategies and ``upper`` to train (none given: all of them)."""
+    random_shift: tuple[int, ...] = (4, PAPER_SHIFT)
+    """Random-shift pixels of every policy stage, an axis of the study (0: none, the paper's setting)."""
+    proprio: bool = False
+    """Tables of policies that also read the proprioceptive state (``--report-only``: the runner trains view-only policies)."""
+    data: DataArgs = field(default_factory=DataArgs)
+    train: TrainArgs = field(default_factory=TrainArgs)
+    eval: EvalArgs = field(default_factory=EvalArgs)
+    backend: str = "local"
+    """``local`` (this machine; a process pool with --workers) or ``ray``."""
+    workers: int = 1
+    """Local backend: stages run at once in spawned processes (1: in this process)."""
+    address: str | None = None
+    """Ray backend: the cluster address."""
+    shard: str | None = None
+    """Run only part I of N of each study's cells (``I/N``)."""
+    threads: int = 2
+    """torch threads per stage."""
+    name: str = DEFAULT_NAME
+    """Stem of the result files and of the records' folder under --results-dir."""
+    results_dir: Path = RESULTS
+    """Tables, plot and cell records."""
+    report_only: bool = False
+    """Rewrite the tables from the cell records; train nothing."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.study.backends import check_backend
+        from latent_gym.study.plan import parse_shard
+
+        for family in self.families:
+            check_choice("families", family, list(FAMILIES))
+        for strategy in self.strategies:
+            check_choice("strategies", strategy, strategy_order())
+        for value in (*self.seeds, *self.random_shift):
+            check_int("seeds and random_shift", value, minimum=0)
+        check_backend(self.backend, self.workers, self.address, self.threads)
+        parse_shard(self.shard)
+        if self.proprio and not self.report_only:
+            raise ValueError(
+                "--proprio works with --report-only only: the study runner trains view-only policies "
+                "(its collect and policy stages take no proprio setting yet)"
+            )
+
+    @property
+    def chosen_strategies(self) -> tuple[str, ...]:
+        return tuple(name for name in strategy_order() if not self.strategies or name in self.strategies)
 
 
-def policies_dir(family: Family, seed: int, args, root: Path) -> Path:
-    """A seed's policies, beside the family's LAM; a table of another ``--name`` (other final-stage
-    steps, say) trains its own, so it neither resumes nor overwrites these."""
-    base = root / family.name if args.name == DEFAULT_NAME else root / family.name / args.name
-    return base / f"seed{seed}"
+SETTINGS = {
+    "episodes": ("data", "episodes"),
+    "demos": ("data", "demos"),
+    "image_size": ("data", "image_size"),
+    "expert_style": ("data", "expert_style"),
+    "lam_steps": ("train", "lam_steps"),
+    "pretrain_steps": ("train", "pretrain_steps"),
+    "steps": ("train", "steps"),
+    "batch_size": ("train", "batch_size"),
+    "eval_episodes": ("eval", "episodes"),
+    "proprio": ("", "proprio"),
+}
+"""Record setting -> (flag group, field): what a table is made with; a record made with other settings is another table's."""
+LEGACY_SETTINGS = {"expert_style": "fast", "batch_size": 64, "proprio": False}
+"""Settings schema-1 records lack: that version always used fast experts and batches of 64; ``proprio`` came later, off before."""
 
 
-def _finished(out: Path) -> bool:
-    state = out / "trainer_state.json"
-    if not state.is_file():
-        return False
-    saved = json.loads(state.read_text())
-    return saved.get("step") == saved.get("steps")
+def settings(args: Args) -> dict:
+    return {key: getattr(getattr(args, group) if group else args, name) for key, (group, name) in SETTINGS.items()}
 
 
-def evaluate_policy(policy_dir: Path, family: Family, args) -> dict[str, dict]:
-    from latent_gym.evaluation import evaluate
-    from latent_gym.policies import load_policy
+def flag(key: str, value) -> str:
+    """The command-line form of one setting (a switch is named alone)."""
+    group, name = SETTINGS[key]
+    option = "--" + (f"{group}." if group else "") + name.replace("_", "-")
+    return option if value is True else f"{option} {value}"
 
-    results = {}
-    policy = None
-    for env, _ in family.tasks:
-        out = policy_dir / "eval" / env
-        info_path = out / "eval_info.json"
-        if not info_path.is_file():
-            if policy is None:
-                policy = load_policy(policy_dir)
-                policy.set_execution(family.execution, family.action_steps)
-            print(f"[eval] {policy_dir.relative_to(policy_dir.parents[2])} on {env}", flush=True)
-            evaluate(
-                policy, f"latent_gym/{env}-v0", episodes=args.eval_episodes, num_envs=args.num_envs, out=out,
-                video_episodes=2, show_progress=False,
+
+# ------------------------------------------------------------------------------------ specs
+def family_spec(family: Family, args: Args, upper: bool) -> StudySpec:
+    """The study spec (docs/study.md) of ``family``'s strategies, or with ``upper`` of its upper bound:
+    scratch on as many labelled demos as there are action-free episodes (the plan collects every
+    dataset kind, so that study's videos and probe sets are the smallest allowed: it reads neither)."""
+    data, train, evaluation, text = args.data, args.train, args.eval, json.dumps  # JSON values read the same in TOML
+    name = f"integration-{family.name}" + ("-upper" if upper else "")
+    strategies = [BASELINE] if upper else [strategy for strategy in args.chosen_strategies if strategy != UPPER]
+    spec = f"""\
+name = {text(name)}
+description = "benchmarks/integration_strategies.py: the {family.name} family{" (upper bound)" if upper else ""}"
+
+[tasks]
+envs = {text(list(family.envs))}
+
+[axes]
+paradigm = ["lapo"]
+regularizer = {{ vae = ["recommended"] }}
+latent_dim = [32]
+strategy = {text(strategies)}
+random_shift = {text(list(args.random_shift))}
+seed = {text(list(args.seeds))}
+
+[collect]
+videos = {2 if upper else data.episodes}
+demos = {data.episodes if upper else data.demos}
+probe = {2 if upper else data.probe}
+image_size = {data.image_size}
+expert_style = {text(data.expert_style)}
+
+[lam_training]
+steps = {train.lam_steps}
+batch_size = {train.batch_size}
+val_every = {max(train.lam_steps // 4, 1)}
+
+[policy]
+chunk_size = {family.chunk_size}
+action_steps = {family.action_steps}
+execution = {text(family.execution)}
+
+[pretrain]
+steps = {train.pretrain_steps}
+batch_size = {train.batch_size}
+
+[final]
+steps = {train.steps}
+batch_size = {train.batch_size}
+
+[eval]
+episodes = {evaluation.episodes}
+num_envs = {evaluation.num_envs}
+vectorization_mode = {text(evaluation.vectorization_mode)}
+video_episodes = {evaluation.videos}
+"""
+    return spec_from_text(spec, f"benchmarks/integration_strategies.py ({name})")
+
+
+def family_studies(family: Family, args: Args) -> list[tuple[StudySpec, Path, bool]]:
+    """(spec, study folder, is the upper bound) of the family's studies, upper first: it says early
+    whether the policy stack is competent at all."""
+    chosen = args.chosen_strategies
+    studies = [(True, args.work_dir / f"{family.name}-upper")] if UPPER in chosen else []
+    if any(name != UPPER for name in chosen):
+        studies.append((False, args.work_dir / family.name))
+    return [(family_spec(family, args, upper), root, upper) for upper, root in studies]
+
+
+def run_family(family: Family, args: Args) -> bool:
+    """Run the family's studies and export their evaluated cells; False if a stage failed."""
+    ok = True
+    for spec, root, upper in family_studies(family, args):
+        plan = build_plan(spec)
+        try:
+            run = run_study(
+                spec, root, backend=args.backend, workers=args.workers, address=args.address, shard=args.shard,
+                threads=args.threads, report=False,
             )  # fmt: skip
-        results[env] = json.loads(info_path.read_text())
-    return results
+            ok = ok and run.ok
+        finally:  # a stopped run still exports the cells it finished
+            export_records(plan, root, family, args, upper)
+    return ok
 
 
-def bare_env_steps_per_s(env: str, args, steps: int = 400) -> float:
-    """Random actions in the same vector env the evaluation uses (pixels at the policy's size)."""
-    import gymnasium as gym
+# ---------------------------------------------------------------------------------- records
+@dataclass(frozen=True)
+class TaskResult:
+    env_id: str
+    successes: tuple[bool, ...]
+    """Per evaluation episode, in seed order (episode i ran seed 1,000,000 + i)."""
+    env_steps_per_s: float
+    """Evaluation speed (NaN where not measured)."""
+
+
+@dataclass(frozen=True)
+class CellRecord:
+    """One evaluated cell, as exported to ``<name>_cells/<family>/seed<k>/<strategy>.shift<px>.json``:
+
+    ``{"schema": 2, "family": "franka", "strategy": "jap" (a registry name or "upper"), "seed": 0,
+    "random_shift": 0, "settings": {episodes, demos, image_size, expert_style, lam_steps,
+    pretrain_steps, steps, batch_size, eval_episodes, proprio}, "stage_steps": [{"stage": "JAP", "steps": 4000},
+    {"stage": "final", "steps": 2000}] (pretraining first), "samples_per_s": (its final stage's),
+    "eval": {task: {"env_id", "successes": [bool per episode], "env_steps_per_s"}}, "identity":
+    {"study": folder name, "cell": cell id, "stages": {role: stage key} (the hashes of the configs of
+    its data, LAM, annotation, training and evaluation stages), "data_fingerprint",
+    "lam_fingerprint", "annotation_fingerprint" (the sha256 of the bytes they made, as
+    ``latent_gym.study.table.cell_rows`` names them)}, "machine", "commit"}``.
+
+    Schema-1 records (``<strategy>[-noshift].json``) read as the same, with ``identity`` None.
+    """
+
+    family: str
+    strategy: str
+    seed: int
+    random_shift: int
+    settings: dict
+    stage_steps: tuple[tuple[str, int], ...]
+    samples_per_s: float
+    eval: dict[str, TaskResult]
+    identity: dict | None = None
+    machine: str = LEGACY_MACHINE
+    commit: str | None = None
+    schema: int = RECORD_SCHEMA
+
+    @property
+    def generation(self) -> str:
+        """The bytes of the data, LAM and annotation the cell learned from: a row pools one generation."""
+        if self.identity is None:
+            return "schema 1"
+        return "/".join((self.identity.get(key) or "-")[:6] for key in GENERATION_KEYS)
+
+    def to_json(self) -> dict:
+        document = asdict(self)
+        document["stage_steps"] = [{"stage": stage, "steps": steps} for stage, steps in self.stage_steps]
+        return document
+
+    @classmethod
+    def from_json(cls, data: dict) -> CellRecord:
+        evals = {task: TaskResult(**{**value, "successes": tuple(value["successes"])}) for task, value in data["eval"].items()}
+        steps = tuple((entry["stage"], int(entry["steps"])) for entry in data["stage_steps"])
+        return cls(**{**data, "stage_steps": steps, "eval": evals})
+
+    @classmethod
+    def from_legacy(cls, family: str, seed: int, stem: str, data: dict) -> CellRecord:
+        """A schema-1 record: ``-noshift`` cells had the shift off in their final stage only, the rest
+        the ``random_shift`` setting everywhere; Stage II ran --pretrain-steps, a model another
+        strategy's run trains (JAP) and every final stage --steps."""
+        values = {**LEGACY_SETTINGS, **data["settings"]}
+        shift = values.pop("random_shift")
+        name = stem.removesuffix("-noshift")
+        entry = STRATEGIES[BASELINE if name == UPPER else name]
+        source = entry.pretraining
+        if name != stem and source is not None:
+            raise ValueError(f"{stem}: its pretraining kept the shift, so it is a row of neither setting")
+        stage_steps = [("final", values["steps"])]
+        if source is not None:
+            title = source.title if source.alone else STRATEGIES[source.trained_by].label
+            stage_steps.insert(0, (title, values["pretrain_steps"] if source.alone else values["steps"]))
+        evals = {
+            task: TaskResult(
+                info["env_id"],
+                tuple(bool(episode["success"]) for episode in info["per_episode"]),
+                info["aggregated"].get("env_steps_per_s") or math.nan,
+            )
+            for task, info in data["eval"].items()
+        }
+        return cls(
+            family, name, seed, PAPER_SHIFT if name != stem else shift, values, tuple(stage_steps),
+            data.get("samples_per_s", math.nan), evals, schema=1,
+        )  # fmt: skip
+
+
+def cells_dir(args: Args) -> Path:
+    return args.results_dir / f"{args.name}_cells"
+
+
+def record_path(args: Args, record: CellRecord) -> Path:
+    return cells_dir(args) / record.family / f"seed{record.seed}" / f"{record.strategy}.shift{record.random_shift}.json"
+
+
+def training_stages(plan: Plan, cell: Cell) -> list[Stage]:
+    """The cell's training stages, its pretraining first and its final stage last."""
+    chain = [plan.stages[cell.stages["policy"]]]
+    while "pretrained" in chain[0].inputs:
+        chain.insert(0, plan.stages[chain[0].inputs["pretrained"]])
+    return chain
+
+
+def stage_title(stage: Stage, final: bool) -> str:
+    """``final``, or what the strategy's entry calls the model the stage trains (``Stage II``, ``JAP``)."""
+    if final:
+        return "final"
+    entry = STRATEGIES[stage.config["strategy"]]
+    return entry.pretraining.title if stage.kind == "pretrain" else entry.label
+
+
+def export_records(plan: Plan, root: Path, family: Family, args: Args, upper: bool) -> int:
+    """Write the record of every cell of ``plan`` whose evaluation is done in ``root``; a record of
+    the same identity (stage keys and fingerprints) is kept as it is: it names the machine that
+    exported it first."""
+    from latent_gym.atomic_files import write_json
+    from latent_gym.provenance import machine_description, source_commit
+    from latent_gym.study.cache import output_dir, read_record
+    from latent_gym.study.table import cell_rows
+
+    if not (root / PLAN_FILE).is_file():  # stopped before the runner wrote its plan: nothing ran
+        return 0
+    fingerprints = {row["cell"]: {key: row[key] for key in GENERATION_KEYS} for row in cell_rows(root)}
+    exported = 0
+    for cell in plan.cells:
+        evaluation = plan.stages[cell.stages["eval"]]
+        if (read_record(root, evaluation) or {}).get("state") != "done":
+            continue
+        chain = training_stages(plan, cell)
+        results = [read_record(root, stage)["result"] for stage in chain]
+        info = json.loads((output_dir(root, evaluation) / "eval_info.json").read_text())
+        evals = {
+            task_name(task["task_group"]): TaskResult(
+                task["task_group"],
+                tuple(bool(episode["success"]) for episode in task["per_episode"]),
+                task["aggregated"].get("env_steps_per_s", math.nan),
+            )
+            for task in info["per_task"]
+        }
+        record = CellRecord(
+            family.name, UPPER if upper else cell.strategy, cell.seed, cell.random_shift, settings(args),
+            tuple((stage_title(stage, stage is chain[-1]), int(result["steps"])) for stage, result in zip(chain, results)),
+            results[-1]["samples_per_s"], evals,
+            {"study": root.name, "cell": cell.id, "stages": dict(cell.stages), **fingerprints.get(cell.id, {})},
+            machine_description(), source_commit(),
+        )  # fmt: skip
+        path = record_path(args, record)
+        if path.is_file() and json.loads(path.read_text()).get("identity") == record.identity:
+            continue
+        write_json(path, record.to_json())
+        exported += 1
+    return exported
+
+
+def read_records(args: Args) -> list[CellRecord]:
+    """Every record made with ``args``' settings; where a cell has records of both schemas, the newer."""
+    wanted = settings(args)
+    found: dict[tuple, CellRecord] = {}
+    for path in sorted(cells_dir(args).glob("*/seed*/*.json")):
+        data = json.loads(path.read_text())
+        if "schema" in data:
+            record = CellRecord.from_json(data)
+        else:
+            record = CellRecord.from_legacy(path.parts[-3], int(path.parent.name.removeprefix("seed")), path.stem, data)
+        key = (record.family, record.seed, record.strategy, record.random_shift)
+        if record.settings == wanted and (key not in found or record.schema > found[key].schema):
+            found[key] = record
+    return list(found.values())
+
+
+# ----------------------------------------------------------------------------------- report
+def table_rows(records: list[CellRecord]) -> list[dict]:
+    """One row per family, task, strategy, shift, stage steps and generation, pooled over its seeds."""
     import numpy as np
 
-    from latent_gym.envs.rendering import fork_safe_vector_kwargs
-
-    envs = gym.make_vec(
-        f"latent_gym/{env}-v0", num_envs=args.num_envs, vectorization_mode="async", vector_kwargs=fork_safe_vector_kwargs(None),
-        obs_type="pixels", image_size=args.image_size,
-    )  # fmt: skip
-    envs.reset(seed=0)
-    rng = np.random.default_rng(0)
-    start = time.perf_counter()
-    for _ in range(steps // args.num_envs):
-        envs.step(
-            rng.uniform(envs.single_action_space.low, envs.single_action_space.high, envs.action_space.shape).astype(np.float32)
-        )
-    rate = steps / (time.perf_counter() - start)
-    envs.close()
-    return rate
-
-
-# ---------------------------------------------------------------------------------- report
-def report(cells: dict, speeds: dict, args) -> None:
-    """Markdown + JSON of success per family, task and strategy (pooled over seeds), plus a PNG."""
     from latent_gym.evaluation.results import wilson_interval
+    from latent_gym.evaluation.statistics import pooled_success
+
+    groups: dict[tuple, list[tuple[CellRecord, TaskResult]]] = {}
+    for record in records:
+        for task, result in record.eval.items():
+            key = (record.family, task, record.strategy, record.random_shift, record.stage_steps, record.generation)
+            groups.setdefault(key, []).append((record, result))
+    order = strategy_order()
+    generations: dict[tuple, set] = {}
+    for family, task, strategy, shift, _, generation in groups:
+        generations.setdefault((family, task, strategy, shift), set()).add(generation)
+
+    def sort_key(key):
+        rank = order.index(key[2]) if key[2] in order else len(order)
+        return key[0], key[1], -key[3], rank, key[4], key[5]
+
+    rows = []
+    for key in sorted(groups, key=sort_key):
+        family, task, strategy, shift, stage_steps, generation = key
+        members = sorted(groups[key], key=lambda member: member[0].seed)
+        pooled = pooled_success({record.seed: (sum(result.successes), len(result.successes)) for record, result in members})
+        successes, n = sum(s for s, _ in pooled.unit_counts), sum(e for _, e in pooled.unit_counts)
+        label = STRATEGIES[strategy].label if strategy in STRATEGIES else strategy
+        if len(generations[(family, task, strategy, shift)]) > 1:
+            label += f" [{generation}]"
+        speeds = [result.env_steps_per_s for _, result in members if not math.isnan(result.env_steps_per_s)]
+        rows.append({
+            "family": family, "task": task, "strategy": strategy, "label": label, "random_shift": shift,
+            "stage_steps": [list(step) for step in stage_steps], "generation": generation,
+            "success": pooled.rate,
+            # By seed; one seed has no seed spread to resample: its episodes' Wilson interval, marked so.
+            "ci95": [pooled.low, pooled.high] if pooled.n_units > 1 else list(wilson_interval(successes, n)),
+            "ci95_by": "seeds" if pooled.n_units > 1 else "one seed's episodes (Wilson)",
+            "per_seed": dict(zip(pooled.labels, pooled.unit_rates)), "successes": successes, "n": n, "seeds": pooled.labels,
+            "samples_per_s": float(np.mean([record.samples_per_s for record, _ in members])),
+            "env_steps_per_s": float(np.mean(speeds)) if speeds else math.nan,
+        })  # fmt: skip
+    return rows
+
+
+def shift_text(shift: int) -> str:
+    return f"{shift} px" if shift != PAPER_SHIFT else "none (paper)"
+
+
+def table_commands(args: Args, records: list[CellRecord]) -> str:
+    """The commands that train every cell of ``records``: per family, one per set of seeds and shifts
+    (with the strategies and settings that differ from the defaults)."""
+    defaults = Args()
+    default_settings = settings(defaults)
+    common = [flag(key, value) for key, value in settings(args).items() if value != default_settings[key]]
+    if args.name != DEFAULT_NAME:
+        common.insert(0, f"--name {args.name}")
+    order = strategy_order()
+    commands = []
+    for family in sorted({record.family for record in records}):
+        seeds_of: dict[tuple, set] = {}
+        for record in records:
+            if record.family == family:
+                seeds_of.setdefault((record.strategy, record.random_shift), set()).add(record.seed)
+        shifts_of: dict[tuple, set] = {}
+        for (strategy, shift), seeds in seeds_of.items():
+            shifts_of.setdefault((strategy, tuple(sorted(seeds))), set()).add(shift)
+        groups: dict[tuple, list] = {}
+        for (strategy, seeds), shifts in shifts_of.items():
+            groups.setdefault((seeds, tuple(sorted(shifts, reverse=True))), []).append(strategy)
+        for (seeds, shifts), strategies in sorted(groups.items()):
+            parts = [f"--families {family}", f"--seeds {' '.join(map(str, seeds))}"]
+            if set(strategies) != set(order):
+                parts.append(
+                    "--strategies " + " ".join(sorted(strategies, key=lambda s: order.index(s) if s in order else len(order)))
+                )
+            if shifts != defaults.random_shift:
+                parts.append(f"--random-shift {' '.join(map(str, shifts))}")
+            commands.append(f"`python benchmarks/integration_strategies.py {' '.join(parts + common)}`")
+    return " and ".join(commands) or "`python benchmarks/integration_strategies.py`"
+
+
+def write_report(args: Args, speeds: dict[str, float]) -> str:
+    """Markdown + JSON of success per family, task, strategy and shift (pooled over seeds), plus a PNG."""
+    from latent_gym.atomic_files import write_text
     from latent_gym.policies import PolicyConfig
 
-    rows, table = [], {}
-    for (family, seed, strategy), per_task in sorted(cells.items()):
-        for env, info in per_task["eval"].items():
-            key = (family, env, strategy)
-            entry = table.setdefault(key, {"successes": 0, "n": 0, "seeds": [], "samples_per_s": [], "env_steps_per_s": []})
-            episodes = info["per_episode"]
-            entry["successes"] += sum(bool(e["success"]) for e in episodes)
-            entry["n"] += len(episodes)
-            entry["seeds"].append(seed)
-            entry["samples_per_s"].append(per_task["samples_per_s"])
-            steps_per_s = info["aggregated"].get("env_steps_per_s")
-            if steps_per_s:
-                entry["env_steps_per_s"].append(steps_per_s)
+    records = read_records(args)
+    rows = table_rows(records)
+    data, train = args.data, args.train
+    legacy = sum(record.schema == 1 for record in records)
+    machines = sorted({record.machine for record in records}) or ["none yet"]
     lines = [
         "# Integration strategies: closed-loop success",
         "",
-        f"{table_commands(args, cells)} "
-        f"({args.episodes} action-free episodes and {args.demos} labelled demos per task, fast scripted experts, "
-        f"{args.image_size} px front view{' and the proprioceptive state' if args.proprio else ''}; LAPO + VAE d_z=32 LAM ({args.lam_steps} steps); Stage II / JAP "
-        f"{args.pretrain_steps} steps, final stages {args.steps} steps, batch 64, random shift {args.random_shift} px; "
-        f"{args.eval_episodes} evaluation episodes per task and seed from seed 1,000,000). `upper` is scratch trained on "
-        "every episode with its labels.",
+        f"{table_commands(args, records)} ({data.episodes} action-free episodes and {data.demos} labelled demos per task, "
+        f"{data.expert_style} scripted experts, {data.image_size} px front view"
+        f"{' and the proprioceptive state' if args.proprio else ''}; LAPO + VAE d_z=32 LAM ({train.lam_steps} steps); "
+        f"pretraining stages {train.pretrain_steps} steps, final stages {train.steps} steps (each row lists its stages' "
+        f"steps, pretraining first), batch {train.batch_size}; {args.eval.episodes} evaluation episodes per task and seed "
+        "from seed 1,000,000). `upper` is scratch trained on as many labelled episodes as the "
+        "action-free set has.",
         "",
-        f"Stand-ins: the policy is a small {PolicyConfig().backbone} (width {PolicyConfig().width}) trained from scratch, not the paper's pretrained Qwen3-VL-4B VLM; the LAM is a small conv LAPO, not the paper's 700M transformer. Augmentation: a {args.random_shift} px random shift on every stage except the final stage of `-noshift` rows (0 px, the paper's setting: it uses no augmentation).",  # fmt: skip
+        f"Stand-ins: the policy is a small {PolicyConfig().backbone} (width {PolicyConfig().width}) trained from scratch, not "
+        "the paper's pretrained Qwen3-VL-4B VLM; the LAM is a small conv LAPO, not the paper's 700M transformer. "
+        "Augmentation: each row's random shift, on every policy stage of its cells; `none (paper)` is the paper's "
+        "setting (it uses no augmentation).",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, no GPU. Success pooled over the seeds listed, "
-        "with a 95% Wilson interval.",
+    ]  # fmt: skip
+    if legacy:
+        lines += [
+            f"{legacy} of the {len(records)} cells are schema-1 records, made before the benchmark ran through the study "
+            "runner: in those, `upper` trained on the action-free episodes with their labels, JAP's one stage ran the "
+            "final-stage steps, and a row without the shift had it off in its final stage (these strategies have no other).",
+            "",
+        ]  # fmt: skip
+    if any("[" in row["label"] for row in rows):
+        lines += [
+            "A label in brackets names the generation of the cells its row pools (the data/LAM/annotation "
+            "fingerprints; `schema 1`: records made before fingerprints): rows never pool two generations.",
+            "",
+        ]  # fmt: skip
+    lines += [
+        f"Machine: {'; '.join(machines)}. Success: the mean of the seeds' rates, with a 95% interval that resamples "
+        "seeds, then episodes within them (cluster bootstrap); a row of one seed gives its episodes' Wilson interval, "
+        "marked `(1 seed)`.",
         "",
-        "| family | task | strategy | success | 95% interval | episodes | seeds | train samples/s | eval env-steps/s |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    order = {name: i for i, name in enumerate(STRATEGY_ORDER)}
-    for (family, env, strategy), entry in sorted(table.items(), key=lambda kv: (kv[0][0], kv[0][1], order[kv[0][2]])):
-        low, high = wilson_interval(entry["successes"], entry["n"])
-        rate = entry["successes"] / max(entry["n"], 1)
-        samples = sum(entry["samples_per_s"]) / len(entry["samples_per_s"])
-        steps = sum(entry["env_steps_per_s"]) / len(entry["env_steps_per_s"]) if entry["env_steps_per_s"] else float("nan")
+        "| family | task | strategy | random shift | success | 95% interval (by seed) | per seed | "
+        "episodes | seeds | stage steps | train samples/s | eval env-steps/s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for row in rows:
+        low, high = row["ci95"]
+        interval = f"{low:.0%}-{high:.0%}" + ("" if row["ci95_by"] == "seeds" else " (1 seed)")
+        per_seed = " / ".join(f"{100 * rate:.0f}" for rate in row["per_seed"].values()) + "%"
         lines.append(
-            f"| {family} | {env} | {strategy} | {rate:.0%} | {low:.0%}-{high:.0%} | {entry['n']} | "
-            f"{','.join(map(str, sorted(set(entry['seeds']))))} | {samples:.0f} | {steps:.0f} |"
+            f"| {row['family']} | {row['task']} | {row['label']} | {shift_text(row['random_shift'])} | {row['success']:.0%} | "
+            f"{interval} | {per_seed} | {row['n']} | {','.join(map(str, row['seeds']))} | "
+            f"{' + '.join(str(steps) for _, steps in row['stage_steps'])} | {row['samples_per_s']:.0f} | "
+            f"{row['env_steps_per_s']:.0f} |"
         )
-        rows.append({"family": family, "task": env, "strategy": strategy, "success": rate, "ci95": [low, high], **entry})
     if speeds:
         lines += ["", "Bare vector env (random actions, same sub-env count and image size): "
                   + ", ".join(f"{env} {rate:.0f} env-steps/s" for env, rate in speeds.items()) + "."]  # fmt: skip
     lines += ["", f"The paper's ranking: {PAPER_RANKING}.", ""]
-    from latent_gym.atomic_files import write_text
-
-    results = args.results_dir
-    write_text(results / f"{args.name}.md", "\n".join(lines))
-    arguments = {name: value for name, value in vars(args).items() if name != "results_dir"}  # no machine's path
+    text = "\n".join(lines)
+    write_text(args.results_dir / f"{args.name}.md", text)
+    arguments = {key: value for key, value in asdict(args).items() if key != "results_dir"}  # no machine's path
     document = {"rows": rows, "bare_env_steps_per_s": speeds, "args": arguments}
-    write_text(results / f"{args.name}.json", json.dumps(document, indent=1, default=str) + "\n")
-    plot(rows, results / f"{args.name}.png")
-    print("\n".join(lines), flush=True)
-
-
-def table_commands(args, cells: dict) -> str:
-    """The commands that train every cell in ``cells``, one per family (its seeds, and the settings
-    that differ from the defaults), whichever invocations made them."""
-    defaults = vars(parse_args([]))
-    settings = [flag(name, getattr(args, name)) for name in SETTINGS if getattr(args, name) != defaults[name]]
-    if args.name != DEFAULT_NAME:
-        settings.insert(0, f"--name {args.name}")
-    commands = []
-    for family in sorted({family for family, _, _ in cells}):
-        seeds = " ".join(map(str, sorted({seed for name, seed, _ in cells if name == family})))
-        strategies = {strategy for name, _, strategy in cells if name == family}
-        subset = (
-            ""
-            if strategies == set(DEFAULT_STRATEGIES)
-            else f" --strategies {' '.join(sorted(strategies, key=STRATEGY_ORDER.index))}"
-        )
-        commands.append(
-            f"`python benchmarks/integration_strategies.py --families {family} --seeds {seeds}{subset} {' '.join(settings)}`"
-        )
-    return " and ".join(commands) or "`python benchmarks/integration_strategies.py`"
-
-
-def flag(name: str, value) -> str:
-    """The command-line form of one setting (a switch is named alone)."""
-    option = f"--{name.replace('_', '-')}"
-    return option if value is True else f"{option} {value}"
+    write_text(args.results_dir / f"{args.name}.json", json.dumps(document, indent=1, default=str) + "\n")
+    plot(rows, args.results_dir / f"{args.name}.png")
+    return text
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -365,108 +652,86 @@ def plot(rows: list[dict], path: Path) -> None:
     tasks = sorted({row["task"] for row in rows})
     if not tasks:
         return
-    figure, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
+    figure, axes = plt.subplots(1, len(tasks), figsize=(4.6 * len(tasks), 3.6), squeeze=False)
     for axis, task in zip(axes[0], tasks):
-        mine = sorted((row for row in rows if row["task"] == task), key=lambda row: STRATEGY_ORDER.index(row["strategy"]))
-        names = [row["strategy"] for row in mine]
+        mine = [row for row in rows if row["task"] == task]
+        names = [f"{row['label']}, {shift_text(row['random_shift']).split(' (')[0]}" for row in mine]
         values = [row["success"] for row in mine]
-        errors = [[v - row["ci95"][0] for v, row in zip(values, mine)], [row["ci95"][1] - v for v, row in zip(values, mine)]]
-        axis.bar(names, values, yerr=errors, capsize=3, color="#4c72b0")
+        intervals = [row["ci95"] for row in mine]
+        errors = [[v - low for v, (low, _) in zip(values, intervals)], [high - v for v, (_, high) in zip(values, intervals)]]
+        colours = ["#4c72b0" if row["random_shift"] != PAPER_SHIFT else "#dd8452" for row in mine]
+        axis.bar(names, values, yerr=errors, capsize=3, color=colours)
         axis.set_ylim(0, 1)
         axis.set_title(task, fontsize=10)
-        axis.tick_params(axis="x", rotation=45)
-        axis.set_ylabel("success")
+        axis.tick_params(axis="x", rotation=60, labelsize=7)
+        axis.set_ylabel("success (95% interval)")
     figure.tight_layout()
     figure.savefig(path, dpi=100)
     plt.close(figure)
 
 
-SETTINGS = ("episodes", "demos", "image_size", "lam_steps", "steps", "pretrain_steps", "random_shift", "eval_episodes", "proprio")
-"""The arguments a cell's result depends on: a record made with others is not this table's."""
+# ------------------------------------------------------------------------------- bare speed
+def bare_env_steps_per_s(env_id: str, args: Args, steps: int = 400) -> float:
+    """Random actions in the vector env the evaluation uses (pixels at the policy's size)."""
+    import time
+
+    import gymnasium as gym
+    import numpy as np
+
+    from latent_gym.envs.rendering import fork_safe_vector_kwargs
+
+    envs = gym.make_vec(
+        env_id, num_envs=args.eval.num_envs, vectorization_mode=args.eval.vectorization_mode,
+        vector_kwargs=fork_safe_vector_kwargs(None) if args.eval.vectorization_mode == "async" else {},
+        obs_type="pixels", image_size=args.data.image_size,
+    )  # fmt: skip
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps // args.eval.num_envs):
+        envs.step(
+            rng.uniform(envs.single_action_space.low, envs.single_action_space.high, envs.action_space.shape).astype(np.float32)
+        )
+    rate = steps / (time.perf_counter() - start)
+    envs.close()
+    return rate
 
 
-def cell_settings(args) -> dict:
-    return {name: getattr(args, name) for name in SETTINGS}
-
-
-def cells_dir(args) -> Path:
-    return args.results_dir / f"{args.name}_cells"
-
-
-def cell_path(args, family: str, seed: int, strategy: str) -> Path:
-    return cells_dir(args) / family / f"seed{seed}" / f"{strategy}.json"
-
-
-def record_cell(args, family: Family, seed: int, strategy: str, policy_dir: Path, evals: dict[str, dict]) -> None:
-    """Write one evaluated cell's record (atomically: a stopped run leaves none or all of it)."""
-    from latent_gym.atomic_files import write_json
-
-    extra = json.loads((policy_dir / "config.json").read_text())["extra"]
-    record = {
-        "settings": cell_settings(args), "eval": evals,
-        "samples_per_s": extra.get("training", {}).get("samples_per_s", float("nan")),
-    }  # fmt: skip
-    write_json(cell_path(args, family.name, seed, strategy), record)
-
-
-def recorded_cells(args) -> dict:
-    """Every cell recorded with these settings, whichever invocation made it (the report of a run
-    over one family or some seeds still shows the rest)."""
-    settings = cell_settings(args)
-    defaults = cell_settings(parse_args([]))  # a setting added later: older records were made with its default
-    cells = {}
-    for name in FAMILIES:
-        for seed_dir in sorted((cells_dir(args) / name).glob("seed*")):
-            seed = int(seed_dir.name.removeprefix("seed"))
-            for strategy in STRATEGY_ORDER:
-                path = seed_dir / f"{strategy}.json"
-                record = json.loads(path.read_text()) if path.is_file() else None
-                if record is not None and {**defaults, **record["settings"]} == settings:
-                    cells[(name, seed, strategy)] = record
-    return cells
-
-
-def bare_speeds(args, family: Family | None = None) -> dict[str, float]:
+def bare_speeds(args: Args, family: Family | None = None) -> dict[str, float]:
     """Bare vector env steps/s per task, kept beside the cell records; with ``family``, its tasks
     not measured yet are measured first."""
     from latent_gym.atomic_files import write_json
 
     path = cells_dir(args) / "bare_env_steps_per_s.json"
     speeds = json.loads(path.read_text()) if path.is_file() else {}
-    missing = [env for env, _ in family.tasks if env not in speeds] if family is not None else []
+    missing = [env for env in (family.envs if family is not None else ()) if task_name(env) not in speeds]
     for env in missing:
-        speeds[env] = bare_env_steps_per_s(env, args)
+        speeds[task_name(env)] = bare_env_steps_per_s(env, args)
     if missing:
         write_json(path, speeds)
     return speeds
 
 
-def main(argv=None) -> None:
-    args = parse_args(argv)
+def main(args: Args) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    import torch
-
-    torch.set_num_threads(args.threads)
-    root = Path(args.work_dir)
     if args.report_only:
-        report(recorded_cells(args), bare_speeds(args), args)
-        return
+        print(write_report(args, bare_speeds(args)), flush=True)
+        return 0
+    ok, text = True, ""
     for name in args.families:  # one family at a time: its table fills before the next one starts
-        family = FAMILIES[name]
-        # upper first: it says early whether the policy stack is competent at all.
-        strategies = sorted(args.strategies, key=lambda cell: cell != "upper")
-        recorded = recorded_cells(args)
-        todo = [(seed, cell) for seed in args.seeds for cell in strategies if (name, seed, cell) not in recorded]
-        print(f"[{name}] {len(todo)} cells to train, {len(args.seeds) * len(strategies) - len(todo)} recorded", flush=True)
-        paths = prepare_family(family, args, root) if todo else None
-        for seed, strategy in todo:
-            out = train_strategy(strategy, family, paths, seed, args, root)
-            record_cell(args, family, seed, strategy, out, evaluate_policy(out, family, args))
-            report(recorded_cells(args), bare_speeds(args), args)
-        report(recorded_cells(args), bare_speeds(args, family), args)
+        ok = run_family(FAMILIES[name], args) and ok
+        text = write_report(args, bare_speeds(args, FAMILIES[name]))
+    print(text, flush=True)
+    if not ok:
+        print(
+            "integration_strategies.py: some stages failed; their logs are in the study folders (rerun to retry)", file=sys.stderr
+        )
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
+    from latent_gym.cli import parse_script_args
     from latent_gym.stops import run_until_stopped
 
-    raise SystemExit(run_until_stopped("integration_strategies.py", main))
+    parsed = parse_script_args(Args)
+    raise SystemExit(run_until_stopped("integration_strategies.py", lambda: main(parsed)))

@@ -34,7 +34,7 @@ PARADIGM_RANKING = {
     "SEA-RAFT": 0.6433,
     "RAFT": 0.6427,
 }
-"""The paradigm ranking as the paper's text quotes it (mean over benchmarks and strategies)."""
+"""The paradigm ranking as the paper's text quotes it (Q1: mean over benchmarks and strategies of Table main_results)."""
 RECOMMENDED_STRENGTHS = {"vae": 1e-7, "sparsity": 1e-5, "sigreg": 1e-3, "vq": 1.0}
 """The strengths the paper selects with the composite SSIM gain + MSE gain - MLP - Linear."""
 SWEEP_STRENGTHS = (1e-2, 1e-4, 1e-6, 1e-8)
@@ -43,10 +43,20 @@ DZ_SWEEP = (8, 16, 32, 64, 128, 256, 512, 1024)
 """The d_z sweep (8 more configurations: 29 in all)."""
 DZ_OPTIMUM = 32
 NORMALIZATION = {"better_unnormalized": 28, "cases": 33, "mean_gain": 0.0115}
-"""Unnormalized minus normalized success, averaged over DAP and LAP, per method and benchmark."""
+"""Unnormalized minus normalized success, averaged over DAP and LAP, per method and benchmark (Q5's text, Fig. denorm)."""
 FAMILY_RANKING = ("JAP", "LAP", "DAP")
 """The paper's finding on strategies (``Strategy.family``): the JAP family is best, and LAP beats DAP."""
 PROXY_FINDING = "Pearson r is consistently high while Spearman rho is noticeably lower (coarse screening, not fine ranking)"
+RECONSTRUCTION_FINDING = "the reconstruction metrics (SSIM gain, MSE gain) correlate more strongly with success than the probes"
+"""Q4, the paragraph after the correlation analysis; the paper also recommends comparing proxies within one d_z."""
+
+# The paper's own effect sizes (success differences, fractions) for the report's "units it would take".
+DZ_32_VS_8 = {"LIBERO-Plus": 0.516 - 0.526, "RoboTwin2.0": 0.856 - 0.802}
+"""Success at d_z = 32 minus d_z = 8 where Q5's text quotes both (mean of DAP and LAP); LIBERO gives only d_z 16 and 32,
+and no benchmark's text quotes d_z = 128."""
+REAL_WORLD = {"latent_tuned": (317, 400), "original": (259, 400)}
+"""Real-World Experiments: successes / rollouts of OpenVLA-OFT with a DAP head on the latent-action-tuned backbone and on
+the original one (+14.5 points). The paper has no from-scratch row: this is its only "latent pretraining vs none" number."""
 
 
 def mean(values) -> float:
@@ -89,3 +99,20 @@ def strategy_means() -> dict[str, float]:
     """Strategy -> mean success over every Design I and II row and benchmark."""
     rows = [row for table in (DESIGN_I, DESIGN_II) for benchmark_rows in table.values() for row in benchmark_rows]
     return {s: mean(row[i] for row in rows) for s, i in columns().items()}
+
+
+def family_mean(strategies) -> float:
+    """The mean of :func:`strategy_means` over ``strategies`` (a family's members, as a study has them)."""
+    means = strategy_means()
+    return mean(means[s] for s in strategies)
+
+
+def real_world_gain() -> float:
+    """Latent-tuned minus original success in the real-world experiment (0.145)."""
+    (tuned, n_tuned), (original, n_original) = REAL_WORLD["latent_tuned"], REAL_WORLD["original"]
+    return tuned / n_tuned - original / n_original
+
+
+def dz_32_vs_8() -> float:
+    """d_z = 32 minus d_z = 8, the mean of the two benchmarks Q5's text quotes (+0.022)."""
+    return mean(DZ_32_VS_8.values())

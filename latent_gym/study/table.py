@@ -1,8 +1,9 @@
 """The study's table, gathered from a study folder: per cell its axes, proxy metrics, success, cost.
 
 :func:`cell_rows` gives one row per cell (``results.csv``); :func:`by_configuration` pools the
-training seeds of a configuration (its cell minus the seed): mean success over seeds and the
-Wilson interval of all their episodes pooled.
+training seeds of a configuration (its cell minus the seed): the mean over its seed x task units
+with a cluster-bootstrap interval that resamples them (seeds are the unit of replication, not
+episodes), and each seed's own success.
 """
 
 from __future__ import annotations
@@ -139,10 +140,38 @@ def check_one_generation(rows: list[dict], what: str) -> None:
         )
 
 
+def task_counts(row: dict) -> dict[str, tuple[int, int]]:
+    """Task -> (successes, episodes) of one cell's evaluation; its overall counts under ``"all"``
+    when it has no per-task result (tasks without episodes are left out)."""
+    per_task = {task: (int(v["n_success"]), int(v["n_episodes"])) for task, v in row["tasks"].items() if v["n_episodes"]}
+    if per_task:
+        return per_task
+    return {"all": (int(row["n_success"]), int(row["n_episodes"]))} if row["n_episodes"] else {}
+
+
+def _mean_rate(counts: list[tuple[int, int]]) -> float:
+    """The mean of the rates of ``(successes, episodes)`` pairs with episodes; NaN without any."""
+    rates = [s / n for s, n in counts if n]
+    return sum(rates) / len(rates) if rates else NAN
+
+
+def _mean_task_rate(row: dict) -> float:
+    """One cell's success as the mean of its tasks' rates (its ``success`` without per-task counts)."""
+    counts = list(task_counts(row).values())
+    return _mean_rate(counts) if counts else row["success"]
+
+
 def by_configuration(rows: list[dict]) -> list[dict]:
-    """Rows with a success pooled over their seeds: ``success`` the mean over seeds, the interval
-    and counts over all episodes, ``seeds`` the seeds that have a result."""
+    """One row per configuration with a result, its seeds pooled.
+
+    ``success`` is the mean over the seed x task units (``statistics.pooled_success``) and
+    ``success_low`` / ``success_high`` its 95% cluster-bootstrap interval (seeds and tasks, then
+    episodes within them); a configuration of one seed has the Wilson interval of that seed's
+    episodes instead (``success_interval``: ``"seeds"`` or ``"wilson"``). ``seed_success`` maps each
+    seed to its mean over the tasks, ``tasks`` each task to its counts and its mean over seeds
+    (``rate``), ``seeds`` lists the seeds; counts are summed over every episode."""
     from latent_gym.evaluation.results import wilson_interval
+    from latent_gym.evaluation.statistics import pooled_success
 
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
@@ -152,12 +181,21 @@ def by_configuration(rows: list[dict]) -> list[dict]:
     for members in groups.values():
         check_one_generation(members, f"configuration {members[0]['cell']}")
         first = dict(members[0])
+        units = {(m["seed"], task): counts for m in members for task, counts in task_counts(m).items()}
         successes, episodes = sum(m["n_success"] for m in members), sum(m["n_episodes"] for m in members)
-        low, high = wilson_interval(successes, episodes)
+        seed_success = {m["seed"]: _mean_task_rate(m) for m in members}
+        if len(members) > 1 and units:
+            result = pooled_success(units)
+            success, low, high, interval = result.rate, result.low, result.high, "seeds"
+        else:  # one seed: its episodes are all there is, and the spread between seeds is unknown
+            success = sum(seed_success.values()) / len(seed_success)
+            (low, high), interval = wilson_interval(successes, episodes), "wilson"
         first.update(
-            success=sum(m["success"] for m in members) / len(members),
+            success=success,
             success_low=low,
             success_high=high,
+            success_interval=interval,
+            seed_success=seed_success,
             n_success=successes,
             n_episodes=episodes,
             seeds=sorted(m["seed"] for m in members),
@@ -169,7 +207,11 @@ def by_configuration(rows: list[dict]) -> list[dict]:
             for task, values in member["tasks"].items():
                 tasks.setdefault(task, []).append(values)
         first["tasks"] = {
-            task: {"n_success": sum(v["n_success"] for v in values), "n_episodes": sum(v["n_episodes"] for v in values)}
+            task: {
+                "n_success": sum(v["n_success"] for v in values),
+                "n_episodes": sum(v["n_episodes"] for v in values),
+                "rate": _mean_rate([(v["n_success"], v["n_episodes"]) for v in values]),
+            }
             for task, values in tasks.items()
         }
         pooled.append(first)

@@ -112,7 +112,7 @@ def train_model(args: Args, data_dir: Path, run_dir: Path):
     import shutil
 
     from latent_gym.training import TrainConfig, train
-    from latent_gym.training.checkpointing import has_checkpoint
+    from latent_gym.training.trainer_state import has_checkpoint
 
     if args.fresh:
         shutil.rmtree(run_dir, ignore_errors=True)

@@ -1,7 +1,7 @@
 """PPO in a LAM's latent action space against the physical one, at equal env-step budgets.
 
-Per task (state observations, ``latent_gym.rl.PPOConfig``'s hyper-parameters, 4 sub-envs,
-VecNormalize), settings that differ only in ``--space``:
+Per task (state observations, ``latent_gym.rl.PPOConfig``'s hyper-parameters, VecNormalize),
+settings that differ only in ``--spaces``:
 
 - ``physical``: PPO from scratch on the task's 7-D end-effector actions;
 - ``latent``: PPO from scratch on the unit box of the latent space, decoded by a frozen decoder;
@@ -10,77 +10,141 @@ VecNormalize), settings that differ only in ``--space``:
 - ``latent-bc-online`` (not run by default): the same start with the decoder trained online, as
   part of the actor (``latent_gym.rl.policies.DecodedActorPolicy``).
 
-The LAM and decoder come from ``latent_gym.pipeline.run_pipeline`` (noisy fast-expert episodes at
-64 px, LAPO + VAE) under ``--work-dir/<task>/pipeline``, or from ``--lam``/``--decoder``. Each
-run evaluates its deterministic policy on the fixed seeds (``latent_gym.evaluation.eval_seeds``)
-before training and every ``--eval-every`` env steps, and writes its record (curve, settings,
-speed) to ``--results-dir/<name>_runs/<task>/<space>/seed<k>.json`` when it ends: records are
-small and committed with the results, so a later session or another machine (where ``runs/`` is
-gone) rebuilds the table and skips the runs already written with the same settings (budget,
-evaluation, PPO, cloning). A run saves its agent after every evaluation under
-``--work-dir/<task>/<space>/seed<k>/``, so an interrupted one continues from its last evaluation.
-After every run the learning-curve PNG per task and the Markdown table are rewritten under
-``benchmarks/results/`` (``--name``).
+The benchmark is a plan of cached stages (``latent_gym.study``) under ``--work-dir/stages/``: per
+task the demo's pipeline (``latent_gym.pipeline.add_pipeline``: collect, lam, decoder; sized by
+``--pipeline.*``) unless ``--lam``/``--decoder`` are given, the cloning's labelled expert states
+(``bc_demos``), one env-only throughput timing per space (``rl_throughput``) and one ``ppo`` stage per
+task, space and seed. ``--workers N`` runs stages in a process pool, ``--backend ray`` as Ray
+tasks. A stage's key is the hash of its config and inputs: a rerun reuses the finished stages, and
+a stopped PPO run continues from its last evaluation (the agent is saved after each).
+
+Each finished run is exported as a small JSON record (:data:`RECORD_SCHEMA`) to
+``--results-dir/<name>_runs/<task>/<space>/seed<k>.json`` and the timings to ``throughput.json``
+there. Those are committed with the table, so a later session or another machine (where ``runs/``
+is gone) rebuilds the table from them (``--report-only``) and plans no stage for a run already
+recorded with the same settings. After every run the learning-curve PNG per task and the Markdown
+table ``--results-dir/<name>.md`` are rewritten.
 
     python benchmarks/rl_latent_vs_physical.py                    # LiftCube x 3 seeds, OpenDrawer x 1
     python benchmarks/rl_latent_vs_physical.py --tasks FrankaLiftCube:1 --steps 20000 --eval-every 10000 \\
-        --eval-episodes 4 --pipeline-episodes 4 --pipeline-steps 20 --bc episodes=3 --name quick --work-dir runs/quick
+        --eval-episodes 4 --pipeline.episodes 4 --pipeline.steps 20 --bc.episodes 3 --name quick --work-dir runs/quick
+    python benchmarks/rl_latent_vs_physical.py --report-only      # the table from the committed records
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import platform
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tyro
 
-from latent_gym.rl.ppo import SPACES
+from latent_gym.config_checks import check_choice, check_int
+from latent_gym.pipeline import PipelineConfig
+from latent_gym.rl.bc import BCConfig
+from latent_gym.rl.ppo import SPACES, PPOConfig
+from latent_gym.study.plan import StageGraph
 
 RESULTS = Path(__file__).resolve().parent / "results"
 COLOURS = {"physical": "tab:blue", "latent": "tab:orange", "latent-bc": "tab:green", "latent-bc-online": "tab:red"}
 
+BENCHMARK_BC = BCConfig(episodes=600, log_std=-3.0, critic_warmup=50_000)
+"""latent-bc's cloning here, where ``BCConfig``'s defaults differ: on LiftCube 50 fast-expert
+episodes (~900 states) clone to 0/30, 600 to 8/30; the clone acting with log std -1 over 32 latent
+dimensions solves 0/30, with -3 7/30 (stochastic, 30 fixed seeds)."""
+BENCHMARK_PIPELINE = PipelineConfig(episodes=60, steps=1500, score=False, progress=False)
+"""Each task's LAM and decoder: the demo's pipeline on more episodes and steps, unscored."""
+PIPELINE_OWNED = ("env", "seed", "score", "score_episodes", "progress")
+"""PipelineConfig fields the benchmark sets itself (the task, seed 0, unscored, its own progress lines)."""
+FLAGS = {PipelineConfig: {name: tyro.conf.Suppress for name in PIPELINE_OWNED}}
 
-def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", default=["FrankaLiftCube:3", "FrankaOpenDrawer:1"],
-                        help="TASK[:SEEDS] (latent_gym/TASK-v0; seeds 0..SEEDS-1, default 1)")  # fmt: skip
-    parser.add_argument("--spaces", nargs="+", default=list(SPACES[:3]), choices=SPACES,
-                        help="settings to train (latent-bc-online: the decoder trained with the policy)")  # fmt: skip
-    parser.add_argument(
-        "--seeds", nargs="+", type=int, help="train only these seeds of each task (parallel processes split the seeds)"
-    )
-    parser.add_argument("--steps", type=int, default=1_000_000, help="env steps of every run")
-    parser.add_argument("--eval-every", type=int, default=100_000, help="env steps between evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=30, help="fixed-seed episodes per evaluation")
-    parser.add_argument("--work-dir", default="runs/rl_latent_vs_physical", help="pipelines and agent checkpoints (reused)")
-    parser.add_argument("--lam", help="LAM checkpoint for every task (default: one pipeline per task)")
-    parser.add_argument("--decoder", help="decoder checkpoint for every task (with --lam)")
-    parser.add_argument("--pipeline-episodes", type=int, default=60, help="expert episodes of each task's pipeline")
-    parser.add_argument("--pipeline-steps", type=int, default=1500, help="LAM training steps of each pipeline")
-    parser.add_argument("--pipeline-image-size", type=int, default=64, help="frame side of each pipeline's recordings and LAM")
-    parser.add_argument("--pipeline-decoder-steps", type=int, default=1000, help="decoder fitting steps of each pipeline")
-    parser.add_argument("--bc", nargs="+", default=[], metavar="FIELD=VALUE",
-                        help="latent-bc's BCConfig fields, e.g. episodes=600 log_std=-3 critic_warmup=50000")  # fmt: skip
-    parser.add_argument("--n-steps", type=int, help="PPO rollout steps per sub-env (default: PPOConfig's)")
-    parser.add_argument("--batch-size", type=int, help="PPO minibatch (default: PPOConfig's)")
-    parser.add_argument("--max-episode-steps", type=int, help="episode time limit (default: PPOConfig's)")
-    parser.add_argument("--ppo", nargs="+", default=[], metavar="FIELD=VALUE",
-                        help="other PPOConfig fields, e.g. target_kl=0.05 ent_coef=0.001")  # fmt: skip
-    parser.add_argument("--throughput-steps", type=int, default=4000, help="env steps of each random-action throughput timing")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads")
-    parser.add_argument("--name", default="rl_latent_vs_physical", help="result file stem under --results-dir")
-    parser.add_argument("--results-dir", default=str(RESULTS), help="where the table and the PNGs go")
-    parser.add_argument(
-        "--report-only", action="store_true", help="rewrite the table and PNGs from the runs on disk; train nothing"
-    )
-    args = parser.parse_args(argv)
-    if (args.lam is None) != (args.decoder is None):
-        parser.error("--lam and --decoder go together")
-    return args
+RECORD_SCHEMA = {
+    "task, space, seed": "the run (latent_gym/<task>-v0)",
+    "settings": "what the run was trained with: steps, eval_every, eval_episodes, ppo (PPOConfig), bc "
+    "(BCConfig, cloning spaces), latent_space ({'pipeline': PipelineConfig fields} or {'lam', 'decoder': "
+    "{'path', 'weights_sha256'}}, latent spaces); a table shows only records whose settings match its command",
+    "curve": "LearningCurve.as_dict(): steps, successes, episodes, train_seconds, eval_seconds",
+    "bc": "what the cloning measured: pairs, expert_success, train_mse, seconds ({} without cloning)",
+    "train_steps_per_s, wall_seconds": "training env steps per second; the run's seconds, attempts summed",
+    "ppo": "dataclasses.asdict(PPOConfig) of the run",
+    "lam, decoder": "where the run's LAM and decoder were (None for physical)",
+    "decoder_report": "val_mse, val_mse_per_dim, val_mean_action_mse, train_mse of the decoder (None for physical)",
+    "finished": "YYYY-MM-DD the run was exported",
+    "machine": "cpu, torch_threads, parallel_runs (1, N with --workers N, or 'ray')",
+    "stage": "the key of its ppo stage under --work-dir/stages/ppo/",
+}
+"""The committed record of one run (``<name>_runs/<task>/<space>/seed<k>.json``). Records written
+before a field existed are read as they were trained (:func:`matches`)."""
+LATENT_SPACE_BEFORE = {"pipeline": {"episodes": 60, "noise": 0.1, "expert_style": "fast", "image_size": 64, "steps": 1500,
+                                    "batch_size": 32, "latent_dim": 32, "regularizer": "vae", "width": None,
+                                    "decoder_steps": 1000, "decoder_hidden_sizes": [256, 256]}}  # fmt: skip
+"""The latent space of the records written before it was part of their settings (the pipeline
+defaults of then, which their table's header names)."""
+
+
+@dataclass
+class Args:
+    """PPO in the physical, a latent and a behaviour-cloned latent action space, one plan of cached stages."""
+
+    tasks: tuple[str, ...] = ("FrankaLiftCube:3", "FrankaOpenDrawer:1")
+    """TASK[:SEEDS] (latent_gym/TASK-v0; seeds 0..SEEDS-1, default 1)."""
+    spaces: tuple[str, ...] = SPACES[:3]
+    """Settings to train (latent-bc-online: the decoder trained with the policy)."""
+    seeds: tuple[int, ...] | None = None
+    """Train only these seeds of each task (parallel processes may split the seeds)."""
+    steps: int = 1_000_000
+    """Env steps of every run."""
+    eval_every: int = 100_000
+    """Env steps between evaluations."""
+    eval_episodes: int = 30
+    """Fixed-seed episodes per evaluation."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyper-parameters and the training envs' shape (``--ppo.n-steps``, ``--ppo.target-kl``, ...)."""
+    bc: BCConfig = field(default_factory=lambda: BENCHMARK_BC)
+    """latent-bc's cloning (``--bc.episodes``, ``--bc.log-std``, ...)."""
+    pipeline: PipelineConfig = field(default_factory=lambda: BENCHMARK_PIPELINE)
+    """Each task's LAM and decoder, unless --lam/--decoder (``--pipeline.episodes``, ``--pipeline.steps``, ...)."""
+    lam: str | None = None
+    """LAM checkpoint for every task (with --decoder; default: one pipeline per task)."""
+    decoder: str | None = None
+    """Decoder checkpoint for every task (with --lam)."""
+    throughput_steps: int = 4000
+    """Env steps of each random-action throughput timing."""
+    work_dir: str = "runs/rl_latent_vs_physical"
+    """The stages (pipelines, cloning data, agent checkpoints), reused by a rerun."""
+    workers: int = 1
+    """Stages run at once by the local backend (timings are taken beside the other stages then)."""
+    backend: str = "local"
+    """'local' (this process, or --workers processes) or 'ray'."""
+    address: str | None = None
+    """Ray cluster address (--backend ray; default: a running instance or a new local one)."""
+    threads: int = 1
+    """torch threads of each stage."""
+    name: str = "rl_latent_vs_physical"
+    """Result file stem under --results-dir."""
+    results_dir: str = str(RESULTS)
+    """Where the table, the PNGs and the records go."""
+    report_only: bool = False
+    """Rewrite the table and PNGs from the records in --results-dir; train nothing."""
+
+    def __post_init__(self) -> None:
+        from latent_gym.study.backends import check_backend
+
+        for spec in self.tasks:
+            name, _, count = spec.partition(":")
+            if not name or (count and not count.isdigit()) or count == "0":
+                raise ValueError(f"tasks must be TASK or TASK:SEEDS with SEEDS >= 1, got {spec!r}")
+        for space in self.spaces:
+            check_choice("spaces", space, SPACES)
+        for name in ("steps", "eval_every", "eval_episodes", "throughput_steps", "threads"):
+            check_int(name, getattr(self, name))
+        if (self.lam is None) != (self.decoder is None):
+            raise ValueError(f"--lam and --decoder go together, got lam={self.lam!r} and decoder={self.decoder!r}")
+        check_backend(self.backend, self.workers, self.address, self.threads)
 
 
 def task_seeds(spec: str) -> tuple[str, list[int]]:
@@ -88,191 +152,189 @@ def task_seeds(spec: str) -> tuple[str, list[int]]:
     return name, list(range(int(count or 1)))
 
 
-# ------------------------------------------------------------------------------ the latent space
-def latent_space(task: str, args, root: Path) -> tuple[Path, Path]:
-    """(LAM, decoder) directories for ``task``: the given ones or the task's own pipeline (resumed)."""
+def task_id(task: str) -> str:
+    return f"latent_gym/{task}-v0"
+
+
+# ------------------------------------------------------------------------------ settings
+def latent_space_settings(args: Args) -> dict:
+    """What the latent spaces are made from: the pipeline's settings, or the given checkpoints."""
     if args.lam is not None:
-        return Path(args.lam), Path(args.decoder)
-    from latent_gym.pipeline import PipelineConfig, run_pipeline
+        from latent_gym.study.pipeline_stages import given_checkpoint
 
-    config = PipelineConfig(env=f"latent_gym/{task}-v0", episodes=args.pipeline_episodes, steps=args.pipeline_steps,
-                            image_size=args.pipeline_image_size, decoder_steps=args.pipeline_decoder_steps,
-                            score=False, progress=False)  # fmt: skip
-    out = root / task / "pipeline"
-    if not (out / "decoder" / "config.json").is_file():
-        print(f"[pipeline] {task}: {config.episodes} episodes, {config.steps} LAM steps -> {out}", flush=True)
-    built = run_pipeline(config, out)
-    return built.lam, built.decoder
+        return {"lam": given_checkpoint(args.lam), "decoder": given_checkpoint(args.decoder)}
+    pipeline = dataclasses.asdict(args.pipeline)
+    return {"pipeline": {key: value for key, value in pipeline.items() if key not in PIPELINE_OWNED}}
 
 
-def decoder_report(decoder_dir: Path) -> dict:
-    """The decoder's held-out physical-action MSE and its mean-action baseline, as fit-decoder recorded them."""
-    from latent_gym.decoders import read_decoder_info
-
-    report = read_decoder_info(decoder_dir).get("extra", {}).get("report", {})
-    val = report.get("val") or {}
-    return {
-        "val_mse": val.get("mse"),
-        "val_mse_per_dim": val.get("mse_per_dim"),
-        "val_mean_action_mse": report.get("val_mean_action_mse"),
-    }
-
-
-# ------------------------------------------------------------------------------ runs
-def with_overrides(config, flag: str, items: list[str], fields: dict | None = None):
-    """``config`` with ``fields`` and the ``FIELD=VALUE`` items of ``flag`` (JSON values) replaced."""
-    fields = dict(fields or {})
-    known = {field.name for field in dataclasses.fields(config)}
-    for item in items:
-        name, _, value = item.partition("=")
-        if name not in known or not value:
-            raise SystemExit(f"{flag} {item!r}: expected FIELD=VALUE with FIELD one of {sorted(known)}")
-        fields[name] = json.loads(value)  # numbers, true/false, null
-    return dataclasses.replace(config, **fields)
-
-
-def ppo_config(args):
-    """``PPOConfig`` with the flags that override it (tiny budgets of a smoke run, ``--ppo``)."""
-    from latent_gym.rl.ppo import PPOConfig
-
-    fields = {"n_steps": args.n_steps, "batch_size": args.batch_size, "max_episode_steps": args.max_episode_steps}
-    return with_overrides(PPOConfig(), "--ppo", args.ppo, {k: v for k, v in fields.items() if v is not None})
-
-
-BENCHMARK_BC = {"episodes": 600, "log_std": -3.0, "critic_warmup": 50_000}
-"""latent-bc's cloning here, where ``BCConfig``'s defaults differ: on LiftCube 50 fast-expert
-episodes (~900 states) clone to 0/30, 600 to 8/30; the clone acting with log std -1 over 32 latent
-dimensions solves 0/30, with -3 7/30 (stochastic, 30 fixed seeds)."""
-
-
-def bc_config(args):
-    """latent-bc's ``BCConfig``: ``BENCHMARK_BC`` with ``--bc``'s fields."""
-    from latent_gym.rl.bc import BCConfig
-
-    return with_overrides(BCConfig(), "--bc", args.bc, BENCHMARK_BC)
-
-
-def run_path(root: Path, task: str, space: str, seed: int) -> Path:
-    return root / task / space / f"seed{seed}.json"
-
-
-def records_dir(args) -> Path:
-    """Where the finished runs' records and the throughput timings live (beside the table, committed)."""
-    return Path(args.results_dir) / f"{args.name}_runs"
-
-
-def record_path(args, task: str, space: str, seed: int) -> Path:
-    return run_path(records_dir(args), task, space, seed)
-
-
-def run_settings(args, space: str) -> dict:
-    """What a finished run in ``space`` must have been trained with to be reused (the cloning only
-    for the settings that clone)."""
+def run_settings(args: Args, space: str) -> dict:
+    """What a run in ``space`` is trained with (the cloning for the cloning spaces, the latent
+    space for the latent ones), as JSON."""
     settings = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-                "ppo": dataclasses.asdict(ppo_config(args))}  # fmt: skip
+                "ppo": dataclasses.asdict(args.ppo)}  # fmt: skip
     if space.startswith("latent-bc"):
-        settings["bc"] = dataclasses.asdict(bc_config(args))
-    return settings
+        settings["bc"] = dataclasses.asdict(args.bc)
+    if space != "physical":
+        settings["latent_space"] = latent_space_settings(args)
+    return json.loads(json.dumps(settings))
 
 
-def finished(path: Path, args, space: str, say: bool = True) -> bool:
-    """A run written with the same settings (one with other settings is trained again)."""
-    if not path.is_file():
-        return False
+def matches(record: dict, settings: dict, space: str) -> bool:
+    """Whether a record was trained with ``settings``, reading the fields added since it was
+    written as the run behaved (one with other settings is trained again)."""
     from latent_gym.rl import bc
     from latent_gym.rl.ppo import fill_fields_added
 
-    saved = json.loads(path.read_text()).get("settings") or {}
+    saved = dict(record.get("settings") or {})
     if isinstance(saved.get("ppo"), dict):
-        saved = {**saved, "ppo": fill_fields_added(saved["ppo"])}
+        saved["ppo"] = fill_fields_added(saved["ppo"])
     episodes = saved.pop("bc_episodes", None)  # written before --bc: BCConfig's defaults but for the episodes
     if episodes is not None and space.startswith("latent-bc"):
         saved["bc"] = {**dataclasses.asdict(bc.BCConfig()), **bc.FIELDS_ADDED, "episodes": episodes}
     elif isinstance(saved.get("bc"), dict):
-        saved = {**saved, "bc": fill_fields_added(saved["bc"], bc.FIELDS_ADDED)}
-    if saved != json.loads(json.dumps(run_settings(args, space))):
-        if say:
-            print(f"[rerun] {path}: written with other settings {saved}", flush=True)
-        return False
-    return True
-
-
-def train_run(task: str, space: str, seed: int, args, root: Path, lam_dir: Path | None, decoder_dir: Path | None) -> dict:
-    """Train one run (checkpoints under ``root``) and write its record under ``records_dir(args)``."""
-    from latent_gym.rl.ppo import train_ppo
-
-    lam = decoder = None
+        saved["bc"] = fill_fields_added(saved["bc"], bc.FIELDS_ADDED)
     if space != "physical":
-        from latent_gym.decoders import load_decoder
-        from latent_gym.lam import load
-
-        lam, decoder = load(lam_dir), load_decoder(decoder_dir)
-    config, bc = ppo_config(args), bc_config(args)
-    print(f"[train] {task} {space} seed {seed}: {args.steps:,} env steps", flush=True)
-    started = time.perf_counter()
-    model, _, curve, bc_info = train_ppo(f"latent_gym/{task}-v0", space, args.steps, seed, config, lam, decoder, bc,
-                                         args.eval_every, args.eval_episodes,
-                                         checkpoint_dir=run_path(root, task, space, seed).with_suffix(""))  # fmt: skip
-    record = {
-        "task": task, "space": space, "seed": seed, "settings": run_settings(args, space), "curve": curve.as_dict(), "bc": bc_info,
-        "train_steps_per_s": model.num_timesteps / max(curve.train_seconds, 1e-9),
-        "wall_seconds": time.perf_counter() - started, "ppo": dataclasses.asdict(config),
-        "lam": None if lam_dir is None else str(lam_dir), "decoder": None if decoder_dir is None else str(decoder_dir),
-    }  # fmt: skip
-    from latent_gym.atomic_files import write_json
-
-    write_json(record_path(args, task, space, seed), record)
-    return record
+        saved.setdefault("latent_space", LATENT_SPACE_BEFORE)
+    return saved == settings
 
 
-def throughput(task: str, space: str, args, decoder_dir: Path | None) -> dict:
-    """Env steps/s of the training vector env (VecNormalize, sub-envs) under uniform random actions, no learning.
-
-    For the latent spaces also the share of that time spent decoding (the decoder timed alone on
-    the same batches): the physics of decoded actions differs from that of uniform physical ones
-    (a random latent decodes to a purposeful-looking motion), so the raw rates differ for that
-    reason too.
-    """
-    from latent_gym.rl.ppo import make_training_env
-
-    decoder = None
-    if space != "physical":
-        from latent_gym.decoders import load_decoder
-
-        decoder = load_decoder(decoder_dir)
-    config = ppo_config(args)
-    envs = make_training_env(f"latent_gym/{task}-v0", config, 0, decoder)
-    rng = np.random.default_rng(0)
-    envs.reset()
-    rounds = max(1, args.throughput_steps // config.num_envs)
-    batches = rng.uniform(-1, 1, (rounds, config.num_envs, envs.action_space.shape[0])).astype(np.float32)
-    started = time.perf_counter()
-    for actions in batches:
-        envs.step(actions)
-    seconds = time.perf_counter() - started
-    envs.close()
-    decode_seconds = 0.0
-    if decoder is not None:
-        started = time.perf_counter()
-        for actions in batches:
-            decoder.decode(actions)
-        decode_seconds = time.perf_counter() - started
-    return {"steps_per_s": rounds * config.num_envs / seconds, "decode_share": decode_seconds / seconds}
+def records_dir(args: Args) -> Path:
+    """Where the finished runs' records and the throughput timings live (beside the table, committed)."""
+    return Path(args.results_dir) / f"{args.name}_runs"
 
 
-def read_speeds(path: Path) -> dict[tuple[str, str], dict]:
-    """Throughput per (task, space) as written so far, by this or any process sharing the records."""
+def record_path(args: Args, task: str, space: str, seed: int) -> Path:
+    return records_dir(args) / task / space / f"seed{seed}.json"
+
+
+def read_record(args: Args, task: str, space: str, seed: int) -> dict | None:
+    """The committed record of a run, if it was trained with this command's settings."""
+    path = record_path(args, task, space, seed)
+    if not path.is_file():
+        return None
+    record = json.loads(path.read_text())
+    return record if matches(record, run_settings(args, space), space) else None
+
+
+def speeds_path(args: Args) -> Path:
+    return records_dir(args) / "throughput.json"
+
+
+def read_speeds(args: Args) -> dict[tuple[str, str], dict]:
+    """Throughput per (task, space) as exported so far, by this or any process sharing the records."""
+    path = speeds_path(args)
     saved = json.loads(path.read_text()) if path.is_file() else {}
     return {tuple(key.split("|")): value for key, value in saved.items()}
 
 
-def record_speed(path: Path, task: str, space: str, speed: dict) -> None:
-    """Add one throughput to the file, merged with what is on disk now (other processes write it too)."""
-    from latent_gym.atomic_files import write_json
+# ------------------------------------------------------------------------------ the plan
+@dataclass
+class BenchmarkPlan:
+    """The stages of the runs not recorded yet, and which stage gives which figure."""
 
-    speeds = read_speeds(path)
-    speeds[(task, space)] = speed
-    write_json(path, {"|".join(key): value for key, value in speeds.items()})  # a reader never sees half of it
+    graph: StageGraph
+    runs: dict[tuple[str, str, int], str] = field(default_factory=dict)
+    """(task, space, seed) -> its ppo stage."""
+    speeds: dict[tuple[str, str], str] = field(default_factory=dict)
+    """(task, space) -> its rl_throughput stage."""
+    decoders: dict[str, str] = field(default_factory=dict)
+    """task -> its decoder stage (a pipeline's)."""
+
+
+def build_plan(args: Args, log=print) -> BenchmarkPlan:
+    """Stages for every run of ``args`` without a matching record, and their dependencies."""
+    from latent_gym.pipeline import add_pipeline
+    from latent_gym.rl.bc import DEMO_FIELDS
+
+    plan = BenchmarkPlan(StageGraph())
+    graph, speeds = plan.graph, read_speeds(args)
+    ppo = dataclasses.asdict(args.ppo)
+    for spec in args.tasks:
+        task, seeds = task_seeds(spec)
+        runs = []
+        for seed in seeds:
+            for space in args.spaces if args.seeds is None or seed in args.seeds else ():
+                if read_record(args, task, space, seed) is not None:
+                    log(f"[skip] {task} {space} seed {seed}: recorded in {record_path(args, task, space, seed)}")
+                else:
+                    runs.append((space, seed))
+        timed = [space for space in args.spaces if (task, space) not in speeds]
+        lam_inputs, decoder_inputs, given = {}, {}, {}  # the task pipeline's stages, or the given checkpoints
+        if any(space != "physical" for space in [*timed, *(space for space, _ in runs)]):
+            if args.lam is None:
+                pipeline = add_pipeline(graph, dataclasses.replace(args.pipeline, env=task_id(task), seed=0, score=False))
+                lam_inputs, decoder_inputs = {"lam": pipeline.lam}, {"decoder": pipeline.decoder}
+                plan.decoders[task] = pipeline.decoder
+            else:
+                given = {"given": latent_space_settings(args)}
+        no_decoder, decoder = ({}, {}), (decoder_inputs, given)  # (inputs, config entries) of a stage's decoder
+
+        demos = None
+        if any(space.startswith("latent-bc") for space, _ in runs):
+            cloning = {"task_id": task_id(task), "demos": {name: getattr(args.bc, name) for name in DEMO_FIELDS},
+                       "max_episode_steps": args.ppo.max_episode_steps, **given}  # fmt: skip
+            demos = graph.add("bc_demos", f"bc_demos {task}", cloning, {**lam_inputs, **decoder_inputs})
+        for space in timed:
+            inputs, extra = no_decoder if space == "physical" else decoder
+            timing = {"task_id": task_id(task), "ppo": ppo, "steps": args.throughput_steps, **extra}
+            # Every latent space steps the same decoded env: one timing serves them all.
+            kind = "physical" if space == "physical" else "decoded"
+            plan.speeds[(task, space)] = graph.add("rl_throughput", f"rl_throughput {task} {kind}", timing, inputs)
+        for space, seed in runs:
+            inputs, extra = no_decoder if space == "physical" else decoder
+            if space.startswith("latent-bc"):
+                inputs = {**inputs, "demos": demos}
+            run = {"task_id": task_id(task), "space": space, "total_timesteps": args.steps, "seed": seed, "ppo": ppo,
+                   "bc": dataclasses.asdict(args.bc) if space.startswith("latent-bc") else None,
+                   "eval_every": args.eval_every, "eval_episodes": args.eval_episodes, **extra}  # fmt: skip
+            plan.runs[(task, space, seed)] = graph.add("ppo", f"ppo {task} {space} seed {seed}", run, inputs)
+    return plan
+
+
+# ------------------------------------------------------------------------------ records
+def export_run(args: Args, plan: BenchmarkPlan, root: Path, task: str, space: str, seed: int) -> Path:
+    """Write the committed record of a finished ppo stage."""
+    from latent_gym.atomic_files import write_json
+    from latent_gym.study.cache import output_dir
+    from latent_gym.study.cache import read_record as read_stage
+
+    stage = plan.graph.stages[plan.runs[(task, space, seed)]]
+    done = read_stage(root, stage)
+    lam = decoder = report = None
+    if space != "physical" and args.lam is not None:
+        from latent_gym.decoders import read_decoder_info
+        from latent_gym.study.pipeline_stages import decoder_errors
+
+        lam, decoder = args.lam, args.decoder
+        report = decoder_errors(read_decoder_info(decoder).get("extra", {}).get("report", {}))
+    elif space != "physical":
+        decoder_stage = plan.graph.stages[plan.decoders[task]]
+        lam = str(output_dir(args.work_dir, plan.graph.stages[decoder_stage.inputs["lam"]]))
+        decoder = str(output_dir(args.work_dir, decoder_stage))
+        report = read_stage(root, decoder_stage)["result"]
+    record = {
+        "task": task, "space": space, "seed": seed, "settings": run_settings(args, space), **done["result"],
+        "wall_seconds": done["seconds"], "ppo": dataclasses.asdict(args.ppo), "lam": lam, "decoder": decoder,
+        "decoder_report": report, "finished": time.strftime("%Y-%m-%d"), "machine": machine(args), "stage": stage.key,
+    }  # fmt: skip
+    path = record_path(args, task, space, seed)
+    write_json(path, record)
+    return path
+
+
+def export_speed(args: Args, plan: BenchmarkPlan, root: Path, task: str, space: str) -> None:
+    """Add one throughput to the committed file, merged with what is on disk now (other processes write it too)."""
+    from latent_gym.atomic_files import write_json
+    from latent_gym.study.cache import read_record as read_stage
+
+    speeds = read_speeds(args)
+    speeds[(task, space)] = read_stage(root, plan.graph.stages[plan.speeds[(task, space)]])["result"]
+    write_json(speeds_path(args), {"|".join(key): value for key, value in speeds.items()})  # a reader never sees half of it
+
+
+def machine(args: Args) -> dict:
+    parallel = "ray" if args.backend == "ray" else args.workers
+    return {"cpu": platform.processor() or platform.machine(), "torch_threads": args.threads, "parallel_runs": parallel}
 
 
 # ------------------------------------------------------------------------------ report
@@ -328,12 +390,11 @@ def task_note(task: str, by_space: dict[str, list[dict]]) -> str:
     """One bullet: the decoder's held-out error and, for latent-bc, the cloning and its success before PPO."""
     latent = by_space.get("latent") or by_space.get("latent-bc")
     parts = []
-    if latent and latent[0].get("decoder"):
-        report = decoder_report(Path(latent[0]["decoder"]))
-        if report["val_mse"] is not None:
-            per_dim = ", ".join(f"{v:.2f}" for v in report["val_mse_per_dim"] or [])
-            parts.append(f"decoder held-out action MSE {report['val_mse']:.3f} (mean-action baseline "
-                         f"{report['val_mean_action_mse']:.3f}; per action dimension {per_dim})")  # fmt: skip
+    report = latent[0].get("decoder_report") if latent else None
+    if report and report["val_mse"] is not None:
+        per_dim = ", ".join(f"{v:.2f}" for v in report["val_mse_per_dim"] or [])
+        parts.append(f"decoder held-out action MSE {report['val_mse']:.3f} (mean-action baseline "
+                     f"{report['val_mean_action_mse']:.3f}; per action dimension {per_dim})")  # fmt: skip
     clones = [r for r in by_space.get("latent-bc", []) if r["bc"]]
     if clones:
         bc = clones[0]["bc"]
@@ -343,8 +404,9 @@ def task_note(task: str, by_space: dict[str, list[dict]]) -> str:
     return f"- {task}: " + ("; ".join(parts) if parts else "physical only") + "."
 
 
-PARTITION_FLAGS = ("--tasks", "--spaces", "--seeds", "--threads")
-"""Flags that choose which runs a process trains, not how they are trained."""
+PARTITION_FLAGS = ("--tasks", "--spaces", "--seeds", "--threads", "--workers", "--backend", "--address", "--report-only",
+                   "--work-dir", "--results-dir")  # fmt: skip
+"""Flags that choose which runs a process trains, where and how fast, not how they are trained."""
 
 
 def settings_flags(argv: list[str]) -> list[str]:
@@ -352,50 +414,40 @@ def settings_flags(argv: list[str]) -> list[str]:
     kept, skipping = [], False
     for word in argv:
         if word.startswith("--"):
-            skipping = word in PARTITION_FLAGS
+            skipping = word.partition("=")[0] in PARTITION_FLAGS
         if not skipping:
             kept.append(word)
     return kept
 
 
-def report(args, speeds: dict) -> None:
-    lines = [
-        f"# PPO in the latent vs the physical action space ({time.strftime('%Y-%m-%d')})",
-        "",
-        f"Command: `{' '.join(['python benchmarks/rl_latent_vs_physical.py', *settings_flags(args.argv)])}` (processes "
-        "may split its runs with `--tasks`, `--spaces` and `--seeds`; the rows hold the runs recorded with its settings)",
-        "",
-        f"Machine: {platform.processor() or platform.machine()}, torch threads {args.threads}, runs one at a time per process (processes with disjoint --spaces or --seeds may share the work). "
-        f"{args.steps:,} env steps per run, deterministic evaluation on {args.eval_episodes} fixed seeds every "
-        f"{args.eval_every:,} steps. Final success: mean over seeds; interval: 95% Wilson over the pooled final "
-        "evaluation episodes. Steps to physical's final: first evaluation where the seed-averaged curve reaches "
-        "the physical agent's final mean success.",
-        "",
-        f"PPO (`latent_gym.rl.PPOConfig`): {dataclasses.asdict(ppo_config(args))}. Latent spaces: "
-        + (
-            "the given --lam/--decoder."
-            if args.lam
-            else f"one pipeline per task ({args.pipeline_episodes} noisy fast-expert "
-            f"episodes at {args.pipeline_image_size} px, LAPO + VAE d_z 32, {args.pipeline_steps} LAM steps, MLP decoder)."
-        )
-        + f" latent-bc's cloning (`latent_gym.rl.BCConfig`): {dataclasses.asdict(bc_config(args))}.",
-        "",
-        "| task | space | seeds | final success | 95% interval | per seed | steps to physical's final | "
-        "train env steps/s | env-only steps/s | decoding share |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    figures, notes = [], []
+def _machine_line(records: list[dict]) -> str:
+    """How the table's runs were trained, from their records (one value, or each value seen)."""
+    machines = [r["machine"] for r in records]
+
+    def values(key: str) -> str:
+        return ", ".join(str(value) for value in dict.fromkeys(m[key] for m in machines))
+
+    parallel = set(m["parallel_runs"] for m in machines)
+    how = (
+        "runs one at a time per process (processes with disjoint --spaces or --seeds may share the work)"
+        if parallel == {1}
+        else f"runs at a time per process: {values('parallel_runs')}"
+    )
+    return f"Machine: {values('cpu')}, torch threads {values('torch_threads')}, {how}."
+
+
+def report(args: Args, argv: list[str]) -> Path:
+    """The table and the PNGs from the records of ``args``' tasks and seeds (every space on disk)."""
+    table, figures, notes, shown = [], [], [], []
+    speeds = read_speeds(args)
     for spec in args.tasks:
         task, seeds = task_seeds(spec)
         by_space = {}
         for space in SPACES:  # every setting on disk: processes with disjoint --spaces share one report
-            records = [
-                json.loads(p.read_text())
-                for seed in seeds
-                if finished(p := record_path(args, task, space, seed), args, space, say=False)
-            ]
+            records = [r for seed in seeds if (r := read_record(args, task, space, seed)) is not None]
             if records:
                 by_space[space] = records
+                shown += records
         if not by_space:
             continue
         target = final_success(by_space["physical"])[0] if "physical" in by_space else None
@@ -404,7 +456,7 @@ def report(args, speeds: dict) -> None:
             reach = steps_to_reach(records, target) if target is not None and target > 0 else None
             sps = np.mean([r["train_steps_per_s"] for r in records])
             only = speeds.get((task, space)) or {}
-            lines.append(
+            table.append(
                 f"| {task} | {space} | {len(records)} | {mean:.0%} | {low:.0%}-{high:.0%} | "
                 f"{', '.join(f'{v:.0%}' for v in per_seed)} | {'-' if reach is None else f'{reach:,}'} | {sps:,.0f} | "
                 f"{only.get('steps_per_s', 0):,.0f} | {100 * only.get('decode_share', 0):.0f}% |"
@@ -413,48 +465,101 @@ def report(args, speeds: dict) -> None:
         plot_task(task, by_space, png)
         figures.append(f"![{task}]({png.name})")
         notes.append(task_note(task, by_space))
-    lines += ["", *notes, "", *figures, ""]
-    (Path(args.results_dir) / f"{args.name}.md").write_text("\n".join(lines))
+    pipeline = args.pipeline
+    latent_spaces = (
+        "the given --lam/--decoder."
+        if args.lam
+        else f"one pipeline per task ({pipeline.episodes} noisy {pipeline.expert_style}-expert episodes at "
+        f"{pipeline.image_size} px, LAPO + {pipeline.regularizer.upper()} d_z {pipeline.latent_dim}, {pipeline.steps} LAM "
+        "steps, MLP decoder)."
+    )
+    lines = [
+        f"# PPO in the latent vs the physical action space ({max((r['finished'] for r in shown), default=time.strftime('%Y-%m-%d'))})",
+        "",
+        f"Command: `{' '.join(['python benchmarks/rl_latent_vs_physical.py', *settings_flags(argv)])}` (processes "
+        "may split its runs with `--tasks`, `--spaces` and `--seeds`; the rows hold the runs recorded with its settings)",
+        "",
+        f"{_machine_line(shown) if shown else 'Machine: no runs recorded yet.'} "
+        f"{args.steps:,} env steps per run, deterministic evaluation on {args.eval_episodes} fixed seeds every "
+        f"{args.eval_every:,} steps. Final success: mean over seeds; interval: 95% Wilson over the pooled final "
+        "evaluation episodes. Steps to physical's final: first evaluation where the seed-averaged curve reaches "
+        "the physical agent's final mean success.",
+        "",
+        f"PPO (`latent_gym.rl.PPOConfig`): {dataclasses.asdict(args.ppo)}. Latent spaces: {latent_spaces}"
+        f" latent-bc's cloning (`latent_gym.rl.BCConfig`): {dataclasses.asdict(args.bc)}.",
+        "",
+        "| task | space | seeds | final success | 95% interval | per seed | steps to physical's final | "
+        "train env steps/s | env-only steps/s | decoding share |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        *table,
+        "",
+        *notes,
+        "",
+        *figures,
+        "",
+    ]
+    path = Path(args.results_dir) / f"{args.name}.md"
+    path.write_text("\n".join(lines))
+    return path
 
 
-def main(argv=None) -> None:
-    import sys
+# ------------------------------------------------------------------------------ main
+def run_plan(args: Args, plan: BenchmarkPlan, argv: list[str]) -> dict[str, str]:
+    """Run the plan's stages; each finished run is exported (and the table rewritten) as it ends."""
+    from latent_gym.stops import Stopped
+    from latent_gym.study.backends import make_backend, run_stages
+    from latent_gym.study.spec import Resources
 
+    root = Path(args.work_dir).resolve()
+    stages = list(plan.graph.stages.values())
+    runs = {key: run for run, key in plan.runs.items()}
+    speeds: dict[str, list[tuple[str, str]]] = {}  # one timing stage can serve several spaces
+    for pair, key in plan.speeds.items():
+        speeds.setdefault(key, []).append(pair)
+    exported = []
+
+    def progress(stage, record: dict) -> str:
+        if record.get("state") == "done" and stage.key in runs:
+            exported.append(export_run(args, plan, root, *runs[stage.key]))
+            report(args, argv)
+        for task, space in speeds.get(stage.key, []) if record.get("state") == "done" else []:
+            export_speed(args, plan, root, task, space)
+        return f"{len(exported)} of {len(runs)} runs recorded"
+
+    log = lambda line: print(line, flush=True)  # noqa: E731
+    log(f"{len(runs)} runs to train, {len(stages)} stages, in {root}")
+    backend = make_backend(args.backend, args.workers, args.address, args.threads)
+    resources = {stage.kind: Resources(num_cpus=args.threads) for stage in stages}
+    try:
+        return run_stages(root, stages, backend, resources, log, progress)
+    except Stopped:
+        backend.stop()  # the stages still running stop too (and checkpoint) before the pool closes
+        raise
+    finally:
+        backend.close()
+
+
+def main(args: Args, argv: list[str]) -> int:
     import torch
 
-    args = parse_args(argv)
-    args.argv = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--report-only"]  # the command that trained
-    torch.set_num_threads(
-        args.threads
-    )  # before the pipeline: torch's default oversubscribes a shared CPU (7 vs 110 LAM samples/s)
-    root = Path(args.work_dir)
+    torch.set_num_threads(args.threads)  # before any stage: torch's default oversubscribes a shared CPU
     records_dir(args).mkdir(parents=True, exist_ok=True)
-    speeds_path = records_dir(args) / "throughput.json"
-    for spec in [] if args.report_only else args.tasks:
-        task, seeds = task_seeds(spec)
-        lam_dir = decoder_dir = None
-        if any(space != "physical" for space in args.spaces):
-            lam_dir, decoder_dir = latent_space(task, args, root)
-        for space in args.spaces:
-            if (task, space) not in read_speeds(speeds_path):
-                speed = throughput(task, space, args, decoder_dir)
-                record_speed(speeds_path, task, space, speed)
-                print(f"[throughput] {task} {space}: {speed['steps_per_s']:,.0f} env steps/s, "
-                      f"{100 * speed['decode_share']:.0f}% decoding", flush=True)  # fmt: skip
-        for seed in seeds:
-            if args.seeds is not None and seed not in args.seeds:
-                continue
-            for space in args.spaces:
-                if finished(record_path(args, task, space, seed), args, space):
-                    print(f"[skip] {task} {space} seed {seed}: done", flush=True)
-                    continue
-                train_run(task, space, seed, args, root, lam_dir, decoder_dir)
-                report(args, read_speeds(speeds_path))
-    report(args, read_speeds(speeds_path))
-    print(f"wrote {Path(args.results_dir) / (args.name + '.md')}", flush=True)
+    failed = 0
+    if not args.report_only:
+        states = run_plan(args, build_plan(args), argv)
+        failed = sum(state != "done" for state in states.values())
+    path = report(args, argv)
+    print(f"wrote {path}", flush=True)
+    if failed:
+        print(f"rl_latent_vs_physical.py: {failed} stage(s) failed or were blocked; their logs are named above", flush=True)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
+    import sys
+
+    from latent_gym.cli import parse_script_args
     from latent_gym.stops import run_until_stopped
 
-    raise SystemExit(run_until_stopped("rl_latent_vs_physical.py", main))
+    parsed = parse_script_args(Args, flags=FLAGS)
+    raise SystemExit(run_until_stopped("rl_latent_vs_physical.py", lambda: main(parsed, sys.argv[1:])))

@@ -24,8 +24,17 @@ import torch
 
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
 from latent_gym.cli import parse_script_args
-from latent_gym.pipeline import PipelineConfig, run_pipeline
-from latent_gym.rl import FLAGS, TINY_PIPELINE, BCConfig, PPOConfig, check_space, save_training_report, train_ppo
+from latent_gym.pipeline import PipelineConfig
+from latent_gym.rl import (
+    FLAGS,
+    TINY_PIPELINE,
+    BCConfig,
+    PPOConfig,
+    check_space,
+    latent_space_dirs,
+    save_training_report,
+    train_ppo,
+)
 from latent_gym.stops import run_until_stopped
 
 
@@ -73,11 +82,7 @@ def main(args: Args) -> float:
         from latent_gym.decoders import load_decoder
         from latent_gym.lam import load
 
-        lam_dir, decoder_dir = args.lam, args.decoder
-        if lam_dir is None or decoder_dir is None:
-            pipeline = dataclasses.replace(args.pipeline, env=args.env_id, seed=args.seed, score=False)
-            built = run_pipeline(pipeline, out / "pipeline")
-            lam_dir, decoder_dir = built.lam, built.decoder
+        lam_dir, decoder_dir = latent_space_dirs(args.lam, args.decoder, args.pipeline, args.env_id, args.seed, out)
         lam, decoder = load(lam_dir), load_decoder(decoder_dir)
     # 2. PPO in that space, evaluated on the fixed seeds every --eval-every steps.
     model, vec_normalize, curve, bc_info = train_ppo(args.env_id, args.space, args.total_timesteps, args.seed, args.ppo,

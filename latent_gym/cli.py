@@ -137,7 +137,7 @@ def known_errors() -> tuple[type[BaseException], ...]:
     """
     import gymnasium as gym
 
-    from latent_gym.training.checkpointing import CheckpointError
+    from latent_gym.training.trainer_state import CheckpointError
 
     return ConfigError, ValueError, OSError, ImportError, gym.error.Error, CheckpointError
 

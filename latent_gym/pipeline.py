@@ -1,23 +1,41 @@
-"""The whole pipeline as one library call: collect -> train a LAM -> fit a decoder -> score.
+"""The demo's pipeline as a plan of cached stages: collect -> train a LAM -> fit a decoder -> score.
 
-:func:`run_pipeline` calls the library functions behind the ``latent-gym`` commands (collect,
-train, fit and save a decoder, score checkpoints) and prints and writes what each command does.
-``latent-gym demo`` is this pipeline on its default config plus :func:`write_summary`; the RL
-examples build their tiny LAM and decoder with it. Every stage resumes: rerunning with the same
-config keeps the recorded episodes and the training steps already done.
+:func:`add_pipeline` adds the stages to a :class:`~latent_gym.study.plan.StageGraph` (the RL
+benchmark adds one pipeline per task to its own plan); :func:`run_pipeline` runs them with the
+study's runner (:func:`~latent_gym.study.backends.run_stages`, in this process by default) and
+prints what the ``latent-gym`` commands behind the stages print. ``latent-gym demo`` is this
+pipeline on its default config plus :func:`write_summary`; the RL examples build their tiny LAM
+and decoder with it. A stage's key is the hash of its config and its inputs' keys, so rerunning
+with the same config reuses the finished stages and resumes an interrupted one (the recorded
+episodes, the LAM's training steps); changing a setting reruns only the stages that depend on it.
 
-Under ``out``: ``data/`` (the recording), ``lam/`` (the LAM checkpoint and its training curve),
-``decoder/`` (the latent-to-action decoder) and, when scoring, ``proxy_metrics.json`` and
-``env_loop_metrics.json``.
+Under ``out``::
+
+    stages/<kind>/<key>/     the stages (stage.json, output/, log.txt: latent_gym.study.cache)
+    data/                    -> stages/collect/<key>/output   (the recording)
+    lam/                     -> stages/lam/<key>/output       (the LAM checkpoint and its training curve)
+    decoder/                 -> stages/decoder/<key>/output   (the latent-to-action decoder)
+    env_loop_metrics.json    -> stages/loop_score/<key>/output/env_loop_metrics.json   (scored)
+    proxy_metrics.json       the score stage's metrics, by checkpoint (scored)
+
+The arrows are relative symbolic links, repointed to the stages of the last run.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from latent_gym.config_checks import check_choice, check_int, check_number
+
+if TYPE_CHECKING:
+    from latent_gym.study.plan import StageGraph
 
 
 @dataclass(frozen=True)
@@ -56,7 +74,7 @@ class PipelineConfig:
     seed: int = 0
     """Seed of collection, training and scoring."""
     progress: bool = True
-    """Show progress bars."""
+    """Print the runner's ``[start]`` and ``[done k/n]`` line of every stage (stderr)."""
 
     def __post_init__(self) -> None:
         from latent_gym.envs import EXPERT_STYLES
@@ -83,76 +101,171 @@ class PipelineConfig:
 
 
 @dataclass(frozen=True)
+class PipelineStages:
+    """The keys of a pipeline's stages in a :class:`~latent_gym.study.plan.StageGraph`."""
+
+    data: str
+    """``collect``: the noisy-expert recording."""
+    lam: str
+    """``lam``: the LAM trained on it."""
+    decoder: str
+    """``decoder``: the latent-to-action decoder fitted on the LAM's latents of the recording."""
+    score: str | None = None
+    """``score``: the LAM's proxy metrics on the held-out episodes (None unscored)."""
+    loop_score: str | None = None
+    """``loop_score``: the LAM scored inside the env loop (None unscored)."""
+
+
+def add_pipeline(graph: StageGraph, config: PipelineConfig) -> PipelineStages:
+    """Add the stages of ``config`` to ``graph`` (scoring ones only with ``config.score``)."""
+    from latent_gym.decoders import FitConfig
+    from latent_gym.scoring import ScoreSettings
+    from latent_gym.training import TrainConfig
+    from latent_gym.training.config import TRAIN_OWNED
+
+    task = config.env.rpartition("/")[2]
+    collect = {"env_id": config.env, "episodes": config.episodes, "policy": "expert", "noise": config.noise,
+               "expert_style": config.expert_style, "seed": config.seed, "image_size": config.image_size}  # fmt: skip
+    data = graph.add("collect", f"collect {task} ({config.episodes} episodes)", collect)
+    train = TrainConfig(out="x", steps=config.steps, batch_size=config.batch_size, seed=config.seed, val_every=0).to_dict()
+    for name in TRAIN_OWNED:  # paths and run control: the stage sets them
+        train.pop(name)
+    lam_config = {"lam": config.lam_config().to_dict(), "train": train}
+    lam = graph.add("lam", f"lam {task} lapo {config.regularizer} d{config.latent_dim}", lam_config, {"videos": data})
+    fit = dataclasses.asdict(FitConfig(steps=config.decoder_steps, seed=config.seed))
+    decoder_config = {"env_id": config.env, "kind": "mlp", "hidden_sizes": list(config.decoder_hidden_sizes), "fit": fit}
+    decoder = graph.add("decoder", f"decoder {task}", decoder_config, {"lam": lam, "data": data})
+    if not config.score:
+        return PipelineStages(data, lam, decoder)
+    score = graph.add("score", f"score {task}", dataclasses.asdict(ScoreSettings()), {"lam": lam, "probe": data})
+    loop = {"env_id": config.env, "image_size": config.image_size, "episodes": config.score_episodes,
+            "first_seed": config.seed + config.episodes, "noise": config.noise, "expert_style": config.expert_style}  # fmt: skip
+    loop_score = graph.add("loop_score", f"loop_score {task}", loop, {"lam": lam})
+    return PipelineStages(data, lam, decoder, score, loop_score)
+
+
+@dataclass(frozen=True)
 class PipelineResult:
     """Where the pipeline's outputs are, and its scores."""
 
     data: Path
-    """The recording."""
+    """The recording (``out/data``)."""
     lam: Path
-    """The LAM checkpoint directory."""
+    """The LAM checkpoint directory (``out/lam``)."""
     decoder: Path
-    """The decoder checkpoint directory."""
+    """The decoder checkpoint directory (``out/decoder``)."""
     proxy_metrics: dict | None
     """``proxy_metrics.json``: the score settings and, by checkpoint, the LAM's metrics on the held-out episodes (None unscored)."""
     env_loop: list[dict] | None
     """One ``info["lam_metrics"]`` per scored env-loop episode, then ``{"probes": ...}``."""
 
 
-def run_pipeline(config: PipelineConfig, out: str | Path) -> PipelineResult:
-    """Run every stage into ``out``; a failure in the first stage leaves no new ``out`` behind."""
+class PipelineFailed(RuntimeError):
+    """A stage of the pipeline failed (its log says why); the finished stages are kept."""
+
+
+LINKS = ("data", "lam", "decoder")
+"""``out/<role>`` links to the output of the pipeline's stage of that role."""
+LOOP_LINK = "env_loop_metrics.json"
+PROXY_FILE = "proxy_metrics.json"
+
+
+def run_pipeline(
+    config: PipelineConfig, out: str | Path, backend=None, log: Callable[[str], None] | None = None
+) -> PipelineResult:
+    """Run the stages of ``config`` into ``out`` (see the module's docstring) and print what the
+    commands behind them print. ``backend``: a :func:`~latent_gym.study.backends.make_backend`
+    backend (default: this process, with torch's default thread count); ``log``: where the
+    runner's ``[start]``/``[done k/n]`` lines go (default: stderr with ``config.progress``, else
+    failures only). A stop signal raises :class:`~latent_gym.stops.Stopped` (the stopped stage
+    resumes on the next run); a failed stage raises :class:`PipelineFailed`."""
     import gymnasium as gym
 
-    from latent_gym.data import CollectConfig, collect
-    from latent_gym.decoders import FitConfig, fit_decoder_on_dataset, format_decoder_fit, save_decoder
-    from latent_gym.envs.registration import env_action_shape
-    from latent_gym.metrics import markdown_table
-    from latent_gym.scoring import ScoreConfig, score_checkpoints
-    from latent_gym.training import TrainConfig, train
-    from latent_gym.training.summary import format_training
+    from latent_gym.study.backends import make_backend, run_stages
+    from latent_gym.study.plan import StageGraph
 
     gym.spec(config.env)  # an unknown id or an env module that does not import fails before anything is written
     out = Path(out)
-    existed = out.exists()
-    data, lam_dir, decoder_dir = out / "data", out / "lam", out / "decoder"
-    _announce("collect")
-    try:
-        recorded = collect(CollectConfig(
-            env_id=config.env, out=str(data), episodes=config.episodes, policy="expert", noise=config.noise,
-            expert_style=config.expert_style, seed=config.seed, image_size=config.image_size, resume=True, show_progress=config.progress,
-        ))  # fmt: skip
-    except BaseException:
-        if not existed and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # collect left nothing behind; neither does the pipeline
-        raise
-    print(recorded.summary())
-    # A stop signal raises Stopped out of any stage, so no later stage starts.
-    _announce("train-lam")
-    trained = train(
-        TrainConfig(data=str(data), out=str(lam_dir), steps=config.steps, batch_size=config.batch_size, seed=config.seed,
-                    val_every=0, resume=(lam_dir / "config.json").exists(), progress=config.progress),
-        config.lam_config(),
-    )  # fmt: skip
-    print(format_training(trained))
-    _announce("fit-decoder")
-    decoder, report = fit_decoder_on_dataset(
-        str(lam_dir), str(data), hidden_sizes=config.decoder_hidden_sizes, fit=FitConfig(steps=config.decoder_steps, seed=config.seed),
-        progress=config.progress, env_action_shape=env_action_shape(config.env),
-    )  # fmt: skip
-    print(format_decoder_fit(decoder, save_decoder(decoder, decoder_dir, report)))
-    if not config.score:
-        return PipelineResult(data, lam_dir, decoder_dir, None, None)
-    metrics_path = out / "proxy_metrics.json"
-    _announce("score")
-    scores = score_checkpoints(
-        ScoreConfig(lam=(str(lam_dir),), data=str(data), json=str(metrics_path), force=True, progress=config.progress)
-    )
-    print(markdown_table(scores))
-    from latent_gym.lam import load
+    _check_links(out)
+    graph = StageGraph()
+    stages = add_pipeline(graph, config)
+    if backend is None:
+        import torch
 
-    print(f"\nscoring {config.score_episodes} expert episodes of {config.env} inside the env loop", flush=True)
-    loop = score_in_env_loop(config, load(lam_dir))
-    (out / "env_loop_metrics.json").write_text(json.dumps(loop, indent=2))
-    return PipelineResult(data, lam_dir, decoder_dir, json.loads(metrics_path.read_text()), loop)
+        backend = make_backend("local", threads=torch.get_num_threads())
+    try:
+        states = run_stages(out, list(graph.stages.values()), backend, pipeline_resources(graph), log or _log(config.progress))
+    finally:
+        _link_outputs(out, graph, stages)
+    failed = [graph.stages[key] for key, state in states.items() if state == "failed"]
+    if failed:
+        from latent_gym.study.cache import log_path
+
+        raise PipelineFailed("; ".join(f"stage {stage.name!r} failed (log: {log_path(out, stage)})" for stage in failed))
+    return _report(config, out, graph, stages)
+
+
+def pipeline_resources(graph: StageGraph) -> dict:
+    """One CPU per stage (the backend's ``threads`` sets torch's threads); the LAM trains on the GPU where there is one."""
+    import torch
+
+    from latent_gym.study.spec import Resources
+
+    gpus = 1 if torch.cuda.is_available() else 0
+    return {stage.kind: Resources(num_gpus=gpus if stage.kind == "lam" else 0) for stage in graph.stages.values()}
+
+
+def _log(progress: bool) -> Callable[[str], None]:
+    def log(line: str) -> None:
+        if progress or line.startswith(("[failed", "[blocked")):
+            print(line, file=sys.stderr, flush=True)
+
+    return log
+
+
+def _check_links(out: Path) -> None:
+    for name in LINKS:
+        path = out / name
+        if path.exists() and not path.is_symlink():
+            raise ValueError(
+                f"{path} is a folder, not a link into {out / 'stages'}: it was written by an older latent-gym; "
+                "remove it or pass another --out"
+            )
+
+
+def _link(out: Path, name: str, target: Path) -> None:
+    """``out/name`` -> ``target``, a relative symbolic link (swapped in whole)."""
+    relative = os.path.relpath(target, out)
+    path = out / name
+    if path.is_symlink() and os.readlink(path) == relative:
+        return
+    temporary = out / f".{name}.link"
+    temporary.unlink(missing_ok=True)
+    temporary.symlink_to(relative, target_is_directory=target.is_dir())
+    os.replace(temporary, path)
+
+
+def _link_outputs(out: Path, graph: StageGraph, stages: PipelineStages) -> None:
+    """Link the outputs of the finished stages (after a stop too: the recording is there to look at)."""
+    from latent_gym.study.cache import is_done, output_dir
+    from latent_gym.study.pipeline_stages import LOOP_FILE
+
+    for role in LINKS:
+        stage = graph.stages[getattr(stages, role)]
+        if is_done(out, stage):
+            _link(out, role, output_dir(out, stage))
+    if stages.loop_score is not None and is_done(out, graph.stages[stages.loop_score]):
+        _link(out, LOOP_LINK, output_dir(out, graph.stages[stages.loop_score]) / LOOP_FILE)
+
+
+def _final_validation(lam_dir: Path) -> dict:
+    """The last validation record of a LAM's metrics.jsonl, in the order the trainer wrote it
+    (the stage's record sorts its keys)."""
+    from latent_gym.training.loop import METRICS_FILE
+
+    records = [json.loads(line) for line in (lam_dir / METRICS_FILE).read_text().splitlines() if line.strip()]
+    final = next(record for record in reversed(records) if record["split"] == "val")
+    return {key: value for key, value in final.items() if key not in ("split", "step")}
 
 
 def _announce(stage: str) -> None:
@@ -160,30 +273,39 @@ def _announce(stage: str) -> None:
     print(f"\n== latent-gym {stage} ==", flush=True)
 
 
-def score_in_env_loop(config: PipelineConfig, lam) -> list[dict]:
-    """Run the noisy expert with ScoreLatentActions; one ``info["lam_metrics"]`` per episode."""
-    import gymnasium as gym
+def _report(config: PipelineConfig, out: Path, graph: StageGraph, stages: PipelineStages) -> PipelineResult:
+    """Print what each command prints, from the stages' records; write ``proxy_metrics.json``."""
+    from latent_gym.data import CollectResult
+    from latent_gym.decoders import format_decoder_fit, load_decoder
+    from latent_gym.metrics import markdown_table
+    from latent_gym.study.cache import read_record
+    from latent_gym.training.summary import format_training
+    from latent_gym.training.trainer import TrainResult
 
-    from latent_gym.envs import make_expert
-    from latent_gym.wrappers import ScoreLatentActions
+    def result(key: str) -> dict:
+        return read_record(out, graph.stages[key])["result"]
 
-    env = ScoreLatentActions(gym.make(config.env, image_size=config.image_size), lam)
-    summaries = []
-    try:
-        for episode in range(config.score_episodes):
-            obs, _ = env.reset(seed=config.seed + config.episodes + episode)
-            expert = make_expert(env, noise=config.noise, style=config.expert_style)
-            expert.reset()
-            while True:
-                obs, _, terminated, truncated, info = env.step(expert(obs))
-                if terminated or truncated:
-                    summaries.append({**info["lam_metrics"], "is_success": bool(info["is_success"])})
-                    break
-        # The probes hold out whole episodes, so they need two at least.
-        summaries.append({"probes": env.fit_probes() if config.score_episodes >= 2 else None})
-    finally:
-        env.close()
-    return summaries
+    data, lam_dir, decoder_dir = (out / name for name in LINKS)
+    _announce("collect")
+    collected = result(stages.data)  # its last attempt recorded the episodes the earlier ones had not
+    total, recorded = collected["episodes"], collected["recorded"]
+    print(CollectResult(recorded, total - recorded, total, str(data)).summary())
+    _announce("train-lam")
+    steps = result(stages.lam)["steps"]
+    stop_reason = "completed" if steps >= config.steps else "time_budget"
+    print(format_training(TrainResult(steps, stop_reason, lam_dir, _final_validation(lam_dir))))
+    _announce("fit-decoder")
+    print(format_decoder_fit(load_decoder(decoder_dir), decoder_dir))
+    if not config.score:
+        return PipelineResult(data, lam_dir, decoder_dir, None, None)
+    _announce("score")
+    scores = {str(lam_dir): result(stages.score)}
+    proxy = {"settings": {**graph.stages[stages.score].config, "data": str(data)}, "results": scores}
+    (out / PROXY_FILE).write_text(json.dumps(proxy, indent=2))
+    print(markdown_table(scores))
+    print(f"\nscoring {config.score_episodes} expert episodes of {config.env} inside the env loop", flush=True)
+    loop = json.loads((out / LOOP_LINK).read_text())
+    return PipelineResult(data, lam_dir, decoder_dir, proxy, loop)
 
 
 def write_summary(config: PipelineConfig, result: PipelineResult, out: str | Path) -> tuple[str, Path]:

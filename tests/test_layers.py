@@ -117,7 +117,7 @@ def test_the_graph_sees_the_package():
     graph = import_graph()
     assert "latent_gym.envs.franka.base" in graph["latent_gym.envs.franka.push"]  # envs/ is read as latent_gym.envs
     assert {"latent_gym.envs", "latent_gym.latent_envs"} <= graph["latent_gym"]
-    assert "latent_gym.data.frame_pairs" in graph["latent_gym.scoring.checkpoints"]  # through data's lazy exports
+    assert "latent_gym.data.frame_pairs" in graph["latent_gym.scoring.proxies"]  # through data's lazy exports
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
 
 

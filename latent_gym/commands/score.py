@@ -3,14 +3,14 @@
 Prints a Markdown table with one row per checkpoint, the frozen components each LAM ran
 included, and, with --json, writes the numbers; a rerun with the same --json skips the
 checkpoints already scored with the same settings (unless --force). What is measured and how:
-:mod:`latent_gym.scoring.checkpoints`.
+:mod:`latent_gym.scoring.proxies`.
 """
 
 from __future__ import annotations
 
 import tyro
 
-from latent_gym.scoring.checkpoints import ScoreConfig, score_checkpoints
+from latent_gym.scoring.proxies import ScoreConfig, score_checkpoints
 
 Config = ScoreConfig
 

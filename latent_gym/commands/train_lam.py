@@ -53,7 +53,7 @@ def parse(argv: Sequence[str], prog: str) -> Config:
 
 def _run_defaults(first: Config) -> Config:
     if first.train.resume:
-        from latent_gym.training.checkpointing import read_state_json
+        from latent_gym.training.trainer_state import read_state_json
 
         # Only the saved configs are needed here: Trainer checks the files' integrity on resume.
         state = read_state_json(first.train.out)

@@ -4,7 +4,7 @@ a cosine schedule with a floor, resumable.
 
 The output folder is the policy's checkpoint directory (``config.json`` + ``model.safetensors``,
 loadable with :func:`~latent_gym.policies.load_policy`) plus the trainer state of
-:mod:`latent_gym.training.checkpointing`, ``metrics.jsonl`` and ``training_curve.png``. Rerunning
+:mod:`latent_gym.training.trainer_state`, ``metrics.jsonl`` and ``training_curve.png``. Rerunning
 a stage resumes from its last checkpoint; a finished stage is returned as it is. Under
 ``torchrun`` every rank trains on its own random batches (DDP averages the gradients) and rank 0
 writes the checkpoints.
@@ -26,8 +26,8 @@ from latent_gym.policies.config import ACTING_FIELDS, STAGE_RUN_FIELDS, StageCon
 from latent_gym.policies.data import Samples, batch_images
 from latent_gym.policies.modeling import Policy
 from latent_gym.stops import StopRequests
-from latent_gym.training.checkpointing import has_checkpoint, read_checkpoint
 from latent_gym.training.loop import Metrics, Schedule, TrainingLoop, checkpoint_run, optimizer_step, resume_run, seed_rank
+from latent_gym.training.trainer_state import has_checkpoint, read_checkpoint
 
 LOSSES = ("latent", "act", "frame")
 """L_latent (video samples), L_act (demo samples), L_frame (next frames of video samples: the control)."""

@@ -1,8 +1,8 @@
 """What RL in a latent action space needs beside the wrappers (used by ``examples/*_latent.py``).
 
 - :mod:`~latent_gym.rl.config`: :class:`LatentRLArgs`, the arguments every latent-space RL
-  script shares, and :func:`latent_env_kwargs` (building the tiny pipeline when no LAM and
-  decoder are given, through :func:`latent_gym.pipeline.run_pipeline`);
+  script shares, :func:`latent_space_dirs` (the given LAM and decoder, or the tiny pipeline's,
+  built through :func:`latent_gym.pipeline.run_pipeline`) and :func:`latent_env_kwargs`;
 - :mod:`~latent_gym.rl.callbacks`: :class:`SuccessRateCallback` for stable-baselines3;
 - :mod:`~latent_gym.rl.evaluation`: :func:`evaluate_success_rate` and :func:`finish_training`;
 - :mod:`~latent_gym.rl.plotting`: :func:`save_training_report` (curve PNG + results.json);
@@ -10,13 +10,14 @@
   the ``physical``, ``latent`` or ``latent-bc`` space (``examples/ppo_latent.py``,
   ``benchmarks/rl_latent_vs_physical.py``);
 - :mod:`~latent_gym.rl.vec_env`: :class:`LatentActionVecEnv`, batched decoding for SB3 vector envs;
+- :mod:`~latent_gym.rl.throughput`: :func:`training_env_throughput`, the training env's steps/s without learning;
 - :mod:`~latent_gym.rl.bc`: :class:`BCConfig`, the behaviour-cloned latent policy PPO starts from;
 - :mod:`~latent_gym.rl.policies`: :class:`DecodedActorPolicy`, the actor that trains the decoder online.
 """
 
 from latent_gym.rl.bc import BCConfig, collect_latent_demos, pretrain_actor
 from latent_gym.rl.callbacks import SuccessRateCallback
-from latent_gym.rl.config import FLAGS, TINY_PIPELINE, LatentRLArgs, latent_env_kwargs
+from latent_gym.rl.config import FLAGS, TINY_PIPELINE, LatentRLArgs, latent_env_kwargs, latent_space_dirs
 from latent_gym.rl.evaluation import evaluate_success_rate, finish_training
 from latent_gym.rl.plotting import save_training_report
 from latent_gym.rl.policies import DecodedActorPolicy
@@ -30,6 +31,7 @@ from latent_gym.rl.ppo import (
     make_training_env,
     train_ppo,
 )
+from latent_gym.rl.throughput import training_env_throughput
 from latent_gym.rl.vec_env import LatentActionVecEnv
 
 __all__ = [
@@ -49,9 +51,11 @@ __all__ = [
     "evaluate_success_rate",
     "finish_training",
     "latent_env_kwargs",
+    "latent_space_dirs",
     "make_ppo",
     "make_training_env",
     "pretrain_actor",
     "save_training_report",
     "train_ppo",
+    "training_env_throughput",
 ]

@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-from latent_gym.config_checks import check_int, check_number
+from latent_gym.config_checks import check_choice, check_int, check_number
 
 
 @dataclass(frozen=True)
@@ -66,11 +66,13 @@ class BCConfig:
         check_int("regularization_timesteps", self.regularization_timesteps)
         check_number("noise", self.noise, 0.0)
         check_number("learning_rate", self.learning_rate, 0.0)
-        if self.expert_style not in EXPERT_STYLES:
-            raise ValueError(f"expert_style must be one of {EXPERT_STYLES}, got {self.expert_style!r}")
+        check_choice("expert_style", self.expert_style, EXPERT_STYLES)
         if not np.isfinite(self.log_std):
             raise ValueError(f"log_std must be finite, got {self.log_std!r}")
 
+
+DEMO_FIELDS = ("episodes", "noise", "expert_style", "seed")
+"""The ``BCConfig`` fields that choose the demonstrations (the others shape the regression)."""
 
 FIELDS_ADDED = {"critic_warmup": 0, "fixed_obs_statistics": False, "regularization_steps": 0, "regularization_timesteps": 200_000}
 """``BCConfig`` fields added after runs were saved, each with the value that reproduces such a run

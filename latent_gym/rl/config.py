@@ -9,6 +9,7 @@ from typing import Any
 
 import tyro
 
+from latent_gym.config_checks import check_choice
 from latent_gym.pipeline import PipelineConfig, run_pipeline
 
 TINY_PIPELINE = PipelineConfig(
@@ -59,8 +60,7 @@ class LatentRLArgs:
     """torch threads (1 is fastest for small models on a shared CPU)."""
 
     def __post_init__(self) -> None:
-        if self.obs_type not in ("state", "pixels"):
-            raise ValueError(f"obs_type must be 'state' or 'pixels', got {self.obs_type!r}")
+        check_choice("obs_type", self.obs_type, ("state", "pixels"))
         if self.obs_type == "pixels" and self.image_size < 36:
             raise ValueError(f"SB3's CNN needs images of at least 36x36; got image_size={self.image_size!r}")
 
@@ -70,14 +70,21 @@ class LatentRLArgs:
         return "MlpPolicy" if self.obs_type == "state" else "MultiInputPolicy"
 
 
+def latent_space_dirs(
+    lam: str | None, decoder: str | None, pipeline: PipelineConfig, env_id: str, seed: int, out: str | Path
+) -> tuple[Path, Path]:
+    """(LAM, decoder) folders: the given ones, or those of ``pipeline`` built (unscored, on
+    ``env_id`` and ``seed``) under ``out/pipeline``; a rerun reuses its finished stages."""
+    if lam is not None and decoder is not None:
+        return Path(lam), Path(decoder)
+    built = run_pipeline(dataclasses.replace(pipeline, env=env_id, seed=seed, score=False), Path(out) / "pipeline")
+    return built.lam, built.decoder
+
+
 def latent_env_kwargs(args: LatentRLArgs) -> tuple[str, dict[str, Any]]:
     """The latent id and gym.make kwargs for ``args``, building the tiny pipeline if needed."""
     from latent_gym.latent_envs import latent_env_id
 
-    lam, decoder = args.lam, args.decoder
-    if lam is None or decoder is None:
-        pipeline = dataclasses.replace(args.pipeline, env=args.env_id, seed=args.seed, score=False)
-        built = run_pipeline(pipeline, Path(args.out) / "pipeline")
-        lam, decoder = built.lam, built.decoder
+    lam, decoder = latent_space_dirs(args.lam, args.decoder, args.pipeline, args.env_id, args.seed, args.out)
     kwargs = {"lam": str(lam), "decoder": str(decoder), "obs_type": args.obs_type, "image_size": args.image_size}
     return latent_env_id(args.env_id), kwargs

@@ -26,7 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from latent_gym.config_checks import check_int, check_number, is_int
+from latent_gym.config_checks import check_int, check_number, config_from_dict, is_int
 
 SPACES = ("physical", "latent", "latent-bc", "latent-bc-online")
 """Where the agent acts; the ``latent-bc`` ones start from behaviour-cloned actor weights."""
@@ -96,7 +96,7 @@ class PPOConfig:
             check_number(name, getattr(self, name), 0.0)
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma and gae_lambda must lie in (0, 1], got {self.gamma!r} and {self.gae_lambda!r}")
-        if not (type(self.sde_sample_freq) is int and self.sde_sample_freq == -1):  # -1: once per rollout
+        if not (is_int(self.sde_sample_freq) and self.sde_sample_freq == -1):  # -1: once per rollout
             check_int("sde_sample_freq", self.sde_sample_freq)
         if self.target_kl is not None:
             check_number("target_kl", self.target_kl, 0.0)
@@ -104,6 +104,11 @@ class PPOConfig:
             raise ValueError(f"log_std_init must be finite, got {self.log_std_init!r}")
         if not self.net_arch or not all(is_int(width, 1) for width in self.net_arch):
             raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PPOConfig:
+        """The config of ``dataclasses.asdict(config)`` read back from JSON (a stage's config)."""
+        return config_from_dict(cls, {**data, "net_arch": tuple(data.get("net_arch", cls.net_arch))}, "PPO config")
 
     def env_kwargs(self) -> dict[str, Any]:
         """``gym.make`` kwargs of the training and evaluation envs.
@@ -269,11 +274,14 @@ def train_ppo(
     eval_episodes: int = 30,
     log=print,
     checkpoint_dir=None,
+    demos: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> tuple[Any, Any, LearningCurve, dict[str, Any]]:
     """Train PPO in ``space`` and evaluate it every ``eval_every`` env steps (and before training).
 
-    ``lam`` and ``decoder`` (loaded models) are needed by the latent spaces; ``bc`` (a
-    :class:`~latent_gym.rl.bc.BCConfig`, default ``BCConfig()``) by the ``latent-bc`` ones.
+    ``decoder`` (a loaded model) is needed by the latent spaces; ``bc`` (a
+    :class:`~latent_gym.rl.bc.BCConfig`, default ``BCConfig()``) by the ``latent-bc`` ones, with
+    ``demos`` (what :func:`~latent_gym.rl.bc.collect_latent_demos` returns for ``bc``) or ``lam``
+    (a loaded LAM) to label them here.
     Returns the model, its VecNormalize, the learning curve and what the behaviour cloning
     measured (empty for the other spaces). Evaluations run in ``config.num_envs`` sync sub-envs
     (autoreset off, each seed exactly once) and are not counted in ``curve.train_seconds``.
@@ -294,9 +302,10 @@ def train_ppo(
     config = config or PPOConfig()
     check_int("total_timesteps", total_timesteps)
     check_int("eval_every", eval_every)
-    latent = space != "physical"
-    if latent and (lam is None or decoder is None):
-        raise ValueError(f"space={space!r} needs a LAM and a decoder (lam=..., decoder=...)")
+    if space != "physical" and decoder is None:
+        raise ValueError(f"space={space!r} needs a decoder (decoder=...)")
+    if space.startswith("latent-bc") and demos is None and lam is None:
+        raise ValueError(f"space={space!r} clones labelled demonstrations: pass demos=... or a LAM to label them (lam=...)")
     if space.startswith("latent-bc") and bc is None:
         from latent_gym.rl.bc import BCConfig
 
@@ -308,7 +317,6 @@ def train_ppo(
                 "eval_every": eval_every, "eval_episodes": eval_episodes}  # fmt: skip
     resumed = _load_progress(checkpoint_dir, identity, envs, log)
     cloning = space.startswith("latent-bc")
-    demos = None
     if resumed is not None:
         model, envs, curve, bc_info = resumed
     else:
@@ -318,7 +326,7 @@ def train_ppo(
             from latent_gym.rl.bc import pretrain_actor
 
             started = time.perf_counter()
-            demos = _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
+            demos = demos or _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
             states, targets, expert_success = demos
             mse = pretrain_actor(model, envs, states, targets, bc)
             bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,

@@ -2,7 +2,7 @@
 
 - :mod:`~latent_gym.scoring.transitions`: :func:`score_transitions`, the one path from frame
   pairs to latent actions and their SSIM/MSE gains (wrappers, annotation, decoders, probes);
-- :mod:`~latent_gym.scoring.checkpoints`: :func:`score_checkpoints`, probes and gains of LAM
+- :mod:`~latent_gym.scoring.proxies`: :func:`score_checkpoints`, the proxy metrics (probes and gains) of LAM
   checkpoints on a recording (``latent-gym score``, the study's score stage, the demo).
 
 Names import on first use: the wrappers score transitions while checkpoint scoring reads
@@ -17,9 +17,9 @@ from latent_gym._lazy import lazy_exports
 _EXPORTS = {
     "TransitionBatch": "transitions",
     "score_transitions": "transitions",
-    "ScoreConfig": "checkpoints",
-    "ScoreSettings": "checkpoints",
-    "score_checkpoints": "checkpoints",
+    "ScoreConfig": "proxies",
+    "ScoreSettings": "proxies",
+    "score_checkpoints": "proxies",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from latent_gym.config_checks import is_int, is_number
-from latent_gym.scoring.checkpoints import ScoreSettings  # [score]: the library's own settings
+from latent_gym.scoring.proxies import ScoreSettings  # [score]: the library's own settings
 
 try:
     import tomllib

@@ -13,6 +13,7 @@ import os
 import shutil
 from pathlib import Path
 
+from latent_gym.study import pipeline_stages
 from latent_gym.study.cache import StageContext, StageFunction
 
 
@@ -50,7 +51,7 @@ def run_dataset(context: StageContext) -> dict:
 def run_lam(context: StageContext) -> dict:
     from latent_gym.lam import LAMConfig, read_checkpoint_info
     from latent_gym.training import TrainConfig, train
-    from latent_gym.training.checkpointing import has_checkpoint
+    from latent_gym.training.trainer_state import has_checkpoint
 
     config = context.stage.config
     lam = LAMConfig.from_dict(config["lam"])
@@ -202,5 +203,10 @@ STAGE_FUNCTIONS: dict[str, StageFunction] = {
     "pretrain": run_pretrain,
     "policy": run_policy,
     "eval": run_eval,
+    "decoder": pipeline_stages.run_decoder,
+    "loop_score": pipeline_stages.run_loop_score,
+    "bc_demos": pipeline_stages.run_bc_demos,
+    "ppo": pipeline_stages.run_ppo,
+    "rl_throughput": pipeline_stages.run_rl_throughput,
 }
 """Stage kind -> its function (tests swap entries to count calls or to stop mid-study)."""

@@ -6,7 +6,7 @@ exact), the optimizer step with gradient clipping, statistics averaged over ``lo
 into a :class:`Metrics` sink (its history, and ``metrics.jsonl`` on the main process), a tqdm bar,
 periodic checkpoints, and stops (:class:`~latent_gym.stops.StopRequests`, a time budget) agreed by
 every DDP rank. :func:`checkpoint_run` and :func:`resume_run` keep and restore the optimizer and
-every rank's RNG streams in the checkpoint format of :mod:`latent_gym.training.checkpointing`;
+every rank's RNG streams in the checkpoint format of :mod:`latent_gym.training.trainer_state`;
 :func:`seed_rank` gives each rank, and each resume in another world size, its own streams.
 """
 
@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from latent_gym.stops import StopRequests
-from latent_gym.training import checkpointing as ckpt
+from latent_gym.training import trainer_state as ckpt
 from latent_gym.training.distributed import DistContext, any_rank_true, barrier, gather_to_main, sum_across_ranks
 from latent_gym.training.tracking import Tracker, open_tracker
 

@@ -11,7 +11,7 @@ import torch
 from torch import nn
 
 from latent_gym.stops import StopRequests
-from latent_gym.training import checkpointing as ckpt
+from latent_gym.training import trainer_state as ckpt
 from latent_gym.training.config import TrainConfig, changed_fields
 from latent_gym.training.data_loading import (
     ResumableDistributedSampler,

@@ -1,6 +1,7 @@
-"""The main job runs end to end on a tiny budget, writes its outputs and resumes."""
+"""The main job runs end to end on a tiny budget, writes its outputs, reuses its stages and resumes."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -49,11 +50,32 @@ def test_demo_runs_the_pipeline_and_writes_its_outputs(tmp_path, capsys):
     assert loop[0]["steps"] >= loop[0]["scored_steps"] > 0
     assert "linear_probe" in loop[-1]["probes"]
 
-    # A rerun resumes: the recorded episodes are kept, not collected again.
-    episodes = sorted(p.name for p in (out / "data" / "episodes").iterdir())
+    # The folders the docs name are relative links into the stage cache.
+    for name in ("data", "lam", "decoder", "env_loop_metrics.json"):
+        assert (out / name).is_symlink() and os.readlink(out / name).startswith("stages/"), name
+
+    # A rerun reuses every stage (none runs again) and prints the same tables from their records.
+    attempts = {path: json.loads(path.read_text())["attempts"] for path in (out / "stages").glob("*/*/stage.json")}
+    assert len(attempts) == 5
     assert main(["demo", "--out", str(out), *TINY]) == 0
-    assert "recorded 0 episode(s), 3 already present" in capsys.readouterr().out
-    assert sorted(p.name for p in (out / "data" / "episodes").iterdir()) == episodes
+    assert capsys.readouterr().out == printed
+    assert {path: json.loads(path.read_text())["attempts"] for path in attempts} == attempts
+
+    # Another decoder budget fits a new decoder on the same recording and LAM (their stages are reused).
+    first_decoder = os.readlink(out / "decoder")
+    assert main(["demo", "--out", str(out), *TINY, "--decoder-steps", "3"]) == 0
+    assert {path: json.loads(path.read_text())["attempts"] for path in attempts} == attempts
+    assert len(list((out / "stages" / "decoder").iterdir())) == 2 and os.readlink(out / "decoder") != first_decoder
+    assert json.loads((out / "decoder" / "config.json").read_text())["extra"]["report"]["fit"]["steps"] == 3
+
+
+def test_a_folder_of_an_older_demo_is_named_and_left_alone(tmp_path, capsys):
+    out = tmp_path / "demo"
+    (out / "data").mkdir(parents=True)
+    assert main(["demo", "--out", str(out), *TINY]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "older latent-gym" in error[0] and str(out / "data") in error[0]
+    assert sorted(p.name for p in out.iterdir()) == ["data"]
 
 
 @pytest.mark.parametrize(

@@ -147,8 +147,10 @@ def test_train_ppo_evaluates_before_training_and_every_interval(space):
 
 
 def test_train_ppo_needs_a_latent_space_for_the_latent_settings():
-    with pytest.raises(ValueError, match="needs a LAM and a decoder"):
+    with pytest.raises(ValueError, match="needs a decoder"):
         train_ppo(TASK, "latent", 64, config=TINY)
+    with pytest.raises(ValueError, match="pass demos=... or a LAM"):  # the cloning needs labelled states
+        train_ppo(TASK, "latent-bc", 64, config=TINY, decoder=make_decoder())
     with pytest.raises(ValueError, match="space must be one of"):
         train_ppo(TASK, "joint", 64, config=TINY)
 

@@ -11,7 +11,7 @@ import torch
 from safetensors.torch import save_file
 
 from latent_gym.stops import Stopped, StopRequests
-from latent_gym.training import checkpointing as ckpt
+from latent_gym.training import trainer_state as ckpt
 from latent_gym.training.distributed import DistContext
 from latent_gym.training.loop import Metrics, Schedule, TrainingLoop, checkpoint_run, resume_run, seed_rank
 

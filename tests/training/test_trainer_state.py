@@ -6,7 +6,7 @@ import pytest
 import torch
 from safetensors.torch import save_file
 
-from latent_gym.training import checkpointing as ckpt
+from latent_gym.training import trainer_state as ckpt
 
 
 def _trained_optimizer():

@@ -120,17 +120,15 @@ def add_pipeline(graph: StageGraph, config: PipelineConfig) -> PipelineStages:
     """Add the stages of ``config`` to ``graph`` (scoring ones only with ``config.score``)."""
     from latent_gym.decoders import FitConfig
     from latent_gym.scoring import ScoreSettings
-    from latent_gym.training import TrainConfig
-    from latent_gym.training.config import TRAIN_OWNED
+    from latent_gym.study.plan import lam_stage_config
 
     task = config.env.rpartition("/")[2]
     collect = {"env_id": config.env, "episodes": config.episodes, "policy": "expert", "noise": config.noise,
                "expert_style": config.expert_style, "seed": config.seed, "image_size": config.image_size}  # fmt: skip
     data = graph.add("collect", f"collect {task} ({config.episodes} episodes)", collect)
-    train = TrainConfig(out="x", steps=config.steps, batch_size=config.batch_size, seed=config.seed, val_every=0).to_dict()
-    for name in TRAIN_OWNED:  # paths and run control: the stage sets them
-        train.pop(name)
-    lam_config = {"lam": config.lam_config().to_dict(), "train": train}
+    lam_config = lam_stage_config(
+        config.lam_config(), steps=config.steps, batch_size=config.batch_size, seed=config.seed, val_every=0
+    )
     lam = graph.add("lam", f"lam {task} lapo {config.regularizer} d{config.latent_dim}", lam_config, {"videos": data})
     fit = dataclasses.asdict(FitConfig(steps=config.decoder_steps, seed=config.seed))
     decoder_config = {"env_id": config.env, "kind": "mlp", "hidden_sizes": list(config.decoder_hidden_sizes), "fit": fit}

@@ -175,6 +175,17 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     return int(match.group(1)), int(match.group(2))
 
 
+def lam_stage_config(lam, **train_fields) -> dict:
+    """A ``lam`` stage's config: the LAMConfig ``lam`` and Stage I's TrainConfig of ``train_fields``,
+    less the fields the stage sets itself (paths and run control: ``TRAIN_OWNED``)."""
+    from latent_gym.training.config import TRAIN_OWNED, TrainConfig
+
+    train = TrainConfig(out="x", **train_fields).to_dict()
+    for name in TRAIN_OWNED:
+        train.pop(name)
+    return {"lam": lam.to_dict(), "train": train}
+
+
 class StageGraph:
     """Stages added by kind, config and inputs; equal computations get one key and one stage.
     Every pipeline (a study, the demo, a benchmark) builds one and hands ``stages`` (dependencies
@@ -225,7 +236,6 @@ class _Builder(StageGraph):
     # -- Stage I --------------------------------------------------------------------------------
     def lam(self, data: dict[str, str], paradigm: ParadigmChoice, regularizer: RegularizerChoice, latent_dim, head, reduction):
         from latent_gym.lam import LAMConfig
-        from latent_gym.training.config import TRAIN_OWNED, TrainConfig
 
         spec = self.spec
         fields = {"image_size": spec.lam_image_size, **spec.lam, **paradigm.lam_fields()}
@@ -237,11 +247,8 @@ class _Builder(StageGraph):
             fdm_head=head,
             recon_reduction=reduction,
         )
-        train = TrainConfig(out="x", **spec.lam_training).to_dict()
-        for name in TRAIN_OWNED:
-            train.pop(name)
         name = f"{paradigm.text} {regularizer.name}({regularizer.weight!r}) d{latent_dim} {head}"
-        lam = self.add("lam", f"lam {name}", {"lam": config.to_dict(), "train": train}, {"videos": data["videos"]})
+        lam = self.add("lam", f"lam {name}", lam_stage_config(config, **spec.lam_training), {"videos": data["videos"]})
         score = self.add("score", f"score {name}", dataclasses.asdict(spec.score), {"lam": lam, "probe": data["probe"]})
         annotate = self.add("annotate", f"annotate {name}", {"batch_size": 256}, {"lam": lam, "videos": data["videos"]})
         return {"lam": lam, "score": score, "annotate": annotate}

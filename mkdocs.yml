@@ -48,6 +48,7 @@ nav:
       - ALOHA tasks: aloha.md
       - Headless rendering: rendering.md
   - Recording: recording.md
+  - Datasets in and out (LeRobot, robomimic): interop.md
   - Latent action models: lam.md
   - Training: training.md
   - Scoring and metrics: scoring.md

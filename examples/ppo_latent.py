@@ -24,6 +24,7 @@ import torch
 
 import latent_gym  # noqa: F401  (registers latent_gym/ and latent_gym/Latent- ids)
 from latent_gym.cli import parse_script_args
+from latent_gym.config_checks import check_choice
 from latent_gym.pipeline import PipelineConfig
 from latent_gym.rl import (
     FLAGS,
@@ -36,6 +37,7 @@ from latent_gym.rl import (
     train_ppo,
 )
 from latent_gym.stops import run_until_stopped
+from latent_gym.training.tracking import TRACKERS
 
 
 @dataclass
@@ -68,9 +70,12 @@ class Args:
     """The tiny pipeline built when a latent space has no --lam/--decoder."""
     threads: int = 1
     """torch threads (1 is fastest for small models on a shared CPU)."""
+    log: str = "none"
+    """Also log the evaluation success and SB3's values to ``tensorboard`` (OUT/tensorboard) or an offline ``wandb`` run (OUT/wandb)."""
 
     def __post_init__(self) -> None:
         check_space(self.space)
+        check_choice("log", self.log, TRACKERS)
 
 
 def main(args: Args) -> float:
@@ -86,7 +91,8 @@ def main(args: Args) -> float:
         lam, decoder = load(lam_dir), load_decoder(decoder_dir)
     # 2. PPO in that space, evaluated on the fixed seeds every --eval-every steps.
     model, vec_normalize, curve, bc_info = train_ppo(args.env_id, args.space, args.total_timesteps, args.seed, args.ppo,
-                                                     lam, decoder, args.bc, args.eval_every, args.eval_episodes)  # fmt: skip
+                                                     lam, decoder, args.bc, args.eval_every, args.eval_episodes,
+                                                     tracking=args.log, tracking_dir=out)  # fmt: skip
     model.save(out / "ppo_agent")
     vec_normalize.save(str(out / "vecnormalize.pkl"))
     # 3. The curve PNG and results.json.

@@ -34,6 +34,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "run the whole pipeline on an embedded default (the README's main job)"),
     "collect": ("collect", "record episodes of an env as a lossless Minari dataset"),
     "merge": ("merge", "join collection shards into one dataset"),
+    "import": ("import_dataset", "a LeRobotDataset or robomimic / LIBERO HDF5 file as a recording"),
+    "export": ("export_dataset", "a recording or an annotated set as a LeRobotDataset v3.0 folder"),
     "train-lam": ("train_lam", "train a latent action model on a frame-pair dataset"),
     "score": ("score", "proxy metrics of one or several LAM checkpoints on a dataset"),
     "fit-decoder": ("fit_decoder", "fit a latent-to-physical action decoder"),

@@ -26,6 +26,12 @@ def check_number(name: str, value: Any, minimum: float) -> None:
         raise ValueError(f"{name} must be a finite number >= {minimum}, got {value!r}")
 
 
+def check_path(name: str, value: Any) -> None:
+    """A path given as a non-empty string (a field such as ``out`` or ``data``)."""
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{name} must be a non-empty path, got {value!r}")
+
+
 def check_choice(name: str, value: Any, options) -> None:
     if value not in options:
         raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")

@@ -39,16 +39,22 @@ class RunConfig:
     """Run only part I of N of the cells (``I/N``, e.g. ``0/2``); the shards of a spec partition its cells."""
     threads: int = 0
     """torch threads per local stage (0: the spec's ``[resources.<kind>] num_cpus``, 1 by default)."""
+    log: str = "none"
+    """Also log every training stage to ``tensorboard`` (event files in its output folder) or an offline
+    ``wandb`` run (one per stage, named after it, grouped by the study folder, tagged by kind)."""
     dry_run: bool = False
     """Print the plan (cells, stages per kind, steps, episodes, what --out already holds, the time left
     at the mean duration of the finished stages of each kind) and run nothing."""
 
     def __post_init__(self) -> None:
+        from latent_gym.config_checks import check_choice
         from latent_gym.study.backends import check_backend
         from latent_gym.study.plan import parse_shard
+        from latent_gym.training.tracking import TRACKERS
 
         check_backend(self.backend, self.workers, self.address, self.threads)
         parse_shard(self.shard)
+        check_choice("log", self.log, TRACKERS)
 
 
 @dataclass(frozen=True)
@@ -121,6 +127,7 @@ def run(config) -> int:
         address=config.address,
         shard=config.shard,
         threads=config.threads,
+        tracking=config.log,
     )
     print(format_status(config.out))
     if not result.ok:

@@ -23,6 +23,10 @@ stores NaN actions, since Minari's storage needs an action array, and ``"has_act
 its latent_gym.json (episodes written before the key existed have actions); the readers then
 return no "actions" at all.
 
+An imported episode (``latent-gym import``, :mod:`latent_gym.data.importing`) has no seed and a
+``"source"`` entry: the dataset's format, layout version and path, the episode's index there,
+the camera, its fps, and whether its frames passed through a lossy codec (``lossy_frames``).
+
 Readers also accept a plain Minari dataset directory (one holding ``metadata.json``, or
 ``data/metadata.json`` as Minari's own cache lays it out) whose observations hold images.
 """
@@ -125,6 +129,7 @@ def write_episode(
     env_spec: Any = None,
     writer_token: str = "",
     counter: int = 0,
+    source: dict | None = None,
 ) -> Path:
     """Write one finished episode as its own Minari dataset under ``root/episodes``.
 
@@ -190,6 +195,8 @@ def write_episode(
         "seed": seed,
         "instruction": info.instruction,
     }
+    if source is not None:
+        own["source"] = source
     storage.update_metadata({"dataset_id": f"latent_gym/{safe_name}-v0", "minari_version": minari_version, "latent_gym": own})
     sidecar = dict(
         own,

@@ -206,17 +206,24 @@ def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decode
     return model
 
 
-def sb3_logger(verbose: int = 0):
-    """A stable-baselines3 logger that writes no files (stdout with ``verbose``), for ``model.set_logger``.
+def sb3_logger(verbose: int = 0, tracker=None):
+    """A stable-baselines3 logger that writes no files of its own (stdout with ``verbose``; SB3's
+    values to ``tracker``, a :mod:`latent_gym.training.tracking` tracker, as ``sb3/<key>``), for
+    ``model.set_logger``.
 
     Without one, every ``learn()`` makes an empty ``SB3-<date>`` folder in the system temp directory
     (SB3's default log folder); a run writes only under its own folder.
     """
     import sys
 
-    from stable_baselines3.common.logger import HumanOutputFormat, Logger
+    from stable_baselines3.common.logger import HumanOutputFormat, KVWriter, Logger
 
-    return Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if verbose else [])
+    class ToTracker(KVWriter):
+        def write(self, key_values, key_excluded, step: int = 0) -> None:
+            tracker.log({"split": "sb3", "step": step, **key_values})
+
+    formats = [HumanOutputFormat(sys.stdout)] if verbose else []
+    return Logger(folder=None, output_formats=formats + ([ToTracker()] if tracker is not None else []))
 
 
 class NormalizedAgent:
@@ -275,6 +282,8 @@ def train_ppo(
     log=print,
     checkpoint_dir=None,
     demos: tuple[np.ndarray, np.ndarray, float] | None = None,
+    tracking: str = "none",
+    tracking_dir=None,
 ) -> tuple[Any, Any, LearningCurve, dict[str, Any]]:
     """Train PPO in ``space`` and evaluate it every ``eval_every`` env steps (and before training).
 
@@ -290,6 +299,8 @@ def train_ppo(
     there after every evaluation, and a run started again with the same arguments continues from
     the last one (the remaining steps, not bit-identical: SB3 saves no RNG or rollout state).
     A run with ``bc.regularization_steps`` also keeps its demonstrations there (``demos.npz``).
+    ``tracking`` (``tensorboard``, ``wandb``) logs the evaluation success (``eval/success``) and
+    SB3's values (``sb3/...``) at their env steps into ``tracking_dir`` (default: ``checkpoint_dir``).
     """
     import time
 
@@ -332,6 +343,15 @@ def train_ppo(
             bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
                        "seconds": time.perf_counter() - started}  # fmt: skip
             log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
+    tracker = None
+    if tracking != "none":
+        from latent_gym.training.tracking import open_tracker
+
+        folder = tracking_dir or checkpoint_dir
+        if folder is None:
+            raise ValueError(f"tracking={tracking!r} needs a folder to write into: pass tracking_dir or checkpoint_dir")
+        tracker = open_tracker(tracking, folder, config={"identity": identity})
+        model.set_logger(sb3_logger(0, tracker))
     seeds = eval_seeds(eval_episodes)
     eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
     agent = NormalizedAgent(model, envs)
@@ -350,6 +370,8 @@ def train_ppo(
         curve.successes.append(sum(e.success for e in episodes))
         curve.eval_seconds += time.perf_counter() - started
         log(f"  {steps:>9,} steps: eval success {curve.successes[-1]}/{eval_episodes}")
+        if tracker is not None:
+            tracker.log({"split": "eval", "step": int(steps), "success": curve.successes[-1] / eval_episodes})
         save_progress()
 
     warmup = bc.critic_warmup if cloning else 0
@@ -399,6 +421,8 @@ def train_ppo(
             evaluate(model.num_timesteps)
     finally:
         eval_envs.close()
+        if tracker is not None:
+            tracker.close()
     return model, envs, curve, bc_info
 
 

@@ -27,7 +27,7 @@ BUSY_RETRY_S = 5.0
 RAY_INSTALL_HINT = "pip install 'latent-gym[distributed]'"
 
 
-def execute_payload(root: str, stage: dict, inputs: dict[str, dict], device: str, threads: int) -> dict:
+def execute_payload(root: str, stage: dict, inputs: dict[str, dict], device: str, threads: int, log: str = "none") -> dict:
     """Run one stage from plain data (what a worker process or a Ray task receives); a stop
     signal raises :class:`~latent_gym.stops.Stopped` there, as in the parent."""
     from latent_gym.stops import raise_on_signals
@@ -42,6 +42,7 @@ def execute_payload(root: str, stage: dict, inputs: dict[str, dict], device: str
             {role: Stage.from_dict(value) for role, value in inputs.items()},
             device=device,
             threads=threads,
+            log=log,
         )
 
 
@@ -63,7 +64,7 @@ class SequentialBackend:
 
         handle = object()
         threads = self.threads or resources.threads
-        record = execute(root, stage, STAGE_FUNCTIONS[stage.kind], inputs, resources.device, threads)
+        record = execute(root, stage, STAGE_FUNCTIONS[stage.kind], inputs, resources.device, threads, resources.log)
         self._done.append((handle, record))
         return handle
 
@@ -94,7 +95,7 @@ class PoolBackend:
     def submit(self, root: str, stage: Stage, inputs: dict[str, Stage], resources: Resources) -> Future:
         payload = {role: value.to_dict() for role, value in inputs.items()}
         threads = self.threads or resources.threads
-        return self.pool.submit(execute_payload, root, stage.to_dict(), payload, resources.device, threads)
+        return self.pool.submit(execute_payload, root, stage.to_dict(), payload, resources.device, threads, resources.log)
 
     def wait(self, handles: list[Future], timeout: float) -> list[tuple[Future, dict]]:
         done, _ = wait_futures(handles, timeout=timeout, return_when=FIRST_COMPLETED)
@@ -151,7 +152,7 @@ class RayBackend:
         payload = {role: value.to_dict() for role, value in inputs.items()}
         threads = resources.threads
         task = self.remote.options(num_cpus=resources.num_cpus, num_gpus=resources.num_gpus, max_retries=0)
-        ref = task.remote(root, stage.to_dict(), payload, resources.device, threads)
+        ref = task.remote(root, stage.to_dict(), payload, resources.device, threads, resources.log)
         self._submitted.append(ref)
         return ref
 

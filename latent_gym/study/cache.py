@@ -32,6 +32,7 @@ from pathlib import Path
 from latent_gym.atomic_files import write_text
 from latent_gym.study.fingerprints import output_fingerprint
 from latent_gym.study.plan import Stage
+from latent_gym.training.tracking import labelled_runs
 
 STAGES_DIR = "stages"
 RECORD_FILE = "stage.json"
@@ -160,6 +161,8 @@ class StageContext:
     device: str = "cpu"
     threads: int = 0
     """torch threads (0: torch's default)."""
+    log: str = "none"
+    """Tracker of the stage's training (``Resources.log``)."""
 
     @contextlib.contextmanager
     def staging(self):
@@ -195,6 +198,7 @@ def execute(
     inputs: dict[str, Stage],
     device: str = "cpu",
     threads: int = 0,
+    log: str = "none",
 ) -> dict:
     """Run one stage unless it is done; returns its record (``state`` done or failed, or
     ``busy`` when another live process holds it). ``inputs`` maps each role of ``stage.inputs``
@@ -226,13 +230,15 @@ def execute(
         _write_json(folder / RECORD_FILE, record)
         paths = {role: output_dir(root, inputs[role]) for role in stage.inputs}
         results = {role: (read_record(root, inputs[role]) or {}).get("result") or {} for role in stage.inputs}
-        context = StageContext(root, stage, folder / OUTPUT_DIR, paths, results, device, threads)
+        context = StageContext(root, stage, folder / OUTPUT_DIR, paths, results, device, threads, log)
         start = time.perf_counter()
         with open(folder / LOG_FILE, "a") as log:
             log.write(f"--- attempt {record['attempts']} on {record['host']} (pid {record['pid']}) at {time.ctime()}\n")
             stream = _Log(log)
             try:
-                with contextlib.redirect_stdout(stream), contextlib.redirect_stderr(stream):
+                # A tracked run is named after the stage, grouped by the study folder, tagged by kind.
+                labels = labelled_runs(name=stage.name, group=root.name, tags=(stage.kind,))
+                with contextlib.redirect_stdout(stream), contextlib.redirect_stderr(stream), labels:
                     result = function(context)
             except KeyboardInterrupt:
                 log.write("interrupted\n")

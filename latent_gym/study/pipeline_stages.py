@@ -177,6 +177,7 @@ def run_ppo(context: StageContext) -> dict:
         eval_episodes=config["eval_episodes"],
         checkpoint_dir=context.out,
         demos=demos,
+        tracking=context.log,
     )
     return {
         "curve": curve.as_dict(),

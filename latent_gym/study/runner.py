@@ -7,6 +7,7 @@ DIR/report.md, DIR/results.csv, DIR/figures/*.png
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -105,6 +106,7 @@ def run_study(
     threads: int = 0,
     report: bool = True,
     log: Callable[[str], None] | None = None,
+    tracking: str = "none",
 ) -> StudyRun:
     """Run the cells of ``spec`` (a :class:`StudySpec`, a TOML path or a preset name) into ``out``.
 
@@ -113,7 +115,9 @@ def run_study(
     N deterministic parts of the cells (:meth:`Plan.shard`). ``threads``: torch threads of each
     local stage (0: its kind's ``[resources] num_cpus``, 1 unless the spec says otherwise; on a
     CPU shared with other jobs 1 is often fastest, as threads wait on each other). The report is rewritten at the end
-    from every finished stage in ``out`` (``report=False`` skips it).
+    from every finished stage in ``out`` (``report=False`` skips it). ``tracking`` (``tensorboard``,
+    ``wandb``) logs every training stage's metrics there too, one run per stage named after it and
+    grouped by the study folder; ``none`` keeps each kind's ``[resources] log``.
     """
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
@@ -136,7 +140,10 @@ def run_study(
 
     start = time.perf_counter()
     try:
-        states = run_stages(root, stages, backend_object, spec.resources, log, progress)
+        resources = spec.resources
+        if tracking != "none":
+            resources = {kind: dataclasses.replace(value, log=tracking) for kind, value in resources.items()}
+        states = run_stages(root, stages, backend_object, resources, log, progress)
     except Stopped:
         backend_object.stop()  # the stages still running stop too (and checkpoint) before the pool closes
         raise

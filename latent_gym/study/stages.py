@@ -64,6 +64,7 @@ def run_lam(context: StageContext) -> dict:
         progress=False,
         device=device,
         num_threads=context.threads,
+        log=context.log,
     )
     result = train(train_config, lam)  # a stop signal raises Stopped (a KeyboardInterrupt) with the checkpoint saved
     info = read_checkpoint_info(context.out)
@@ -119,7 +120,9 @@ def _train_policy_config(context: StageContext, pretrained: Path | None):
     from latent_gym.policies import PolicyConfig, StageConfig, TrainPolicyConfig
 
     config = context.stage.config
-    stage = StageConfig(**config["stage"], device=context.device, num_threads=context.threads, show_progress=False)
+    stage = StageConfig(
+        **config["stage"], device=context.device, num_threads=context.threads, show_progress=False, log=context.log
+    )
     inputs = context.inputs
     return TrainPolicyConfig(
         strategy=config["strategy"],

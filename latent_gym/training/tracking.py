@@ -9,6 +9,8 @@ Both are off by default; their packages come with ``pip install "latent-gym[trac
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import hashlib
 import math
 from collections.abc import Mapping, Sequence
@@ -19,6 +21,20 @@ TRACKERS = ("none", "tensorboard", "wandb")
 """Values of the ``log`` setting of train-lam, train-policy and the PPO baselines."""
 TRACKING_DIRS = ("tensorboard", "wandb")
 """Folders the trackers write inside a run's output folder."""
+
+
+_LABELS: contextvars.ContextVar[dict | None] = contextvars.ContextVar("tracking_labels", default=None)
+
+
+@contextlib.contextmanager
+def labelled_runs(**labels: Any):
+    """Runs opened inside get these ``name``, ``group`` and ``tags`` (the orchestrator knows them
+    best: a study names a stage's run after the stage, groups it by study and tags it by kind)."""
+    token = _LABELS.set({**(_LABELS.get() or {}), **labels})
+    try:
+        yield
+    finally:
+        _LABELS.reset(token)
 
 
 class Tracker(Protocol):
@@ -98,6 +114,8 @@ def open_tracker(
     """The tracker ``kind`` names (:data:`TRACKERS`) writing into ``out``; None for ``"none"``."""
     if kind not in TRACKERS:
         raise ValueError(f"log must be one of {list(TRACKERS)}, got {kind!r}")
+    labels = _LABELS.get() or {}
+    name, group, tags = labels.get("name", name), labels.get("group", group), labels.get("tags", tags)
     if kind == "tensorboard":
         return TensorBoardTracker(Path(out))
     if kind == "wandb":

@@ -349,3 +349,19 @@ def test_regularization_rate_falls_linearly_to_zero_and_bad_steps_are_refused():
         BCConfig(regularization_steps=-1)
     with pytest.raises(ValueError, match="regularization_timesteps"):
         BCConfig(regularization_timesteps=0)
+
+
+def test_train_ppo_logs_its_evaluations_and_sb3_values_to_tensorboard(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    _, _, curve, _ = train_ppo(TASK, "physical", 64, seed=0, config=TINY, eval_every=32, eval_episodes=2,
+                               log=lambda line: None, tracking="tensorboard", tracking_dir=tmp_path)  # fmt: skip
+    events = EventAccumulator(str(tmp_path / "tensorboard"))
+    events.Reload()
+    assert [(e.step, e.value) for e in events.Scalars("eval/success")] == [
+        (step, successes / 2) for step, successes in zip(curve.steps, curve.successes)
+    ]
+    assert any(tag.startswith("sb3/train/") for tag in events.Tags()["scalars"])  # SB3's update statistics
+    with pytest.raises(ValueError, match="needs a folder"):
+        train_ppo(TASK, "physical", 64, config=TINY, tracking="tensorboard")

@@ -53,3 +53,18 @@ def test_seeds_of_two_generations_are_not_pooled(micro_whole):
     assert len(by_configuration([rows[0], {**other, "lam_fingerprint": rows[0]["lam_fingerprint"]}])) == 1
     with pytest.raises(GenerationError, match=r"2 generations.*lam 0000000000000000"):
         by_configuration([rows[0], other])
+
+
+def test_a_tracked_study_writes_event_files_and_keeps_its_keys_and_fingerprints(tmp_path, micro_whole):
+    pytest.importorskip("tensorboard")
+    from fakes.study import micro_spec, quiet
+    from latent_gym.study import run_study
+
+    result = run_study(micro_spec(), tmp_path / "tracked", threads=1, log=quiet, report=False, tracking="tensorboard")
+    assert result.ok
+    for kind in ("lam", "pretrain", "policy"):
+        outputs = list((tmp_path / "tracked" / STAGES_DIR / kind).glob("*/output"))
+        assert outputs and all(list(out.rglob("tensorboard/events.out.tfevents.*")) for out in outputs)
+    # the same keys as the untracked run, and the same LAM bytes: the tracker's files are run files
+    tracked = {row["cell"]: row["lam_fingerprint"] for row in cell_rows(tmp_path / "tracked")}
+    assert tracked == {row["cell"]: row["lam_fingerprint"] for row in cell_rows(micro_whole)}

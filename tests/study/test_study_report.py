@@ -313,7 +313,8 @@ def _proxy_rows(dim: int, head: str, proxies_of: dict[str, list[float]], success
 
 
 def _q4(tmp_path, rows):
-    from latent_gym.study.report import _Figures, _proxies
+    from latent_gym.study.report.common import _Figures
+    from latent_gym.study.report.correlation import _proxies
 
     findings = []
     text = "\n".join(_proxies(rows, _Figures(tmp_path), findings))

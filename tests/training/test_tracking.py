@@ -67,3 +67,14 @@ def test_an_offline_wandb_run_is_written_into_the_output_folder(tmp_path, monkey
 def test_an_unknown_tracker_is_named():
     with pytest.raises(ValueError, match=r"log must be one of \['none', 'tensorboard', 'wandb'\], got 'mlflow'"):
         TrainConfig(out="x", log="mlflow")
+
+
+def test_an_orchestrator_names_groups_and_tags_the_runs_opened_inside(tmp_path, monkeypatch):
+    pytest.importorskip("wandb")
+    from latent_gym.training.tracking import labelled_runs
+
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    with labelled_runs(name="lam lapo d32", group="study-x", tags=("lam",)):
+        tracker = open_tracker("wandb", tmp_path / "run", name="ignored")
+    assert (tracker.run.name, tracker.run.group, tuple(tracker.run.tags)) == ("lam lapo d32", "study-x", ("lam",))
+    tracker.close()

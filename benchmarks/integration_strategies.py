@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Literal
 
 from latent_gym.config_checks import check_choice, check_int
+from latent_gym.evaluation import EvalResult, read_eval
 from latent_gym.policies.strategies import STRATEGIES
 from latent_gym.study import Cell, Plan, Stage, StudySpec, build_plan, paper, run_study, spec_from_text
 from latent_gym.study.layout import PLAN_FILE
@@ -327,6 +328,11 @@ class TaskResult:
     """Evaluation speed (NaN where not measured)."""
 
 
+def _task_result(result: EvalResult) -> TaskResult:
+    """What a record keeps of one task's evaluation (read with ``latent_gym.evaluation.read_eval``)."""
+    return TaskResult(result.env_id, tuple(episode.success for episode in result.episodes), result.env_steps_per_s)
+
+
 @dataclass(frozen=True)
 class CellRecord:
     """One evaluated cell, as exported to ``<name>_cells/<family>/seed<k>/<strategy>.shift<px>.json``:
@@ -391,14 +397,7 @@ class CellRecord:
         if source is not None:
             title = source.title if source.alone else STRATEGIES[source.trained_by].label
             stage_steps.insert(0, (title, values["pretrain_steps"] if source.alone else values["steps"]))
-        evals = {
-            task: TaskResult(
-                info["env_id"],
-                tuple(bool(episode["success"]) for episode in info["per_episode"]),
-                info["aggregated"].get("env_steps_per_s") or math.nan,
-            )
-            for task, info in data["eval"].items()
-        }
+        evals = {task: _task_result(read_eval(info).results[0]) for task, info in data["eval"].items()}
         return cls(
             family, name, seed, PAPER_SHIFT if name != stem else shift, values, tuple(stage_steps),
             data.get("samples_per_s", math.nan), evals, schema=1,
@@ -448,15 +447,7 @@ def export_records(plan: Plan, root: Path, family: Family, args: Args, upper: bo
             continue
         chain = training_stages(plan, cell)
         results = [read_record(root, stage)["result"] for stage in chain]
-        info = json.loads((output_dir(root, evaluation) / "eval_info.json").read_text())
-        evals = {
-            task_name(task["task_group"]): TaskResult(
-                task["task_group"],
-                tuple(bool(episode["success"]) for episode in task["per_episode"]),
-                task["aggregated"].get("env_steps_per_s", math.nan),
-            )
-            for task in info["per_task"]
-        }
+        evals = {task_name(task.env_id): _task_result(task) for task in read_eval(output_dir(root, evaluation)).results}
         record = CellRecord(
             family.name, UPPER if upper else cell.strategy, cell.seed, cell.random_shift, settings(args),
             tuple((stage_title(stage, stage is chain[-1]), int(result["steps"])) for stage, result in zip(chain, results)),

@@ -40,6 +40,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "score": ("score", "proxy metrics of one or several LAM checkpoints on a dataset"),
     "fit-decoder": ("fit_decoder", "fit a latent-to-physical action decoder"),
     "eval-policy": ("eval_policy", "closed-loop success of a learned policy on the fixed evaluation seeds"),
+    "eval-merge": ("eval_merge", "pool the folders of an eval-policy --shard run into one eval_info.json"),
     "annotate": ("annotate", "label action-free episodes with a LAM's latent actions (Stage II)"),
     "train-policy": ("train_policy", "train a policy with an integration strategy (Stages II/III)"),
     "study": ("study", "the paper's design study: run a spec (cached, resumable, local or Ray), status, report"),

@@ -10,17 +10,20 @@ from latent_gym.data.sharding import Shard
 
 Config = CollectConfig
 
+SHARD_FLAG = PrimitiveConstructorSpec(
+    nargs=1,
+    metavar="I/N",
+    instance_from_str=lambda args: Shard.parse(args[0]),
+    is_instance=lambda value: isinstance(value, Shard),
+    str_from_instance=lambda shard: [str(shard)],
+)
+"""A :class:`~latent_gym.data.Shard` field as one ``--shard I/N`` flag (here and in ``eval-policy``)."""
+
 FLAGS = {
     CollectConfig: {
         "env_id": tyro.conf.arg(aliases=("--env",)),
         "show_progress": tyro.conf.arg(aliases=("--progress",)),  # so --no-progress, as in every command
-        "shard": PrimitiveConstructorSpec(
-            nargs=1,
-            metavar="I/N",
-            instance_from_str=lambda args: Shard.parse(args[0]),
-            is_instance=lambda value: isinstance(value, Shard),
-            str_from_instance=lambda shard: [str(shard)],
-        ),  # fmt: skip
+        "shard": SHARD_FLAG,
     },
 }
 

@@ -9,14 +9,27 @@ the same numbers), so every policy meets the same initial states. Writes ``eval_
 steps per second), ``report.md`` and the first ``--videos`` episodes as MP4 (rendered at
 ``--video-size`` px, with the instruction, step and success drawn on them) and a contact sheet to
 ``--out/videos`` (a suite: one folder per task setting plus the overall pair), and prints the report.
+
+Split over processes or machines: ``--shard I/N`` runs the episodes ``k`` of every task with
+``k mod N == I`` (the folder records the shard and the whole seed list), ``--device cuda:I`` puts
+the policy on a GPU, and ``latent-gym eval-merge`` pools the shards' folders into the unsharded
+run's ``eval_info.json``::
+
+    for I in 0 1; do latent-gym eval-policy --policy runs/policy --suite franka-10 --shard $I/2 --device cuda:$I --out runs/eval.$I & done; wait
+    latent-gym eval-merge runs/eval.0 runs/eval.1 --out runs/eval
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import tyro
+
+from latent_gym.commands.collect import SHARD_FLAG
 from latent_gym.config_checks import check_int, json_object
+from latent_gym.data.sharding import Shard
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, UnknownSuiteError, get_suite
 
 
@@ -53,6 +66,11 @@ class Config:
     """How the policy runs its action chunks: ``open-loop`` or ``ensemble`` (default: as trained)."""
     action_steps: int | None = None
     """Actions run per chunk in ``open-loop`` (0: the whole chunk; default: as trained)."""
+    device: str = "cpu"
+    """torch device the policy runs on: ``cpu``, ``cuda`` or ``cuda:N``."""
+    shard: Shard = field(default_factory=Shard)
+    """Run only part I of N of every task's seeds (seed index k goes to shard k mod N); merge the
+    shards' folders with ``latent-gym eval-merge``. The default 0/1 runs them all."""
 
     def __post_init__(self) -> None:
         if (self.env is None) == (self.suite is None):
@@ -70,6 +88,8 @@ class Config:
 
         check_video_size(self.video_size)
         check_int("seed_start", self.seed_start, minimum=0)
+        if not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
+            raise ValueError(f"device must be 'cpu', 'cuda' or 'cuda:N', got {self.device!r}")
         self.parsed_env_kwargs()
 
     def parsed_env_kwargs(self) -> dict:
@@ -77,16 +97,31 @@ class Config:
         return {} if self.env_kwargs is None else json_object("env_kwargs", self.env_kwargs)
 
 
+FLAGS = {Config: {"shard": SHARD_FLAG, "device": tyro.conf.arg(metavar="cpu|cuda|cuda:N")}}
+
+
 def run(config: Config) -> int:
+    from latent_gym.checkpoints import WEIGHTS_FILE, file_sha256
     from latent_gym.evaluation import evaluate, evaluate_many
+    from latent_gym.training.distributed import resolve_device
 
     if not Path(config.policy).is_dir():
         raise FileNotFoundError(f"policy folder not found: {config.policy}")
+    device = resolve_device(config.device)  # a GPU that is not there: one line, before anything loads
     from latent_gym.policies import load_policy
 
-    agent = load_policy(config.policy)
+    agent = load_policy(config.policy, device=device)
     if config.execution is not None or config.action_steps is not None:
         agent.set_execution(config.execution, config.action_steps)
+    weights = Path(config.policy) / WEIGHTS_FILE
+    # What eval-merge compares across shards (the weights, how chunks run) and where this one ran.
+    agent_info = {
+        "policy": str(Path(config.policy).resolve()),
+        "weights_sha256": file_sha256(weights) if weights.is_file() else None,
+        "execution": config.execution,
+        "action_steps": config.action_steps,
+        "device": str(device),
+    }
     common = dict(
         num_envs=config.num_envs,
         vectorization_mode="sync" if config.sync else "async",
@@ -96,7 +131,8 @@ def run(config: Config) -> int:
         out=config.out,
         show_progress=config.progress,
         seed_start=config.seed_start,
-        agent_info={"policy": str(Path(config.policy).resolve())},
+        agent_info=agent_info,
+        shard=config.shard,
     )
     if config.env is not None:
         result = evaluate(agent, config.env, episodes=EPISODES_PER_TASK if config.episodes is None else config.episodes, **common)
@@ -104,4 +140,8 @@ def run(config: Config) -> int:
         result = evaluate_many(agent, config.suite, episodes=config.episodes, **common)
     print(result.report())
     print(f"wrote {Path(config.out) / 'eval_info.json'}")
+    if config.shard.count > 1:
+        print(
+            f"shard {config.shard}: pool all {config.shard.count} shards' folders with latent-gym eval-merge SHARD_DIR... --out NEW_FOLDER"
+        )
     return 0

@@ -7,15 +7,27 @@
 
 - :mod:`~latent_gym.evaluation.seeds`: the seed lists (episode ``i`` uses ``EVAL_SEED_START + i``);
 - :mod:`~latent_gym.evaluation.rollout`: the vector-env loop that runs each seed exactly once;
-- :mod:`~latent_gym.evaluation.results`: per-episode results, aggregates, ``eval_info.json``, ``report.md``;
+- :mod:`~latent_gym.evaluation.results`: per-episode results, aggregates, LeRobot's ``eval_info.json``
+  (read back by :func:`read_eval`), ``report.md``;
 - :mod:`~latent_gym.evaluation.video`: MP4s of the first episodes;
-- :mod:`~latent_gym.evaluation.evaluator`: :func:`evaluate` (one task) and :func:`evaluate_many` (a suite).
+- :mod:`~latent_gym.evaluation.evaluator`: :func:`evaluate` (one task) and :func:`evaluate_many` (a suite),
+  either of them for one shard of the seeds (``shard=``);
+- :mod:`~latent_gym.evaluation.merging`: :func:`merge_shards`, the shards' folders as the unsharded run's.
 """
 
 from latent_gym.evaluation.evaluator import VECTORIZATION_MODES, evaluate, evaluate_many, make_eval_envs
-from latent_gym.evaluation.results import EpisodeResult, EvalResult, MultiEvalResult, summary_table, task_folder, wilson_interval
+from latent_gym.evaluation.merging import merge_shards
+from latent_gym.evaluation.results import (
+    EpisodeResult,
+    EvalResult,
+    MultiEvalResult,
+    read_eval,
+    summary_table,
+    task_folder,
+    wilson_interval,
+)
 from latent_gym.evaluation.rollout import Agent, agent_description, run_episodes
-from latent_gym.evaluation.seeds import EvalTask, eval_seeds, eval_tasks
+from latent_gym.evaluation.seeds import EvalShard, EvalTask, eval_seeds, eval_tasks
 from latent_gym.evaluation.video import EpisodeVideos, write_video
 
 __all__ = [
@@ -24,6 +36,7 @@ __all__ = [
     "EpisodeResult",
     "EpisodeVideos",
     "EvalResult",
+    "EvalShard",
     "EvalTask",
     "MultiEvalResult",
     "agent_description",
@@ -32,6 +45,8 @@ __all__ = [
     "evaluate",
     "evaluate_many",
     "make_eval_envs",
+    "merge_shards",
+    "read_eval",
     "run_episodes",
     "summary_table",
     "task_folder",

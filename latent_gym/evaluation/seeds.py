@@ -6,6 +6,10 @@ seed lists (the same numbers: :func:`latent_gym.suites.get_suite` builds them fr
 and ``episodes=N`` evaluates the first ``N`` of them. A seed fixes the whole initial state (robot
 noise, object poses, perturbations), so two policies evaluated on the same list start from the same
 states, episode by episode.
+
+A sharded evaluation (:class:`EvalShard`) runs part ``I`` of ``N`` of every task's list: seed index
+``k`` goes to shard ``k mod N``, so the shards partition the list and their episodes pool into the
+unsharded run's (:func:`~latent_gym.evaluation.merging.merge_shards`).
 """
 
 from __future__ import annotations
@@ -13,10 +17,13 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from latent_gym.config_checks import check_int, is_int
 from latent_gym.suites import EPISODES_PER_TASK, EVAL_SEED_START, Suite, SuiteEntry, get_suite
+
+if TYPE_CHECKING:
+    from latent_gym.data.sharding import Shard
 
 
 def eval_seeds(episodes: int, seed_start: int = EVAL_SEED_START) -> tuple[int, ...]:
@@ -94,3 +101,31 @@ def eval_tasks(
         else:
             raise TypeError(f"a task is an env id, a SuiteEntry or an EvalTask, got {task!r}")
     return result
+
+
+@dataclass(frozen=True)
+class EvalShard:
+    """The part of one task's seed list a sharded evaluation runs: seed index ``k`` goes to shard ``k mod N``."""
+
+    shard: Shard
+    """Which part, ``I/N`` (:class:`latent_gym.data.Shard`)."""
+    all_seeds: tuple[int, ...]
+    """The task's whole seed list, which the ``N`` shards split."""
+
+    def __post_init__(self):
+        object.__setattr__(self, "all_seeds", tuple(int(seed) for seed in self.all_seeds))
+        if not self.positions:
+            raise ValueError(
+                f"shard {self.shard} gets no episode of a task with {len(self.all_seeds)} seed(s): "
+                f"split it into at most {len(self.all_seeds)} shards"
+            )
+
+    @property
+    def positions(self) -> tuple[int, ...]:
+        """Indices in ``all_seeds`` of the episodes this shard runs, in order."""
+        return tuple(self.shard.episode_indices(len(self.all_seeds)))
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """The seeds this shard runs, in order."""
+        return tuple(self.all_seeds[k] for k in self.positions)

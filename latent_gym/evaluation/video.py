@@ -316,7 +316,7 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
 # ----------------------------------------------------------------------------- the recorder
 @dataclass
 class _Filming:
-    episode_ix: int
+    episode_ix: int  # its number in the whole seed list
     instruction: str
     writer: VideoWriter
     thumbnails: list[tuple[int, np.ndarray]] = field(default_factory=list)
@@ -329,11 +329,23 @@ class EpisodeVideos:
     The rollout calls ``film(episode_of)`` before each reset (switches the frames of exactly the
     sub-envs that will run a filmed episode), ``start(env_ix, episode_ix, info, instruction)`` at
     the episode's reset, ``add(info, steps, successes)`` after every vector step and
-    ``finish(env_ix, result)`` when it ends (writes ``folder/eval_episode_<episode_ix>.mp4``);
+    ``finish(env_ix, result)`` when it ends (writes ``folder/eval_episode_<number>.mp4``);
     :meth:`write_contact_sheet` once all are done, :meth:`close` in any case.
+
+    ``numbers`` gives each episode of the rollout's list its number in the task's whole seed list
+    (a shard runs part of it); an episode is filmed when its number is below ``count``, so the
+    shards of an evaluation film the episodes the unsharded run films. Default: its index.
     """
 
-    def __init__(self, envs, folder: str | Path, count: int, fps: float | None = None, title: str = ""):
+    def __init__(
+        self,
+        envs,
+        folder: str | Path,
+        count: int,
+        fps: float | None = None,
+        title: str = "",
+        numbers: Sequence[int] | None = None,
+    ):
         try:
             envs.get_attr(FILMING_ATTR)
         except AttributeError:
@@ -341,23 +353,29 @@ class EpisodeVideos:
                 "EpisodeVideos films envs wrapped in RenderVideoFrames: make them with make_eval_envs(..., video_size=256)"
             ) from None
         self.envs, self.folder, self.count, self.title = envs, Path(folder), int(count), title
+        self.numbers = None if numbers is None else np.asarray(numbers, dtype=int)
         self.fps = fps or envs.metadata.get("render_fps") or DEFAULT_FPS
         self._switched_on = np.zeros(envs.num_envs, dtype=bool)
         self._filming: dict[int, _Filming] = {}  # env_ix -> its filmed episode
         self.written: dict[int, Path] = {}
-        """Videos written so far, by episode index."""
+        """Videos written so far, by episode number."""
         self.rows: dict[int, SheetRow] = {}
-        """Contact-sheet rows of the written videos, by episode index."""
+        """Contact-sheet rows of the written videos, by episode number."""
 
     @property
     def filming(self) -> bool:
         """Whether some sub-env's episode is being filmed."""
         return bool(self._filming)
 
+    def _number(self, episode_ix):
+        """The episode's number in the whole seed list (its index where no ``numbers`` were given)."""
+        return episode_ix if self.numbers is None else self.numbers[episode_ix]
+
     def film(self, episode_of: np.ndarray) -> None:
         """Switch frames on in the sub-envs whose episode (``episode_of[k]``, -1 idle) is filmed, off elsewhere."""
         episode_of = np.asarray(episode_of)
-        wanted = (episode_of >= 0) & (episode_of < self.count)
+        running = episode_of >= 0
+        wanted = running & (self._number(np.where(running, episode_of, 0)) < self.count)
         if not np.array_equal(wanted, self._switched_on):
             self.envs.set_attr(FILMING_ATTR, [bool(on) for on in wanted])
             self._switched_on = wanted
@@ -377,9 +395,10 @@ class EpisodeVideos:
         dropped = self._filming.pop(env_ix, None)
         if dropped is not None:
             dropped.writer.abort()
-        if episode_ix < self.count:
-            path = self.folder / f"eval_episode_{episode_ix}.mp4"
-            self._filming[env_ix] = _Filming(episode_ix, instruction, VideoWriter(path, self.fps))
+        number = int(self._number(episode_ix))
+        if number < self.count:
+            path = self.folder / f"eval_episode_{number}.mp4"
+            self._filming[env_ix] = _Filming(number, instruction, VideoWriter(path, self.fps))
             self._add(self._filming[env_ix], self._frame(info, env_ix), 0, False)
 
     def add(self, info: dict, steps: Sequence[int], successes: Sequence[bool]) -> None:

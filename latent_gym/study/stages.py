@@ -183,16 +183,16 @@ def run_eval(context: StageContext) -> dict:
         show_progress=False,
         agent_info={"policy": str(context.inputs["policy"])},
     )
-    info = result.eval_info()
+    # The stage result keeps the keys cached studies hold: per task "<env id>|<setting label>".
     per_task = {
-        f"{task['task_group']}|{task['task_id']}": {
-            key: task["aggregated"][key] for key in ("pc_success", "pc_success_ci95", "n_success", "n_episodes", "eval_s")
+        f"{task.env_id}|{task.label}": {
+            key: task.aggregated[key] for key in ("pc_success", "pc_success_ci95", "n_success", "n_episodes", "eval_s")
         }
-        for task in info["per_task"]
+        for task in result.results
     }
+    pooled = result.aggregated
     overall = {
-        key: info["overall"][key]
-        for key in ("pc_success", "pc_success_ci95", "n_success", "n_episodes", "avg_task_pc_success", "eval_s")
+        key: pooled[key] for key in ("pc_success", "pc_success_ci95", "n_success", "n_episodes", "avg_task_pc_success", "eval_s")
     }
     return {"per_task": per_task, "overall": overall}
 

@@ -41,6 +41,9 @@ def resolve_device(name: str, local_rank: int = 0) -> torch.device:
             raise ValueError(f"device {name!r} was asked for but torch sees no CUDA device")
         if name == "cuda":
             return torch.device("cuda", local_rank % torch.cuda.device_count())
+        count = torch.cuda.device_count()
+        if torch.device(name).index >= count:  # torch would fail later, at the first tensor moved there
+            raise ValueError(f"device {name!r} was asked for but torch sees {count} CUDA device(s): cuda:0 to cuda:{count - 1}")
     return torch.device(name)
 
 

@@ -47,7 +47,7 @@ def test_trains_then_evaluates(tmp_path, demos, capsys):
         == 0
     )
     info = json.loads((out / "eval_info.json").read_text())
-    assert [episode["seed"] for episode in info["per_episode"]] == [1_000_000, 1_000_001]
+    assert info["latent_gym"]["per_task"][0]["seeds"] == [1_000_000, 1_000_001] and info["overall"]["n_episodes"] == 2
 
 
 def test_bad_inputs_exit_2_with_one_line(tmp_path, demos, capsys):

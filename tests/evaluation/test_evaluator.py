@@ -23,17 +23,23 @@ def test_async_evaluation_writes_eval_info_report_and_videos(tmp_path, expert_wr
         out=tmp_path, show_progress=False, wrappers=expert_wrappers,
     )  # fmt: skip
     info = json.loads((tmp_path / "eval_info.json").read_text())
-    assert [e["seed"] for e in info["per_episode"]] == list(eval_seeds(3))
-    assert info["aggregated"]["pc_success"] == 100.0 and info["aggregated"]["env_steps_per_s"] > 0
-    assert info["env_id"] == PRESS and info["agent"]["class"] == "fakes.agents.ExpertAgent"
-    assert info["env_kwargs"]["image_size"] == 16 and info["vectorization_mode"] == "async"
+    (task,), extras = info["per_task"], info["latent_gym"]
+    assert task["task_group"] == PRESS and task["metrics"]["successes"] == [True] * 3
+    assert extras["per_task"][0]["seeds"] == list(eval_seeds(3)) and extras["per_task"][0]["env_steps_per_s"] > 0
+    assert info["overall"]["pc_success"] == 100.0 and extras["agent"]["class"] == "fakes.agents.ExpertAgent"
+    assert extras["per_task"][0]["env_kwargs"]["image_size"] == 16 and extras["per_task"][0]["vectorization_mode"] == "async"
     assert (tmp_path / "report.md").read_text().startswith("# Evaluation of fakes.agents.ExpertAgent")
-    assert [p.rsplit("/", 1)[-1] for p in info["video_paths"]] == ["eval_episode_0.mp4", "eval_episode_1.mp4"]
-    for episode, path in zip(result.episodes, info["video_paths"]):
+    videos = task["metrics"]["video_paths"]
+    assert (
+        [p.rsplit("/", 1)[-1] for p in videos]
+        == ["eval_episode_0.mp4", "eval_episode_1.mp4"]
+        == [p.rsplit("/", 1)[-1] for p in info["overall"]["video_paths"]]
+    )
+    for episode, path in zip(result.episodes, videos):
         assert _frames(path) == episode.length + 1  # the reset frame, then one per step
         with imageio.get_reader(path) as reader:
             assert reader.get_meta_data()["size"] == (256, 256)  # the video size, not the 16 px observation
-    assert info["contact_sheet"].endswith("videos/contact_sheet.png")
+    assert extras["per_task"][0]["contact_sheet"].endswith("videos/contact_sheet.png")
 
 
 def test_envs_without_pixel_observations_are_filmed_through_render(tmp_path, random_agent):
@@ -55,8 +61,10 @@ def test_env_kwargs_override_the_agents_and_suite_settings_keep_theirs(tmp_path,
     assert expert.resets == 2  # once before each task
     info = json.loads((tmp_path / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 4 and info["overall"]["pc_success"] == 100.0
-    assert [t["folder"] for t in info["per_task"]] == ["FrankaPressButton-v0", "FrankaPressButton-v0__light-1"]
-    assert all((tmp_path / t["folder"] / "eval_info.json").is_file() for t in info["per_task"])
+    assert [(t["task_group"], t["task_id"]) for t in info["per_task"]] == [(PRESS, 0), (PRESS, 1)]  # the settings of one env
+    folders = [t["folder"] for t in info["latent_gym"]["per_task"]]
+    assert folders == ["FrankaPressButton-v0", "FrankaPressButton-v0__light-1"]
+    assert all((tmp_path / folder / "eval_info.json").is_file() for folder in folders)
     assert "| **overall** |" in (tmp_path / "report.md").read_text()
 
 

@@ -74,3 +74,20 @@ class RandomAgent:
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         batch = len(episode_start)
         return self.rng.uniform(-1, 1, (batch, self.action_dim)).astype(np.float32), state
+
+
+class PixelMeanAgent:
+    """Acts from each sub-env's own frame alone (its mean colour), so an episode's result depends only on its seed.
+
+    An evaluation split into shards then gives each episode exactly the result the unsharded run
+    gives it; ``devices`` records the ``device`` it was loaded on, as ``load_policy`` is called.
+    """
+
+    def __init__(self, action_dim: int = 2, device: str = "cpu"):
+        self.action_dim, self.device = action_dim, device
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        pixels = obs["pixels"]["pixels"] if isinstance(obs["pixels"], dict) else obs["pixels"]
+        colour = np.asarray(pixels, dtype=np.float64).mean(axis=(1, 2))  # (batch, 3)
+        action = np.tile(colour / 127.5 - 1.0, (1, -(-self.action_dim // 3)))[:, : self.action_dim]
+        return action.astype(np.float32), state

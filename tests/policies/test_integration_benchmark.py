@@ -87,9 +87,22 @@ def test_the_committed_tables_are_what_their_committed_records_render(benchmark,
 
 
 def legacy_record(settings: dict, successes: list[bool]) -> dict:
-    """A schema-1 record, as the benchmark wrote them before it ran through the study runner."""
-    episodes = [{"episode_ix": i, "seed": 1_000_000 + i, "success": s} for i, s in enumerate(successes)]
-    info = {"env_id": "latent_gym/AlohaPressStapler-v0", "per_episode": episodes, "aggregated": {"env_steps_per_s": 100.0}}
+    """A schema-1 record, as the benchmark wrote them before it ran through the study runner (with
+    eval_info.json documents of the layout before LeRobot's: ``per_episode`` and ``aggregated``)."""
+    episodes = [
+        {
+            "episode_ix": i,
+            "seed": 1_000_000 + i,
+            "success": s,
+            "sum_reward": 1.0,
+            "max_reward": 0.5,
+            "length": 50,
+            "instruction": "",
+        }
+        for i, s in enumerate(successes)
+    ]
+    aggregated = {"env_steps_per_s": 100.0, "eval_s": 0.5 * len(successes)}  # 50 steps per episode in 0.5 s
+    info = {"env_id": "latent_gym/AlohaPressStapler-v0", "label": "default", "per_episode": episodes, "aggregated": aggregated}
     return {"settings": settings, "eval": {"AlohaPressStapler": info}, "samples_per_s": 900.0}
 
 
@@ -115,6 +128,7 @@ def test_records_of_both_schemas_render_and_rows_never_pool_two_generations(benc
     records = benchmark.read_records(args)
     # Seed 1's new record replaces its schema-1 one; seed 2's was made with other settings.
     assert sorted((r.seed, r.random_shift, r.schema) for r in records) == [(0, 0, 1), (0, 4, 1), (1, 4, 2)]
+    assert {r.eval["AlohaPressStapler"].env_steps_per_s for r in records if r.schema == 1} == {100.0}
     rows = {(row["label"], row["random_shift"]): row for row in benchmark.table_rows(records)}
     assert set(rows) == {("JAP [schema 1]", 4), ("JAP [aaaaaa/bbbbbb/cccccc]", 4), ("JAP", 0)}
     assert rows[("JAP [schema 1]", 4)]["seeds"] == [0] and rows[("JAP [schema 1]", 4)]["success"] == 0.5

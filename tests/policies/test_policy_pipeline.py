@@ -189,7 +189,8 @@ def test_evaluation_of_a_policy_reproduces_with_its_seeds(tmp_path):
     policy = load_policy(tmp_path / "p")
     runs = [evaluate(policy, ENV_ID, episodes=3, num_envs=2, vectorization_mode="sync", show_progress=False) for _ in range(2)]
     assert [e.seed for e in runs[0].episodes] == [1_000_000, 1_000_001, 1_000_002]
-    assert runs[0].eval_info()["per_episode"] == runs[1].eval_info()["per_episode"]
+    assert runs[0].episodes == runs[1].episodes
+    assert runs[0].eval_info()["per_task"] == runs[1].eval_info()["per_task"]
 
 
 def test_proprio_policies_read_the_recorded_state(tmp_path, lam_dir, demos):

@@ -12,13 +12,16 @@
 - :mod:`~latent_gym.rl.vec_env`: :class:`LatentActionVecEnv`, batched decoding for SB3 vector envs;
 - :mod:`~latent_gym.rl.throughput`: :func:`training_env_throughput`, the training env's steps/s without learning;
 - :mod:`~latent_gym.rl.bc`: :class:`BCConfig`, the behaviour-cloned latent policy PPO starts from;
-- :mod:`~latent_gym.rl.policies`: :class:`DecodedActorPolicy`, the actor that trains the decoder online.
+- :mod:`~latent_gym.rl.policies`: :class:`DecodedActorPolicy`, the actor that trains the decoder online;
+- :mod:`~latent_gym.rl.latent_analysis`: :func:`latent_spread`, :func:`step_effect` and the reach
+  helpers, what a latent box offers an exploring agent (``benchmarks/latent_space_analysis.py``).
 """
 
 from latent_gym.rl.bc import BCConfig, collect_latent_demos, pretrain_actor
 from latent_gym.rl.callbacks import SuccessRateCallback
 from latent_gym.rl.config import FLAGS, TINY_PIPELINE, LatentRLArgs, latent_env_kwargs, latent_space_dirs
 from latent_gym.rl.evaluation import evaluate_success_rate, finish_training
+from latent_gym.rl.latent_analysis import LatentSpread, StepEffect, latent_spread, step_effect
 from latent_gym.rl.plotting import save_training_report
 from latent_gym.rl.policies import DecodedActorPolicy
 from latent_gym.rl.ppo import (
@@ -42,9 +45,11 @@ __all__ = [
     "DecodedActorPolicy",
     "LatentActionVecEnv",
     "LatentRLArgs",
+    "LatentSpread",
     "LearningCurve",
     "NormalizedAgent",
     "PPOConfig",
+    "StepEffect",
     "SuccessRateCallback",
     "check_space",
     "collect_latent_demos",
@@ -52,10 +57,12 @@ __all__ = [
     "finish_training",
     "latent_env_kwargs",
     "latent_space_dirs",
+    "latent_spread",
     "make_ppo",
     "make_training_env",
     "pretrain_actor",
     "save_training_report",
+    "step_effect",
     "train_ppo",
     "training_env_throughput",
 ]

@@ -12,6 +12,7 @@
 - :mod:`~latent_gym.study.plan`: cells and the stage graph, keys = hashes of config + inputs;
 - :mod:`~latent_gym.study.cache`: stage folders, atomic "done" records, locks, logs;
 - :mod:`~latent_gym.study.stages`: what each stage computes (library calls);
+  :mod:`~latent_gym.study.external_data`: the ``[data]`` recordings entered as stages;
 - :mod:`~latent_gym.study.backends`: the scheduler and the local / process-pool / Ray backends;
 - :mod:`~latent_gym.study.layout`: a study folder's spec.toml and plan.json;
 - :mod:`~latent_gym.study.runner`: :func:`run_study`; :mod:`~latent_gym.study.status`: cell states;

@@ -26,14 +26,14 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from latent_gym.study.spec import ParadigmChoice, RegularizerChoice, StudySpec
+from latent_gym.study.fingerprints import output_fingerprint
+from latent_gym.study.spec import DATA_KINDS, ParadigmChoice, RegularizerChoice, StudySpec
 
 CACHE_VERSION = 1
 """Part of every key: bumped when a stage's meaning changes, so old results are not reused."""
 DEMO_SEED_OFFSET = 10_000
 PROBE_SEED_OFFSET = 20_000
 TASK_SEED_STRIDE = 100_000
-DATASET_KINDS = ("videos", "demos", "probe")
 
 
 def stage_key(kind: str, config: dict, inputs: dict[str, str]) -> str:
@@ -65,18 +65,19 @@ class Stage:
 
 @dataclass(frozen=True)
 class Cell:
-    """One point of the study; LAM fields are None for a strategy without latent actions (``scratch``)."""
+    """One point of the study; LAM fields are None for a strategy without latent actions (``scratch``),
+    the policy fields (strategy, seed, normalization, shift) in a proxy-only study (a LAM design alone)."""
 
     id: str
-    strategy: str
-    seed: int
+    strategy: str | None
+    seed: int | None
     paradigm: ParadigmChoice | None
     regularizer: RegularizerChoice | None
     latent_dim: int | None
     fdm_head: str | None
     recon_reduction: str | None
     normalize_latents: bool | None
-    random_shift: int
+    random_shift: int | None
     """Random-shift pixels of its policy stages (the ``random_shift`` axis, else the ``[final]`` budget's)."""
     grids: tuple[str, ...]
     correlation: bool
@@ -212,10 +213,22 @@ class _Builder(StageGraph):
 
     # -- data ---------------------------------------------------------------------------------
     def datasets(self) -> dict[str, str]:
+        """Kind -> the key of the stage whose output is that recording: a ``[data]`` recording
+        (an ``external`` stage) or the tasks' scripted collections joined (a ``dataset`` stage).
+        A proxy-only study reads no demos."""
         spec, settings = self.spec, self.spec.collect
         offsets = {"videos": 0, "demos": DEMO_SEED_OFFSET, "probe": PROBE_SEED_OFFSET}
+        external = spec.data.named()
         keys = {}
-        for kind in DATASET_KINDS:
+        for kind in DATA_KINDS:
+            if spec.proxy_only and kind == "demos":
+                continue  # no policy is trained (a proxy-only spec names videos and probe: checked when parsed)
+            if kind in external:
+                # The content fingerprint is part of the key: changed data gets new stages, nothing stale is reused.
+                path = external[kind]
+                config = {"kind": kind, "path": path, "fingerprint": output_fingerprint(path)}
+                keys[kind] = self.add("external", f"data {kind} {path}", config)
+                continue
             parts = {}
             for index, env_id in enumerate(spec.tasks.envs):
                 config = {
@@ -235,6 +248,7 @@ class _Builder(StageGraph):
 
     # -- Stage I --------------------------------------------------------------------------------
     def lam(self, data: dict[str, str], paradigm: ParadigmChoice, regularizer: RegularizerChoice, latent_dim, head, reduction):
+        """The LAM's Stage I, its proxy metrics and (where policies are planned) its Stage II annotation."""
         from latent_gym.lam import LAMConfig
 
         spec = self.spec
@@ -250,6 +264,8 @@ class _Builder(StageGraph):
         name = f"{paradigm.text} {regularizer.name}({regularizer.weight!r}) d{latent_dim} {head}"
         lam = self.add("lam", f"lam {name}", lam_stage_config(config, **spec.lam_training), {"videos": data["videos"]})
         score = self.add("score", f"score {name}", dataclasses.asdict(spec.score), {"lam": lam, "probe": data["probe"]})
+        if spec.proxy_only:
+            return {"lam": lam, "score": score}
         annotate = self.add("annotate", f"annotate {name}", {"batch_size": 256}, {"lam": lam, "videos": data["videos"]})
         return {"lam": lam, "score": score, "annotate": annotate}
 
@@ -339,6 +355,8 @@ def build_plan(spec: StudySpec) -> Plan:
 
     builder = _Builder(spec)
     data = builder.datasets()
+    if spec.proxy_only:
+        return _proxy_only_plan(builder, data)
     cells: dict[str, Cell] = {}
     lams: dict[tuple, dict[str, str]] = {}
     for grid in spec.grids:
@@ -378,9 +396,7 @@ def build_plan(spec: StudySpec) -> Plan:
             shift = None if shift == builder.default_shift() else shift  # the budget's own: no override, no suffix
             cell_id = _cell_id(strategy, seed, probe.lam_id, normalize, "" if shift is None else f".shift{shift}")
             if cell_id in cells:  # the same cell from another grid
-                old = cells[cell_id]
-                grids = old.grids + tuple(g for g in (grid.name,) if g not in old.grids)
-                cells[cell_id] = dataclasses.replace(old, grids=grids, correlation=old.correlation or grid.correlation)
+                cells[cell_id] = _also_in(cells[cell_id], grid)
                 continue
             roles = {f"{kind}_data": key for kind, key in data.items()}
             lam = None
@@ -398,4 +414,31 @@ def build_plan(spec: StudySpec) -> Plan:
             cells[cell_id] = dataclasses.replace(probe, id=cell_id, stages=roles)
     if not cells:
         raise ValueError(f"spec {spec.name!r} has no cells: its exclusions remove every combination of its grids")
+    return Plan(spec, list(cells.values()), builder.stages)
+
+
+def _also_in(cell: Cell, grid) -> Cell:
+    """``cell``, met again in ``grid``: it belongs to both (and to the correlation if either is marked)."""
+    grids = cell.grids + tuple(name for name in (grid.name,) if name not in cell.grids)
+    return dataclasses.replace(cell, grids=grids, correlation=cell.correlation or grid.correlation)
+
+
+def _proxy_only_plan(builder: _Builder, data: dict[str, str]) -> Plan:
+    """A proxy-only study's plan: one cell per LAM design of the grids (its Stage I and proxy
+    metrics); the strategy, normalization, shift and seed axes are ignored, as no policy is trained."""
+    spec = builder.spec
+    cells: dict[str, Cell] = {}
+    for grid in spec.grids:
+        axes = grid.axes
+        for design in itertools.product(axes.paradigm, axes.regularizer, axes.latent_dim, axes.fdm_head, axes.recon_reduction):
+            cell = Cell("", None, None, *design, None, None, (grid.name,), grid.correlation, {})
+            if any(exclusion.matches(cell.match_values()) for exclusion in spec.exclude):
+                continue
+            if cell.lam_id in cells:
+                cells[cell.lam_id] = _also_in(cells[cell.lam_id], grid)
+                continue
+            roles = {**{f"{kind}_data": key for kind, key in data.items()}, **builder.lam(data, *design)}
+            cells[cell.lam_id] = dataclasses.replace(cell, id=cell.lam_id, stages=roles)
+    if not cells:
+        raise ValueError(f"spec {spec.name!r} has no cells: its exclusions remove every LAM design of its grids")
     return Plan(spec, list(cells.values()), builder.stages)

@@ -57,6 +57,7 @@ _SECTIONS = (
     "name",
     "description",
     "tasks",
+    "data",
     "axes",
     "grids",
     "exclude",
@@ -70,7 +71,7 @@ _SECTIONS = (
     "eval",
     "resources",
 )
-STAGE_KINDS = ("collect", "dataset", "lam", "score", "annotate", "pretrain", "policy", "eval", "decoder", "loop_score", "bc_demos", "ppo", "rl_throughput")  # fmt: skip
+STAGE_KINDS = ("collect", "dataset", "external", "lam", "score", "annotate", "pretrain", "policy", "eval", "decoder", "loop_score", "bc_demos", "ppo", "rl_throughput")  # fmt: skip
 """Stage kinds, in pipeline order (``[resources.<kind>]`` tables name them)."""
 
 
@@ -343,7 +344,8 @@ def parse_exclusion(value: Any, where: str) -> Exclusion:
 # ----------------------------------------------------------------------------- stage settings
 @dataclass(frozen=True)
 class TaskSet:
-    """The tasks every cell trains on (one multi-task policy) and is evaluated on."""
+    """The tasks every cell trains on (one multi-task policy) and is evaluated on; none in a
+    proxy-only study (a spec without ``[tasks]``)."""
 
     envs: tuple[str, ...]
     """Env ids to collect on, in order (a task's index fixes its seed range, see :class:`CollectSettings`)."""
@@ -353,6 +355,8 @@ class TaskSet:
 
 
 def parse_tasks(values: dict) -> TaskSet:
+    if not values:  # no simulator: Stage I and the proxy metrics only
+        return TaskSet(())
     unknown = sorted(set(values) - {"envs", "suite"})
     if unknown:
         _fail("[tasks]", f"unknown key(s) {unknown}; known: envs, suite")
@@ -368,13 +372,31 @@ def parse_tasks(values: dict) -> TaskSet:
             envs = list(get_suite(suite).task_ids)
         except UnknownSuiteError as error:
             _fail("[tasks] suite", str(error))
+    if envs == []:
+        _fail("[tasks] envs", "must list at least one env id, got [] (leave [tasks] out for a proxy-only study)")
     envs = _as_list("[tasks] envs", envs)
     for env in envs:
         if not isinstance(env, str) or not env:
             _fail("[tasks] envs", f"values must be env ids, got {env!r}")
+        _check_registered(env)
     if len(set(envs)) != len(envs):
         _fail("[tasks] envs", f"lists an env twice: {envs!r}")
     return TaskSet(tuple(envs), suite)
+
+
+def _check_registered(env_id: str) -> None:
+    """``env_id`` is an id ``gym.make`` knows (``module:Id`` imports ``module`` first, as ``gym.make`` does)."""
+    import importlib
+
+    import gymnasium as gym
+
+    module, _, name = env_id.rpartition(":")
+    try:
+        if module:
+            importlib.import_module(module)
+        gym.spec(name)
+    except (ImportError, gym.error.Error) as error:
+        _fail("[tasks] envs", f"{env_id!r} is not a registered env id: {error}")
 
 
 @dataclass(frozen=True)
@@ -411,6 +433,90 @@ class CollectSettings:
         if self.max_steps is not None:
             check_int("max_steps", self.max_steps, minimum=2)
         check_choice("expert_style", self.expert_style, EXPERT_STYLES)
+
+
+DATA_KINDS = ("videos", "demos", "probe")
+"""The recordings a study reads: action-free (or labelled) videos for Stages I and II, labelled
+demos for Stage III, labelled probe episodes for the proxy metrics."""
+LABELLED_KINDS = ("demos", "probe")
+"""Kinds whose episodes must carry actions (Stage III clones them; the probes regress them)."""
+
+
+@dataclass(frozen=True)
+class DataSettings:
+    """Recordings of your own (``latent-gym collect`` or ``latent-gym import`` folders) that stand in
+    for the scripted collection of the kinds they name; the kinds left out are collected on ``[tasks]``.
+
+    Paths are resolved against the directory the study is run from (as every path of a spec) and
+    checked when the spec is read: each must be a recording, ``demos`` and ``probe`` labelled ones.
+    """
+
+    videos: str | None = None
+    """Frames for Stage I (LAM training) and Stage II (annotation); actions, if any, are not read."""
+    demos: str | None = None
+    """Labelled demos for Stage III (policy training); unused in a proxy-only study."""
+    probe: str | None = None
+    """Labelled episodes the proxy metrics are measured on."""
+
+    def named(self) -> dict[str, str]:
+        """Kind -> resolved path of every kind this table names, in :data:`DATA_KINDS` order."""
+        return {kind: getattr(self, kind) for kind in DATA_KINDS if getattr(self, kind) is not None}
+
+
+def parse_data(values: dict) -> DataSettings:
+    """``[data]``: each path resolved and checked to be a recording (labelled where the kind needs actions)."""
+    from latent_gym.data.minari_io import read_episode_record, record_has_actions, recorded_episode_dirs
+
+    unknown = sorted(set(values) - set(DATA_KINDS))
+    if unknown:
+        _fail("[data]", f"unknown key(s) {unknown}; known: {', '.join(DATA_KINDS)}")
+    paths = {}
+    for kind, value in values.items():
+        where = f"[data] {kind}"
+        if not isinstance(value, str) or not value:
+            _fail(where, f"must be the path of a recording, got {value!r}")
+        path = Path(value).expanduser().resolve()
+        if not path.exists():
+            _fail(where, f"no recording at {str(path)!r}: the path does not exist")
+        episodes = recorded_episode_dirs(path)
+        if not episodes:
+            _fail(
+                where,
+                f"{str(path)!r} is not a recording (no episodes/ folder of finished episodes); "
+                "make one with `latent-gym collect` or `latent-gym import`",
+            )
+        if kind in LABELLED_KINDS:
+            unlabelled = sum(not record_has_actions(read_episode_record(episode)) for episode in episodes)
+            if unlabelled:
+                _fail(
+                    where,
+                    f"{str(path)!r} holds {unlabelled} action-free episode(s) of {len(episodes)}; {kind} must be labelled "
+                    "(collect without --strip-actions, import without --no-actions)",
+                )
+        paths[kind] = str(path)
+    if "probe" in paths and paths.get("videos") == paths["probe"]:
+        _fail(
+            "[data] probe",
+            f"{paths['probe']!r} is also [data] videos: the proxy metrics would be measured on the episodes the LAMs "
+            "train on; give held-out episodes (for example `latent-gym import --episodes ...` of other episodes)",
+        )
+    return DataSettings(**paths)
+
+
+def _check_demo_actions(path: str, env_ids: tuple[str, ...]) -> None:
+    """The demos act like the tasks: Stage III clones their actions and the evaluation steps the tasks with its own."""
+    from latent_gym.data.minari_io import read_episode_record, recorded_episode_dirs
+    from latent_gym.envs.registration import env_action_shape
+
+    action_dim = int(read_episode_record(recorded_episode_dirs(path)[0])["action_dim"])
+    for env_id in env_ids:
+        shape = env_action_shape(env_id)
+        if shape != (action_dim,):
+            _fail(
+                "[data] demos",
+                f"{path!r} holds {action_dim}-d actions but {env_id} takes actions of shape {shape}: "
+                "the policies learn from the demos and act in the tasks",
+            )
 
 
 @dataclass(frozen=True)
@@ -494,6 +600,8 @@ class StudySpec:
     name: str
     description: str
     tasks: TaskSet
+    data: DataSettings
+    """Recordings that replace the scripted collection of the kinds they name."""
     grids: tuple[Grid, ...]
     exclude: tuple[Exclusion, ...]
     collect: CollectSettings
@@ -516,6 +624,11 @@ class StudySpec:
     """Where the spec was read from (a path or ``preset:<name>``)."""
     text: str = ""
     """The TOML text it was parsed from."""
+
+    @property
+    def proxy_only(self) -> bool:
+        """No tasks: Stage I and the proxy metrics only (no policy, no evaluation; strategies ignored)."""
+        return not self.tasks.envs
 
     @property
     def lam_image_size(self) -> int:
@@ -544,6 +657,17 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
         if not isinstance(value, str):
             _fail(key, f"must be a string, got {value!r}")
     tasks = parse_tasks(_table(document, "tasks"))
+    data = parse_data(_table(document, "data"))
+    if data.demos is not None and tasks.envs:
+        _check_demo_actions(data.demos, tasks.envs)
+    if not tasks.envs:
+        missing = [kind for kind in ("videos", "probe") if kind not in data.named()]
+        if missing:
+            _fail(
+                "[data]",
+                f"a proxy-only study (no [tasks]) has nothing to collect on: it needs videos and probe recordings, "
+                f"missing {', '.join(missing)}",
+            )
     try:
         collect = CollectSettings(**_table(document, "collect"))
     except (TypeError, ValueError) as error:
@@ -608,6 +732,7 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
         name=name,
         description=description,
         tasks=tasks,
+        data=data,
         grids=tuple(grids),
         exclude=exclude,
         collect=collect,

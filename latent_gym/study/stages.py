@@ -13,7 +13,7 @@ import os
 import shutil
 from pathlib import Path
 
-from latent_gym.study import pipeline_stages
+from latent_gym.study import external_data, pipeline_stages
 from latent_gym.study.cache import StageContext, StageFunction
 
 
@@ -200,6 +200,7 @@ def run_eval(context: StageContext) -> dict:
 STAGE_FUNCTIONS: dict[str, StageFunction] = {
     "collect": run_collect,
     "dataset": run_dataset,
+    "external": external_data.run_external,
     "lam": run_lam,
     "score": run_score,
     "annotate": run_annotate,

@@ -20,6 +20,8 @@ from latent_gym.study.layout import read_plan
 from latent_gym.study.plan import stage_closure
 
 PROXIES = ("linear_probe", "mlp_probe", "ssim_gain", "mse_gain", "composite")
+RECORDING_KINDS = ("collect", "external")
+"""Stage kinds that make or enter recordings: a cell's ``data_fingerprint`` covers every one it reads."""
 SECONDS_KINDS = ("collect", "lam", "score", "annotate", "pretrain", "policy", "eval")
 LAM_KEYS = ("paradigm_choice", "regularizer", "reg_weight", "latent_dim", "fdm_head", "recon_reduction")
 """What identifies a LAM design (paradigm choice, regularizer, strength, d_z, head, reduction)."""
@@ -47,6 +49,11 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
         if key is not None and key not in fingerprints:
             fingerprints[key] = stage_fingerprint(records[key], output_dir(root, stages[key]))
         return fingerprints.get(key)
+
+    def recording_fingerprint(key: str) -> str | None:
+        # A [data] recording's content is fingerprinted into its stage's config when the plan is built.
+        stage = stages[key]
+        return stage["config"]["fingerprint"] if stage["kind"] == "external" else fingerprint(key)
 
     def result(key: str | None) -> dict:
         if key is None or records[key].get("state") != "done":
@@ -89,8 +96,8 @@ def cell_rows(root: str | os.PathLike) -> list[dict[str, Any]]:
         row["avg_task_success"] = _number(overall.get("avg_task_pc_success")) / 100
         row["tasks"] = {task: values for task, values in evaluation.get("per_task", {}).items()}
         keys = stage_closure(stages, roles.values())
-        # What the cell learned from, as bytes: its recordings (every collection it reads), LAM and annotation.
-        row["data_fingerprint"] = combined(fingerprint(key) for key in keys if stages[key]["kind"] == "collect")
+        # What the cell learned from, as bytes: its recordings (every collection and [data] recording it reads), LAM and annotation.
+        row["data_fingerprint"] = combined(recording_fingerprint(key) for key in keys if stages[key]["kind"] in RECORDING_KINDS)
         row["lam_fingerprint"] = fingerprint(roles.get("lam"))
         row["annotation_fingerprint"] = fingerprint(roles.get("annotate"))
         for kind in SECONDS_KINDS:

@@ -28,9 +28,10 @@ from latent_gym.study.report.common import CSV_FILE, FIGURES_DIR, REPORT_FILE, _
 from latent_gym.study.report.correlation import _proxies
 from latent_gym.study.report.findings import Finding, _findings_table
 from latent_gym.study.report.latents import _fdm_heads, _latent_dims, _normalization
+from latent_gym.study.report.proxy_only import proxy_only_sections
 from latent_gym.study.report.sections import _cells_table, _paradigms, _strengths
 from latent_gym.study.report.strategies import _strategies
-from latent_gym.study.spec import STAGE_KINDS
+from latent_gym.study.spec import DATA_KINDS, STAGE_KINDS
 from latent_gym.study.table import by_configuration, cell_rows, write_csv
 
 __all__ = ["CSV_FILE", "FIGURES_DIR", "REPORT_FILE", "Finding", "matched", "write_report"]
@@ -61,6 +62,32 @@ def _cost(plan: dict, root: Path) -> list[str]:
     return lines
 
 
+COLLECTED_NAMES = {"videos": "action-free videos", "demos": "demos", "probe": "probe episodes"}
+
+
+def _data_text(plan: dict, root: Path, summary: dict) -> str:
+    """What the study's cells read: the kinds collected per task, then each ``[data]`` recording."""
+    from latent_gym.study.cache import read_record
+
+    external = {stage["config"]["kind"]: stage for stage in plan["stages"].values() if stage["kind"] == "external"}
+    collect = summary["collect"]
+    collected = [f"{collect[kind]} {COLLECTED_NAMES[kind]}" for kind in DATA_KINDS if kind not in external and summary["tasks"]]
+    parts = []
+    if collected:
+        listed = ", ".join(collected[:-1]) + (" and " if len(collected) > 1 else "") + collected[-1]
+        parts.append(f"{listed} per task at {collect['image_size']} px")
+    for kind in DATA_KINDS:
+        if kind in external:
+            config = external[kind]["config"]
+            result = (read_record(root, external[kind]) or {}).get("result") or {}
+            count = f"{result['episodes']} episodes, " if "episodes" in result else ""
+            lossy = ", frames through a lossy codec" if result.get("lossy_frames") else ""
+            parts.append(f"{kind} from `{config['path']}` ({count}fingerprint {config['fingerprint']}{lossy})")
+        elif kind in summary.get("data", {}):  # named, but nothing reads it (a proxy-only study's demos)
+            parts.append(f"{kind} `{summary['data'][kind]}` given but unused: no policy is trained")
+    return "; ".join(parts)
+
+
 def write_report(root: str | os.PathLike) -> Path:
     """Write ``report.md``, ``results.csv`` and ``figures/`` for the study folder ``root``; returns the report's path."""
     root = Path(root)
@@ -68,9 +95,11 @@ def write_report(root: str | os.PathLike) -> Path:
     summary = plan.get("summary") or spec_summary(read_spec(root))  # folders from before plan.json had it
     rows = cell_rows(root)
     write_csv(rows, root / CSV_FILE)
+    figures = _Figures(root / FIGURES_DIR)
+    if not summary["tasks"]:
+        return _write_proxy_only_report(root, plan, summary, rows, figures)
     pooled = by_configuration(rows)
     finished = [row for row in rows if _finite(row["success"])]
-    figures = _Figures(root / FIGURES_DIR)
     findings: list[Finding] = []
     sections = [
         *_paradigms(finished, figures, findings),
@@ -83,16 +112,14 @@ def write_report(root: str | os.PathLike) -> Path:
     ]
     done = sum(row["done"] for row in rows)
     tasks = f"suite {summary['suite']}" if summary["suite"] else ", ".join(summary["tasks"])
-    collect = summary["collect"]
     lines = [
         f"# Study {plan['name']!r}",
         "",
         summary["description"],
         "",
         f"{done} of {len(rows)} cells done ({len(pooled)} configurations with a closed-loop result). Tasks: {tasks}; "
-        f"{collect['videos']} action-free videos, {collect['demos']} demos and {collect['probe']} probe episodes per task at "
-        f"{collect['image_size']} px; evaluation: {summary['eval_episodes']} episodes per task. Spec: `{plan['source'] or 'inline'}` "
-        f"(copied to `spec.toml`); every number below is in `{CSV_FILE}` (one row per cell).",
+        f"{_data_text(plan, root, summary)}; evaluation: {summary['eval_episodes']} episodes per task. Spec: "
+        f"`{plan['source'] or 'inline'}` (copied to `spec.toml`); every number below is in `{CSV_FILE}` (one row per cell).",
         "",
         "**Stand-ins.** The policy backbone is a small "
         f"{summary['policy_backbone']} (width {summary['policy_width']}) trained from scratch, standing in for the paper's "
@@ -114,6 +141,28 @@ def write_report(root: str | os.PathLike) -> Path:
         "λ (eff.): the strength as set, then its effective strength against a summed reconstruction error.",
         "",
         *sections,
+        *_cost(plan, root),
+    ]
+    path = root / REPORT_FILE
+    write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def _write_proxy_only_report(root: Path, plan: dict, summary: dict, rows: list[dict], figures: _Figures) -> Path:
+    """The report of a study without tasks: its LAM designs and their proxies, no success."""
+    done = sum(row["done"] for row in rows)
+    lines = [
+        f"# Study {plan['name']!r}",
+        "",
+        summary["description"],
+        "",
+        f"A proxy-only study (no [tasks]): Stage I and the proxy metrics of {len(rows)} LAM design(s), {done} done. Data: "
+        f"{_data_text(plan, root, summary)}; the LAMs read frames at {summary.get('lam_image_size', '?')} px. Spec: "
+        f"`{plan['source'] or 'inline'}` (copied to `spec.toml`); every number below is in `{CSV_FILE}` (one row per design).",
+        "",
+        f"**Stand-ins.** The LAMs are {summary['lam_backbone']} models, not the paper's 700M transformer. {_stand_ins(rows)}",
+        "",
+        *proxy_only_sections(rows, figures),
         *_cost(plan, root),
     ]
     path = root / REPORT_FILE

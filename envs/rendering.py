@@ -170,9 +170,10 @@ class TaskRenderer:
             self._renderer = mujoco.Renderer(model, height=size, width=size)
         release_at_exit(self)
 
-    def render(self, data: mujoco.MjData, camera: str | int) -> np.ndarray:
-        """``camera``'s view of ``data`` as an HxWx3 uint8 image (top row first)."""
-        self._renderer.update_scene(data, camera=camera)
+    def render(self, data: mujoco.MjData, camera: str | int, scene_option: mujoco.MjvOption | None = None) -> np.ndarray:
+        """``camera``'s view of ``data`` as an HxWx3 uint8 image (top row first); ``scene_option``
+        picks the geom groups drawn (MuJoCo's default: groups 0-2)."""
+        self._renderer.update_scene(data, camera=camera, scene_option=scene_option)
         with restored_gl_context():
             return self._renderer.render()
 

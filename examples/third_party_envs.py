@@ -1,4 +1,4 @@
-"""latent_gym's wrappers on third-party suites: Meta-World MT1, FrankaKitchen-v1 and gym-aloha.
+"""latent_gym's wrappers on third-party suites: Meta-World MT1, FrankaKitchen-v1, gym-aloha and robosuite.
 
 For each suite: (1) AnnotateLatentActions labels a short rollout with the LAM's latent actions;
 (2) a decoder is fitted on those (z, a) pairs; (3) LatentActionSpace lets a random latent
@@ -6,6 +6,7 @@ policy act through that decoder while ScoreLatentActions scores the LAM's predic
 The LAM is untrained unless --lam is given, so the numbers show the plumbing, not quality.
 
     python examples/third_party_envs.py --suites metaworld franka_kitchen gym_aloha --steps 30
+    python examples/third_party_envs.py --suites robosuite   # robosuite Lift; robosuite is installed apart
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from latent_gym.cli import parse_script_args
 from latent_gym.decoders import DecoderConfig, FitConfig, LatentActionPairs, fit_decoder
 from latent_gym.third_party import SUITES, make_third_party_env, scripted_or_random_policy
 from latent_gym.wrappers import AnnotateLatentActions, LatentActionSpace, ScoreLatentActions
+
+# robosuite is not installed with latent_gym (see latent_gym.third_party.ROBOSUITE_INSTALL).
+INSTALLED_SUITES = tuple(suite for suite in SUITES if suite != "robosuite")
 
 
 def tiny_lam(image_size: int, lam_dir: str | None = None):
@@ -82,8 +86,8 @@ def run_suite(suite: str, image_size: int = 32, steps: int = 20, lam_dir: str | 
 class Args:
     """latent_gym's wrappers on third-party suites (each suite needs its package installed)."""
 
-    suites: tuple[Literal[SUITES], ...] = SUITES
-    """Suites to run."""
+    suites: tuple[Literal[SUITES], ...] = INSTALLED_SUITES
+    """Suites to run (robosuite only when asked: it is installed apart)."""
     image_size: int = 32
     """Square frame side."""
     steps: int = 20

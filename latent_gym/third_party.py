@@ -12,6 +12,10 @@ and ``RecordFramePairs`` treat it like a latent_gym task:
   task in ``tasks_to_complete`` is done; fast render settings).
 - :func:`make_gym_aloha`: gym-aloha ``gym_aloha/AlohaTransferCube-v0`` (its 480x640 ``top``
   image resized to a square; gym-aloha's own obs size arguments are ignored by its renderer).
+- :func:`make_robosuite`: a robosuite 1.5 task (``Lift``, ``Door``, ...) with one single-arm robot
+  under OSC_POSE, 7-dim end-effector deltas; the robot's proprioception as state; success from
+  the task's own check; frames drawn upright by our renderer (robosuite's own camera
+  observations are bottom row first). robosuite is installed apart, see :data:`ROBOSUITE_INSTALL`.
 """
 
 from __future__ import annotations
@@ -28,13 +32,16 @@ from latent_gym.envs.rendering import forget_at_exit, gymnasium_mujoco_renderer,
 from latent_gym.frames import resize_frames
 
 
-def _import(module: str, package: str):
+def _import(module: str, package: str, install: str | None = None):
+    """``module``, or an ImportError naming the command that installs it (``pip install package``
+    unless ``install`` gives another)."""
     import importlib
 
     try:
         return importlib.import_module(module)
     except ImportError as error:
-        raise ImportError(f"{module} is not importable ({error}); install it with `pip install {package}`") from error
+        command = install or f"pip install {package}"
+        raise ImportError(f"{module} is not importable ({error}); install it with `{command}`") from error
 
 
 def _check_arguments(maker: str, image_size: Any, **named: tuple[Any, type | tuple[type, ...]]) -> None:
@@ -141,10 +148,164 @@ def make_gym_aloha(env_id: str = "gym_aloha/AlohaTransferCube-v0", image_size: i
     )  # fmt: skip
 
 
+ROBOSUITE_INSTALL = 'pip install "latent-gym[robosuite]" && pip install --no-deps robosuite==1.5.2'
+"""How to install robosuite beside latent_gym. A plain ``pip install robosuite==1.5.2`` would
+replace numpy 2 with 1.26 (robosuite pins ``mink==0.0.5``, which needs ``numpy<2``) and add
+``opencv-python`` beside the headless build and ``pynput`` (an ``evdev`` C build); none of those
+is needed to simulate and render, so robosuite goes in without its dependencies and the extra
+brings the two it imports that latent_gym does not already have (numba, termcolor)."""
+
+# Arguments of robosuite.make that the adapter sets itself: our renderer draws the frames (robosuite's
+# makes its GL context current only once, draws shadows and writes rows bottom first), OSC_POSE is the
+# action contract, a soft reset keeps the model (and so our renderer) across episodes, and seeding
+# goes through model_seed and reset(seed=...).
+_ROBOSUITE_OWNED_KWARGS = frozenset({
+    "controller_configs", "has_renderer", "has_offscreen_renderer", "use_camera_obs", "camera_names",
+    "camera_heights", "camera_widths", "camera_depths", "hard_reset", "seed",
+})  # fmt: skip
+
+
+def _osc_pose_controller_config(robot: str) -> dict:
+    """``robot``'s default composite controller with robosuite's OSC_POSE part controller on its arm.
+
+    robosuite 1.5's default Panda config is OSC_POSE already (delta inputs in the base frame, 0.05 m
+    and 0.5 rad per unit); naming it keeps the action meaning fixed whatever another robot's default
+    or a later release's is.
+    """
+    from robosuite.controllers import load_part_controller_config
+    from robosuite.controllers.composite.composite_controller_factory import refactor_composite_controller_config
+
+    return refactor_composite_controller_config(load_part_controller_config(default_controller="OSC_POSE"), robot, ["right"])
+
+
+class RobosuiteEnv(gym.Env):
+    """A robosuite env in Gymnasium's API: the robot's proprioception as observation, the
+    ``camera`` view from ``render()``, ``info["is_success"]`` from the task's success check.
+
+    ``reset(seed=s)`` re-seeds robosuite's generator (object placements, joint noise) from
+    ``self.np_random``, so a seed repeats its initial state whatever ran before. Episodes end only
+    by truncation at robosuite's ``horizon``, as robosuite's own do.
+
+    Args:
+        robosuite_env: made with ``has_offscreen_renderer=False`` and ``hard_reset=False``.
+        camera: a camera of its model.
+        image_size: side of the square frames.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, robosuite_env, camera: str, image_size: int):
+        import mujoco
+
+        self.robosuite_env = robosuite_env
+        self.camera, self.image_size = camera, image_size
+        self.render_mode = "rgb_array"
+        self.metadata = {**self.metadata, "render_fps": robosuite_env.control_freq}
+        low, high = robosuite_env.action_spec
+        self.action_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self._proprio_key = f"{robosuite_env.robots[0].robot_model.naming_prefix}proprio-state"
+        size = np.shape(robosuite_env.observation_spec()[self._proprio_key])
+        self.observation_space = spaces.Box(-np.inf, np.inf, size, np.float32)
+        self._model, self._data = robosuite_env.sim.model._model, robosuite_env.sim.data._data
+        if mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+            cameras = [mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(self._model.ncam)]
+            raise ValueError(f"make_robosuite: camera must be one of {cameras}, got {camera!r}")
+        # Shadow map and multisampling off, as for our tasks: half the CPU render time of a 64 px frame.
+        self._model.vis.quality.shadowsize, self._model.vis.quality.offsamples = 0, 0
+        buffer = self._model.vis.global_  # mujoco.Renderer needs an offscreen buffer as large as its frames
+        buffer.offwidth, buffer.offheight = max(buffer.offwidth, image_size), max(buffer.offheight, image_size)
+        # Group 0 holds robosuite's collision meshes, which its own cameras leave out.
+        self._scene_option = mujoco.MjvOption()
+        self._scene_option.geomgroup[0] = 0
+        self._renderer = None
+
+    def _observe(self, observations) -> np.ndarray:
+        return np.asarray(observations[self._proprio_key], np.float32)
+
+    def _success(self) -> bool:
+        # Every robosuite task implements _check_success(); its reward and robomimic's rollouts use it too.
+        return bool(self.robosuite_env._check_success())
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        # Placement samplers keep a reference to this generator, so it is re-seeded in place.
+        generator = self.robosuite_env.rng.bit_generator
+        generator.state = type(generator)(int(self.np_random.integers(2**63))).state
+        observations = self.robosuite_env.reset()
+        return self._observe(observations), {"is_success": self._success()}
+
+    def step(self, action):
+        observations, reward, done, info = self.robosuite_env.step(np.asarray(action, np.float64))
+        return self._observe(observations), float(reward), False, bool(done), {**info, "is_success": self._success()}
+
+    def render(self) -> np.ndarray:
+        """The ``camera`` view, HxWx3 uint8, top row first."""
+        if self._renderer is None:
+            from latent_gym.envs.rendering import TaskRenderer
+
+            self._renderer = TaskRenderer(self._model, self.image_size)
+        return self._renderer.render(self._data, self.camera, self._scene_option)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if getattr(self.robosuite_env, "sim", None) is not None:
+            self.robosuite_env.close()
+
+
+def make_robosuite(env_name: str = "Lift", robots: str = "Panda", image_size: int = 64, camera: str = "agentview",
+                   horizon: int = 1000, model_seed: int = 0, **robosuite_kwargs: Any) -> gym.Env:  # fmt: skip
+    """robosuite ``env_name`` with one single-arm robot under OSC_POSE: ``Box(-1, 1, (7,))`` actions
+    [dx, dy, dz, droll, dpitch, dyaw, gripper], a full-scale delta moving the goal 0.05 m or 0.5 rad.
+
+    ``horizon`` is robosuite's (its default, 1000 steps at 20 Hz). ``model_seed`` seeds the draws
+    robosuite makes once, when it builds the scene (Lift's cube size), so that two envs made alike
+    give the same initial state for a ``reset(seed=...)``. ``robosuite_kwargs`` go to
+    ``robosuite.make`` (``reward_shaping=True``, ``control_freq``, ...) except the ones this adapter
+    sets (controller, cameras, rendering, reset mode, seed).
+    """
+    _check_arguments("make_robosuite", image_size, env_name=(env_name, str), robots=(robots, str),
+                     camera=(camera, str), horizon=(horizon, int), model_seed=(model_seed, int))  # fmt: skip
+    if horizon < 1:
+        raise ValueError(f"make_robosuite: horizon must be >= 1, got {horizon!r}")
+    owned = sorted(set(robosuite_kwargs) & _ROBOSUITE_OWNED_KWARGS)
+    if owned:
+        raise TypeError(
+            f"make_robosuite: {', '.join(owned)} {'is' if len(owned) == 1 else 'are'} set by the adapter"
+            + (" (seed it with model_seed= and reset(seed=...))" if "seed" in owned else "")
+        )
+    suite = _import("robosuite", "robosuite==1.5.2", install=ROBOSUITE_INSTALL)
+    if env_name not in suite.ALL_ENVIRONMENTS:
+        raise ValueError(f"make_robosuite: env_name must be one of {sorted(suite.ALL_ENVIRONMENTS)}, got {env_name!r}")
+    if robots not in suite.ALL_ROBOTS:
+        raise ValueError(f"make_robosuite: robots must be one of {sorted(suite.ALL_ROBOTS)}, got {robots!r}")
+    robosuite_env = suite.make(
+        env_name, robots=robots, controller_configs=_osc_pose_controller_config(robots), horizon=horizon,
+        has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, hard_reset=False, seed=model_seed,
+        **robosuite_kwargs,
+    )  # fmt: skip
+    try:
+        if robosuite_env.action_dim != 7:
+            raise ValueError(
+                f"make_robosuite: {robots} on {env_name} takes {robosuite_env.action_dim}-dim actions; the adapter is "
+                "for one single-arm robot (6 OSC_POSE deltas and a gripper)"
+            )
+        env = RobosuiteEnv(robosuite_env, camera, image_size)
+    except Exception:
+        robosuite_env.close()
+        raise
+    return SquarePixelObservation(
+        env, image_size, frame=lambda _: env.render(), state=lambda obs: obs, state_space=env.observation_space,
+        success=lambda info: info["is_success"],
+    )  # fmt: skip
+
+
 _MAKERS: dict[str, Callable[..., gym.Env]] = {
     "metaworld": make_metaworld,
     "franka_kitchen": make_franka_kitchen,
     "gym_aloha": make_gym_aloha,
+    "robosuite": make_robosuite,
 }
 SUITES = tuple(_MAKERS)
 """Names :func:`make_third_party_env` accepts."""

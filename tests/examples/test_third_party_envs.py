@@ -1,4 +1,4 @@
-"""Annotate / Score / LatentActionSpace on Meta-World MT1, FrankaKitchen-v1 and gym-aloha."""
+"""Annotate / Score / LatentActionSpace on Meta-World MT1, FrankaKitchen-v1, gym-aloha and robosuite (where installed)."""
 
 import importlib.util
 import sys
@@ -7,9 +7,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from latent_gym.third_party import make_third_party_env
+from latent_gym.third_party import ROBOSUITE_INSTALL, make_third_party_env
 
-SUITE_MODULES = {"metaworld": "metaworld", "franka_kitchen": "gymnasium_robotics", "gym_aloha": "gym_aloha"}
+SUITE_MODULES = {
+    "metaworld": "metaworld",
+    "franka_kitchen": "gymnasium_robotics",
+    "gym_aloha": "gym_aloha",
+    "robosuite": "robosuite",
+}
+
+
+def require_suite(suite: str) -> None:
+    """Skip unless ``suite``'s package imports (robosuite is installed apart: the reason says how)."""
+    module = SUITE_MODULES[suite]
+    pytest.importorskip(module, reason=f"{module} does not import" + (f"; {ROBOSUITE_INSTALL}" if suite == "robosuite" else ""))
 
 
 def load_example():
@@ -23,7 +34,7 @@ def load_example():
 
 @pytest.mark.parametrize("suite", sorted(SUITE_MODULES))
 def test_adapter_gives_square_pixels_state_and_a_success_flag(suite):
-    pytest.importorskip(SUITE_MODULES[suite], reason=f"{SUITE_MODULES[suite]} does not import")
+    require_suite(suite)
     env = make_third_party_env(suite, image_size=16)
     try:
         # Only the pixels are checked against the space: Meta-World's own state leaves its bounds.
@@ -52,7 +63,7 @@ def test_metaworld_frames_are_upright():
 
 @pytest.mark.parametrize("suite", sorted(SUITE_MODULES))
 def test_example_runs_all_three_wrappers(suite):
-    pytest.importorskip(SUITE_MODULES[suite], reason=f"{SUITE_MODULES[suite]} does not import")
+    require_suite(suite)
     result = load_example().run_suite(suite, image_size=16, steps=4)
     env = make_third_party_env(suite, image_size=16)
     action_dim = env.action_space.shape[0]
@@ -67,6 +78,7 @@ def test_example_flags_come_from_its_dataclass(capsys):
     args_type = load_example().Args
     args = parse_script_args(args_type, ["--suites", "gym_aloha", "metaworld", "--steps", "3"])
     assert args.suites == ("gym_aloha", "metaworld") and args.steps == 3 and args.image_size == 32 and args.lam is None
+    assert "robosuite" not in parse_script_args(args_type, []).suites, "robosuite runs only when asked (installed apart)"
     with pytest.raises(SystemExit) as exit_info:
         parse_script_args(args_type, ["--suites", "no_such_suite"])
     assert exit_info.value.code == 2 and "no_such_suite" in capsys.readouterr().err

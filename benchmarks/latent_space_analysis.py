@@ -17,13 +17,19 @@ unit box) and measures, with :mod:`latent_gym.rl.latent_analysis`:
 3. which physical actions the decoder reaches: decoded samples of the unit box, of the annotated
    1-99% range, of a Gaussian fitted to the annotated latents and of latent PPO's initial policy,
    each as the share of every action dimension's [-1, 1] and of the expert's 1-99% range it
-   covers, and the distance from each expert action to the nearest decoded one.
+   covers, and the distance from each expert action to the nearest decoded one;
+4. the same for the PCA box (issue 26 step 2, :class:`~latent_gym.decoders.LatentBasis` fitted to
+   the annotated latents, one per ``--basis-variances``, a unit action ``--basis-stds`` standard
+   deviations): what projecting the annotated latents into it costs the decoded actions, and the
+   steps of section 2 taken in it (their distance to the nearest annotated latent, ``||Δa||``,
+   clipping to the box and to the annotated range, gripper flips) beside the unit box's.
 
 It writes ``--results-dir/<name>.md`` and ``<name>.png``.
 
     python benchmarks/latent_space_analysis.py                # FrankaLiftCube, the RL benchmark's pipeline settings
     python benchmarks/latent_space_analysis.py --work-dir runs/rl_latent_vs_physical   # reuse that benchmark's stages
     python benchmarks/latent_space_analysis.py --lam runs/lam --decoder runs/decoder --data runs/data
+    python benchmarks/latent_space_analysis.py --basis-variances 0.9 0.95 0.99 --basis-stds 3   # other PCA boxes
 """
 
 from __future__ import annotations
@@ -75,6 +81,10 @@ class Args:
     """Equal bins of an interval for its coverage."""
     near: float = 0.25
     """Distance under which an expert action counts as reached by a decoded set."""
+    basis_variances: tuple[float, ...] = (0.9, 0.95, 0.99)
+    """Explained-variance thresholds of the PCA boxes measured in section 4 (one LatentBasis each; none: no section 4)."""
+    basis_stds: float = 2.0
+    """Standard deviations of the annotated latents that a unit action of the PCA boxes spans (PPOConfig.basis_stds)."""
     seed: int = 0
     """Seed of the samples."""
     threads: int = 1
@@ -92,6 +102,9 @@ class Args:
         check_number("near", self.near, 0.0)
         if not self.log_stds or not all(np.isfinite(value) for value in self.log_stds):
             raise ValueError(f"log_stds must be finite numbers, got {self.log_stds!r}")
+        if not all(0 < value <= 1 for value in self.basis_variances):
+            raise ValueError(f"basis_variances must lie in (0, 1], got {self.basis_variances!r}")
+        check_number("basis_stds", self.basis_stds, 1e-6)
         given = [self.lam is not None, self.decoder is not None, self.data is not None]
         if any(given) and not all(given):
             raise ValueError(
@@ -141,6 +154,38 @@ class ReachRow:
 
 
 @dataclass
+class BoxSteps:
+    """Section 2's steps of one std, taken in a box, with how far off the annotated latents they land."""
+
+    box: str
+    effect: StepEffect
+    """From every annotated latent's action in the box."""
+    closed: StepEffect | None
+    """From those where the expert's gripper command is closed (> 0)."""
+    off_data: np.ndarray
+    """(N,) distance in the unit box from one step's latent to the nearest annotated latent."""
+    range_clip_fraction: float
+    """Share of the stepped latents' unit-box coordinates the basis clipped to the annotated range (0 in the unit box)."""
+
+
+@dataclass
+class BasisBox:
+    """A PCA box (LatentBasis) fitted to the annotated latents and what it keeps of them."""
+
+    threshold: float
+    dimension: int
+    kept: float
+    """Share of the annotated latents' variance its directions explain."""
+    outside_box: float
+    """Share of the annotated latents' coordinates in the box outside [-1, 1] (their action is clipped)."""
+    projection_off_data: np.ndarray
+    """(N,) distance from each annotated latent's point in the box (its projection) to the nearest annotated latent."""
+    projection_mse: float
+    """MSE against the expert's actions of decoding each annotated latent's point in the box."""
+    steps: list[BoxSteps]
+
+
+@dataclass
 class Analysis:
     """Everything the report shows."""
 
@@ -161,6 +206,14 @@ class Analysis:
     """decode(0): where latent PPO's initial policy is centred."""
     sigma_ratio: float
     """PPO's initial std over the annotated latents' median per-dimension std."""
+    decoded_mse: float = 0.0
+    """MSE against the expert's actions of decoding the annotated latents themselves (the decoder's own error, train and held out)."""
+    unit_steps: list[BoxSteps] = field(default_factory=list)
+    """Section 4's reference: the steps of every std in the unit box."""
+    boxes: list[BasisBox] = field(default_factory=list)
+    direction_flips: list[tuple[float, float, float]] = field(default_factory=list)
+    """Per leading principal direction: (its std in the unit box, closed-gripper flip share of a step along it alone at
+    PPO's initial std in the PCA box, the same at the noise a unit-box step puts along it)."""
 
 
 def analyse(args: Args, decoder, pairs, low: np.ndarray, high: np.ndarray) -> Analysis:
@@ -221,7 +274,7 @@ def analyse(args: Args, decoder, pairs, low: np.ndarray, high: np.ndarray) -> An
                  nearest_distances(actions, decoded))
         for name, decoded in decoded_sets.items()
     ]  # fmt: skip
-    return Analysis(
+    analysis = Analysis(
         pairs=len(units),
         episodes=int(np.unique(pairs.episode).size),
         spread=spread,
@@ -233,7 +286,91 @@ def analyse(args: Args, decoder, pairs, low: np.ndarray, high: np.ndarray) -> An
         expert_central=(expert_low, expert_high),
         decoded_centre=np.clip(decode(np.zeros((1, d_z))), low, high)[0],
         sigma_ratio=ppo_sigma / float(np.median(spread.std)),
+        decoded_mse=float(np.mean((np.clip(decode(units), low, high) - actions) ** 2)),
     )
+    if args.basis_variances:
+        measure_basis_boxes(args, analysis, decoder, units, low, high)
+    return analysis
+
+
+def measure_basis_boxes(args: Args, analysis: Analysis, decoder, units: np.ndarray, low, high) -> None:
+    """Section 4: a LatentBasis per ``--basis-variances`` and section 2's steps in it and in the unit box
+    (with a generator of their own, so that sections 1-3 draw what they drew without them)."""
+    import torch
+
+    from latent_gym.decoders import fit_latent_basis
+    from latent_gym.rl.latent_analysis import bin_coverage, nearest_distances, step_effect
+
+    rng = np.random.default_rng(args.seed + 1)
+    actions = analysis.expert_actions
+    closed = actions[:, -1] > 0
+    expert_low, expert_high = analysis.expert_central
+
+    def steps_in(box: str, origins: np.ndarray, to_unit, act) -> list[BoxSteps]:
+        measured = []
+        for log_std in args.log_stds:
+            sigma = float(np.exp(log_std))
+            effect = step_effect(act, origins, sigma, args.steps_per_latent, rng, low, high)
+            in_closed = (
+                step_effect(act, origins[closed], sigma, args.steps_per_latent, rng, low, high) if closed.sum() >= 2 else None
+            )
+            stepped = np.clip(origins + rng.normal(0.0, sigma, origins.shape), -1, 1).astype(np.float32)
+            raw, mapped = to_unit(stepped, False), to_unit(stepped, True)
+            measured.append(BoxSteps(box, effect, in_closed, nearest_distances(mapped, units), float(np.mean(raw != mapped))))
+        return measured
+
+    def decode(points: np.ndarray) -> np.ndarray:
+        return decoder.decode(points.astype(np.float32))
+
+    analysis.unit_steps = steps_in("unit box", units, lambda points, clip: points, decode)
+    for threshold in args.basis_variances:
+        basis = fit_latent_basis(units, explained_variance=threshold, stds=args.basis_stds)
+
+        def to_unit(points: np.ndarray, clip: bool, basis=basis) -> np.ndarray:
+            with torch.no_grad():
+                return basis(torch.from_numpy(np.asarray(points, np.float32)), clip=clip).numpy()
+
+        def act(points: np.ndarray, basis=basis) -> np.ndarray:
+            return decoder.decode(basis.unit_from_action(points))
+
+        unclipped = (units - basis.mean.numpy()) @ basis.components.numpy().T / basis.scales.numpy()
+        origins = basis.action_from_unit(units)
+        projected = basis.unit_from_action(origins)
+        name = f"PCA box {threshold:.0%} (k {basis.dimension})"
+        analysis.boxes.append(BasisBox(
+            threshold=threshold, dimension=basis.dimension, kept=float(basis.explained_variance.sum()),
+            outside_box=float(np.mean(np.abs(unclipped) > 1)), projection_off_data=nearest_distances(projected, units),
+            projection_mse=float(np.mean((np.clip(decode(projected), low, high) - actions) ** 2)),
+            steps=steps_in(name, origins, to_unit, act),
+        ))  # fmt: skip
+        n, k, sigma = args.box_samples, basis.dimension, float(np.exp(args.log_stds[0]))
+        if threshold == args.basis_variances[-1] and closed.sum() >= 2:
+            analysis.direction_flips = direction_flips(decoder, basis, origins[closed], sigma, rng)
+        for label, points in ((f"{name}, uniform", rng.uniform(-1, 1, (n, k))),
+                              (f"{name}, latent PPO's initial policy, N(0, {sigma:.2f}^2)", rng.normal(0.0, sigma, (n, k)))):  # fmt: skip
+            decoded = np.clip(act(np.clip(points, -1, 1).astype(np.float32)), low, high)
+            analysis.reach.append(ReachRow(label, decoded, bin_coverage(decoded, low, high, args.bins),
+                                           bin_coverage(decoded, expert_low, np.maximum(expert_high, expert_low + 1e-6), args.bins),
+                                           nearest_distances(actions, decoded)))  # fmt: skip
+
+
+def direction_flips(
+    decoder, basis, origins: np.ndarray, sigma: float, rng, directions: int = 6
+) -> list[tuple[float, float, float]]:
+    """For each of the leading ``directions`` of ``basis``: a step of std ``sigma`` along it alone
+    from ``origins`` (box actions) and one of the noise an isotropic unit-box step of ``sigma`` has
+    along it (``sigma / scale`` in the box); the share of each that flips the decoded gripper's sign."""
+    start = decoder.decode(basis.unit_from_action(origins))[:, -1] > 0
+    scales = basis.scales.numpy()
+    rows = []
+    for index in range(min(directions, basis.dimension)):
+        shares = []
+        for std in (sigma, sigma / scales[index]):
+            stepped = origins.copy()
+            stepped[:, index] = np.clip(stepped[:, index] + rng.normal(0.0, std, len(origins)), -1, 1)
+            shares.append(float(np.mean((decoder.decode(basis.unit_from_action(stepped))[:, -1] > 0) != start)))
+        rows.append((float(scales[index] / basis.config.stds), *shares))
+    return rows
 
 
 # ------------------------------------------------------------------------------ report
@@ -322,7 +459,78 @@ def report_lines(args: Args, analysis: Analysis, names: tuple[str, ...], sources
             f"[{gripper[0]:+.2f}, {gripper[1]:+.2f}] | {np.mean(row.expert_distances <= args.near):.0%} | "
             f"{np.median(row.expert_distances):.3f} |"
         )
+    if analysis.boxes:
+        lines += basis_lines(args, analysis)
     lines += ["", f"![the latent space, measured]({args.name}.png)", ""]
+    return lines
+
+
+def basis_lines(args: Args, analysis: Analysis) -> list[str]:
+    """Section 4: the PCA boxes, what they keep of the annotated latents, and section 2's steps in them."""
+    lines = [
+        "",
+        "## 4. The PCA box: the agent acts along the annotated latents' principal directions",
+        "",
+        f"`LatentBasis` fitted to the {analysis.pairs} annotated latents in the unit box (`fit_latent_basis`, "
+        f'`LatentActionSpace(..., basis=...)`, `PPOConfig(latent_box="pca")`): an action in [-1, 1]^k moves '
+        f"{args.basis_stds:g} standard deviations of the data per unit along each of the top k principal directions, "
+        "mapped back into the unit box and clipped to the annotated range there. An annotated latent's action in the box "
+        "is its projection on those directions (clipped to [-1, 1]); decoding that point instead of the latent costs "
+        f"what the table's MSE says (the decoder's own MSE on the annotated latents: {analysis.decoded_mse:.3f}; "
+        "its held-out MSE and the mean-action baseline are the decoder's fit report's).",
+        "",
+        "| box | k | variance kept | annotated coordinates outside [-1, 1] | MSE of the decoded projections against the "
+        "expert's actions | projections' distance to the nearest annotated latent, median / 90th pct. |",
+        "|---|---|---|---|---|---|",
+        f"| unit box | {len(analysis.spread.std)} | 100% | 0.0% | {analysis.decoded_mse:.3f} | 0.00 / 0.00 |",
+    ]
+    for box in analysis.boxes:
+        distances = box.projection_off_data
+        lines.append(
+            f"| PCA box {box.threshold:.0%} | {box.dimension} | {box.kept:.1%} | {box.outside_box:.1%} | {box.projection_mse:.3f} | "
+            f"{np.median(distances):.2f} / {np.quantile(distances, 0.9):.2f} |"
+        )
+    lines += [
+        "",
+        f"Section 2's steps (x + eps, eps ~ N(0, sigma^2 I) in the box the agent acts in, {args.steps_per_latent} per annotated "
+        "latent, clipped to the box) from every annotated latent's action in each box. Distance: in the unit box, from the "
+        "stepped latent to the nearest annotated latent (their own spacing, section 1: "
+        f"{np.median(analysis.off_data['the annotated latents (to the nearest other)']):.2f}); range-clipped: the stepped "
+        "latents' unit-box coordinates the basis clipped to the annotated range.",
+        "",
+        "| box | sigma | distance to the nearest annotated latent, median / 90th pct. | median / 90th pct. ‖Δa‖ | directions "
+        "| coordinates clipped to the box | steps with a clipped coordinate | range-clipped coordinates | decoded coordinates "
+        "at the bounds | gripper sign flips: all / where the expert closes it |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    by_sigma = [analysis.unit_steps, *(box.steps for box in analysis.boxes)]
+    for index in range(len(args.log_stds)):
+        for steps in by_sigma:
+            row = steps[index]
+            effect, norms, distances = row.effect, row.effect.norms, row.off_data
+            closed = "-" if row.closed is None else f"{row.closed.sign_flip_fraction[-1]:.1%}"
+            lines.append(
+                f"| {row.box} | {effect.sigma:.2f} | {np.median(distances):.2f} / {np.quantile(distances, 0.9):.2f} | "
+                f"{np.median(norms):.3f} / {np.quantile(norms, 0.9):.3f} | {effect.participation_ratio:.2f} | "
+                f"{effect.input_clip_fraction:.1%} | {effect.clipped_step_fraction:.1%} | {row.range_clip_fraction:.1%} | "
+                f"{effect.action_saturation_fraction:.1%} | {effect.sign_flip_fraction[-1]:.1%} / {closed} |"
+            )
+    if analysis.direction_flips:
+        sigma = float(np.exp(args.log_stds[0]))
+        lines += [
+            "",
+            f"Where the gripper lives: a step along one principal direction alone, from the latents where the expert closes "
+            f"the gripper, at PPO's initial std {sigma:.2f} in the PCA box ({args.basis_stds:g} x {sigma:.2f} of the data's std "
+            f"there) and at the std a unit-box step of {sigma:.2f} has along that direction ({sigma:.2f} in the unit box); "
+            "share of the steps that flip the decoded gripper:",
+            "",
+            "| direction | its std in the unit box | flips, PCA box step | flips, unit-box step |",
+            "|---|---|---|---|",
+            *(
+                f"| {index} | {std:.2f} | {whitened:.1%} | {isotropic:.1%} |"
+                for index, (std, whitened, isotropic) in enumerate(analysis.direction_flips, start=1)
+            ),
+        ]
     return lines
 
 
@@ -361,7 +569,7 @@ def plot(analysis: Analysis, names: tuple[str, ...], out: Path) -> None:
     axis.set(xlabel="‖Δa‖ of one exploration step", ylabel="density", title="2. what a Gaussian step does to the action")
     axis.legend(fontsize=8)
     axis = axes[1, 1]
-    reach = [row for row in analysis.reach if "uniform" not in row.name or "unit box" in row.name]
+    reach = [row for row in analysis.reach if ("uniform" not in row.name or "unit box" in row.name) and "PCA box" not in row.name]
     expert = np.quantile(analysis.expert_actions, [0.01, 0.99], axis=0)
     rows = [("expert actions", expert), *((row.name, np.quantile(row.actions, [0.01, 0.99], axis=0)) for row in reach)]
     colours = plt.cm.tab10(np.arange(len(rows)))

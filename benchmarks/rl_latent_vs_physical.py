@@ -10,6 +10,11 @@ settings that differ only in ``--spaces``:
 - ``latent-bc-online`` (not run by default): the same start with the decoder trained online, as
   part of the actor (``latent_gym.rl.policies.DecodedActorPolicy``).
 
+``--variants NAME=SPACE:FIELD=VALUE,...`` adds settings of one of those spaces with other
+``PPOConfig`` fields (the PCA box, ``latent_box=pca``; a held latent, ``hold_steps=4``; a smaller
+initial std, ``log_std_init=-2``), each a ``--spaces`` choice, a row of the table and a records folder
+of its own, so the runs of the spaces themselves keep their settings and records.
+
 The benchmark is a plan of cached stages (``latent_gym.study``) under ``--work-dir/stages/``: per
 task the demo's pipeline (``latent_gym.pipeline.add_pipeline``: collect, lam, decoder; sized by
 ``--pipeline.*``) unless ``--lam``/``--decoder`` are given, the cloning's labelled expert states
@@ -29,6 +34,8 @@ table ``--results-dir/<name>.md`` are rewritten.
     python benchmarks/rl_latent_vs_physical.py --tasks FrankaLiftCube:1 --steps 20000 --eval-every 10000 \\
         --eval-episodes 4 --pipeline.episodes 4 --pipeline.steps 20 --bc.episodes 3 --name quick --work-dir runs/quick
     python benchmarks/rl_latent_vs_physical.py --report-only      # the table from the committed records
+    python benchmarks/rl_latent_vs_physical.py --variants latent-pca=latent:latent_box=pca,log_std_init=-2 \
+        --spaces physical latent latent-pca                       # a variant beside the recorded runs
 """
 
 from __future__ import annotations
@@ -46,11 +53,12 @@ import tyro
 from latent_gym.config_checks import check_choice, check_int
 from latent_gym.pipeline import PipelineConfig
 from latent_gym.rl.bc import BCConfig
-from latent_gym.rl.ppo import SPACES, PPOConfig
+from latent_gym.rl.ppo import SPACES, PPOConfig, config_settings
 from latent_gym.study.plan import StageGraph
 
 RESULTS = Path(__file__).resolve().parent / "results"
 COLOURS = {"physical": "tab:blue", "latent": "tab:orange", "latent-bc": "tab:green", "latent-bc-online": "tab:red"}
+VARIANT_COLOURS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
 BENCHMARK_BC = BCConfig(episodes=600, log_std=-3.0, critic_warmup=50_000)
 """latent-bc's cloning here, where ``BCConfig``'s defaults differ: on LiftCube 50 fast-expert
@@ -93,7 +101,11 @@ class Args:
     tasks: tuple[str, ...] = ("FrankaLiftCube:3", "FrankaOpenDrawer:1")
     """TASK[:SEEDS] (latent_gym/TASK-v0; seeds 0..SEEDS-1, default 1)."""
     spaces: tuple[str, ...] = SPACES[:3]
-    """Settings to train (latent-bc-online: the decoder trained with the policy)."""
+    """Settings to train (latent-bc-online: the decoder trained with the policy; or the name of a --variants entry)."""
+    variants: tuple[str, ...] = ()
+    """NAME=SPACE:FIELD=VALUE[,FIELD=VALUE...]: SPACE trained with those ``PPOConfig`` fields instead of
+    --ppo's, under the name NAME (its row, records folder and --spaces choice); e.g.
+    ``latent-pca=latent:latent_box=pca,log_std_init=-2`` or ``latent-bc-hold=latent-bc:hold_steps=4``."""
     seeds: tuple[int, ...] | None = None
     """Train only these seeds of each task (parallel processes may split the seeds)."""
     steps: int = 1_000_000
@@ -138,8 +150,9 @@ class Args:
             name, _, count = spec.partition(":")
             if not name or (count and not count.isdigit()) or count == "0":
                 raise ValueError(f"tasks must be TASK or TASK:SEEDS with SEEDS >= 1, got {spec!r}")
+        variants = parse_variants(self.variants, self.ppo)  # raises on a bad entry
         for space in self.spaces:
-            check_choice("spaces", space, SPACES)
+            check_choice("spaces", space, [*SPACES, *variants])
         for name in ("steps", "eval_every", "eval_episodes", "throughput_steps", "threads"):
             check_int(name, getattr(self, name))
         if (self.lam is None) != (self.decoder is None):
@@ -156,6 +169,74 @@ def task_id(task: str) -> str:
     return f"latent_gym/{task}-v0"
 
 
+@dataclass(frozen=True)
+class Variant:
+    """A ``--variants`` entry: a space trained with other PPO settings under a name of its own."""
+
+    space: str
+    """The space it trains (one of ``SPACES``)."""
+    overrides: dict
+    """The ``PPOConfig`` fields it sets, parsed to their types."""
+    ppo: PPOConfig
+    """--ppo with ``overrides``."""
+
+
+def parse_variants(entries: tuple[str, ...], ppo: PPOConfig) -> dict[str, Variant]:
+    """NAME -> :class:`Variant` of ``--variants`` entries ``NAME=SPACE:FIELD=VALUE,...`` (errors quote the entry)."""
+    fields = {field.name: field for field in dataclasses.fields(PPOConfig)}
+    variants: dict[str, Variant] = {}
+    for entry in entries:
+        name, _, rest = entry.partition("=")
+        space, _, assignments = rest.partition(":")
+        if not name or name in SPACES or name in variants or space not in SPACES or not assignments:
+            raise ValueError(
+                f"variants must be NAME=SPACE:FIELD=VALUE[,FIELD=VALUE...] with a new NAME (not one of {list(SPACES)}) "
+                f"and SPACE one of {list(SPACES)}, got {entry!r}"
+            )
+        overrides = {}
+        for assignment in assignments.split(","):
+            field, _, text = assignment.partition("=")
+            if field not in fields or not text:
+                raise ValueError(f"variants: {entry!r} sets {field!r}, which is not a PPOConfig field (or has no value)")
+            overrides[field] = parse_value(getattr(ppo, field), text, entry)
+        variants[name] = Variant(space, overrides, dataclasses.replace(ppo, **overrides))
+    return variants
+
+
+def parse_value(current, text: str, entry: str):
+    """``text`` as a value of the type of a field's ``current`` value (a bool, number, string or tuple of ints)."""
+    try:
+        if isinstance(current, bool):
+            if text.lower() not in ("true", "false"):
+                raise ValueError(text)
+            return text.lower() == "true"
+        if isinstance(current, tuple):
+            return tuple(int(width) for width in text.split("x"))  # net_arch=256x256
+        if isinstance(current, (int, float)) and not isinstance(current, bool):
+            return type(current)(float(text)) if isinstance(current, float) else int(text)
+        return None if text == "None" else text
+    except ValueError:
+        raise ValueError(f"variants: {entry!r} gives {text!r} where a {type(current).__name__} belongs") from None
+
+
+def space_of(args: Args, name: str) -> str:
+    """The space a setting trains: itself, or a variant's space."""
+    variant = parse_variants(args.variants, args.ppo).get(name)
+    return name if variant is None else variant.space
+
+
+def ppo_of(args: Args, name: str) -> PPOConfig:
+    """The PPO settings of a setting: --ppo, or a variant's."""
+    variant = parse_variants(args.variants, args.ppo).get(name)
+    return args.ppo if variant is None else variant.ppo
+
+
+def needs_demos(args: Args, name: str) -> bool:
+    """Whether a setting's ppo stage reads the labelled expert states: to clone them, or to fit its PCA box to them."""
+    space = space_of(args, name)
+    return space.startswith("latent-bc") or (space in ("latent", "latent-bc") and ppo_of(args, name).latent_box == "pca")
+
+
 # ------------------------------------------------------------------------------ settings
 def latent_space_settings(args: Args) -> dict:
     """What the latent spaces are made from: the pipeline's settings, or the given checkpoints."""
@@ -167,11 +248,14 @@ def latent_space_settings(args: Args) -> dict:
     return {"pipeline": {key: value for key, value in pipeline.items() if key not in PIPELINE_OWNED}}
 
 
-def run_settings(args: Args, space: str) -> dict:
-    """What a run in ``space`` is trained with (the cloning for the cloning spaces, the latent
-    space for the latent ones), as JSON."""
+def run_settings(args: Args, name: str) -> dict:
+    """What a run of setting ``name`` (a space or a variant) is trained with (the cloning for the
+    cloning spaces, the latent space for the latent ones), as JSON."""
+    space = space_of(args, name)
     settings = {"steps": args.steps, "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-                "ppo": dataclasses.asdict(args.ppo)}  # fmt: skip
+                "ppo": config_settings(ppo_of(args, name))}  # fmt: skip
+    if name != space:  # a variant: which space it trains is part of its settings
+        settings["space"] = space
     if space.startswith("latent-bc"):
         settings["bc"] = dataclasses.asdict(args.bc)
     if space != "physical":
@@ -180,14 +264,15 @@ def run_settings(args: Args, space: str) -> dict:
 
 
 def matches(record: dict, settings: dict, space: str) -> bool:
-    """Whether a record was trained with ``settings``, reading the fields added since it was
-    written as the run behaved (one with other settings is trained again)."""
+    """Whether a record of a run in ``space`` was trained with ``settings``, reading the fields
+    added since it was written as the run behaved (one with other settings is trained again)."""
     from latent_gym.rl import bc
     from latent_gym.rl.ppo import fill_fields_added
 
     saved = dict(record.get("settings") or {})
     if isinstance(saved.get("ppo"), dict):
-        saved["ppo"] = fill_fields_added(saved["ppo"])
+        # filled, then without the optional fields at their old values, as run_settings writes them
+        saved["ppo"] = json.loads(json.dumps(config_settings(PPOConfig.from_dict(fill_fields_added(saved["ppo"])))))
     episodes = saved.pop("bc_episodes", None)  # written before --bc: BCConfig's defaults but for the episodes
     if episodes is not None and space.startswith("latent-bc"):
         saved["bc"] = {**dataclasses.asdict(bc.BCConfig()), **bc.FIELDS_ADDED, "episodes": episodes}
@@ -213,7 +298,7 @@ def read_record(args: Args, task: str, space: str, seed: int) -> dict | None:
     if not path.is_file():
         return None
     record = json.loads(path.read_text())
-    return record if matches(record, run_settings(args, space), space) else None
+    return record if matches(record, run_settings(args, space), space_of(args, space)) else None
 
 
 def speeds_path(args: Args) -> Path:
@@ -248,7 +333,7 @@ def build_plan(args: Args, log=print) -> BenchmarkPlan:
 
     plan = BenchmarkPlan(StageGraph())
     graph, speeds = plan.graph, read_speeds(args)
-    ppo = dataclasses.asdict(args.ppo)
+    ppo = config_settings(args.ppo)
     for spec in args.tasks:
         task, seeds = task_seeds(spec)
         runs = []
@@ -260,7 +345,7 @@ def build_plan(args: Args, log=print) -> BenchmarkPlan:
                     runs.append((space, seed))
         timed = [space for space in args.spaces if (task, space) not in speeds]
         lam_inputs, decoder_inputs, given = {}, {}, {}  # the task pipeline's stages, or the given checkpoints
-        if any(space != "physical" for space in [*timed, *(space for space, _ in runs)]):
+        if any(space_of(args, space) != "physical" for space in [*timed, *(space for space, _ in runs)]):
             if args.lam is None:
                 pipeline = add_pipeline(graph, dataclasses.replace(args.pipeline, env=task_id(task), seed=0, score=False))
                 lam_inputs, decoder_inputs = {"lam": pipeline.lam}, {"decoder": pipeline.decoder}
@@ -270,24 +355,26 @@ def build_plan(args: Args, log=print) -> BenchmarkPlan:
         no_decoder, decoder = ({}, {}), (decoder_inputs, given)  # (inputs, config entries) of a stage's decoder
 
         demos = None
-        if any(space.startswith("latent-bc") for space, _ in runs):
+        if any(needs_demos(args, space) for space, _ in runs):
             cloning = {"task_id": task_id(task), "demos": {name: getattr(args.bc, name) for name in DEMO_FIELDS},
                        "max_episode_steps": args.ppo.max_episode_steps, **given}  # fmt: skip
             demos = graph.add("bc_demos", f"bc_demos {task}", cloning, {**lam_inputs, **decoder_inputs})
         for space in timed:
-            inputs, extra = no_decoder if space == "physical" else decoder
+            # Every latent space steps the same decoded env (a variant's timed with --ppo): one timing serves them all.
+            kind = "physical" if space_of(args, space) == "physical" else "decoded"
+            inputs, extra = no_decoder if kind == "physical" else decoder
             timing = {"task_id": task_id(task), "ppo": ppo, "steps": args.throughput_steps, **extra}
-            # Every latent space steps the same decoded env: one timing serves them all.
-            kind = "physical" if space == "physical" else "decoded"
             plan.speeds[(task, space)] = graph.add("rl_throughput", f"rl_throughput {task} {kind}", timing, inputs)
-        for space, seed in runs:
+        for name, seed in runs:
+            space = space_of(args, name)
             inputs, extra = no_decoder if space == "physical" else decoder
-            if space.startswith("latent-bc"):
+            if needs_demos(args, name):
                 inputs = {**inputs, "demos": demos}
-            run = {"task_id": task_id(task), "space": space, "total_timesteps": args.steps, "seed": seed, "ppo": ppo,
+            run = {"task_id": task_id(task), "space": space, "total_timesteps": args.steps, "seed": seed,
+                   "ppo": config_settings(ppo_of(args, name)),
                    "bc": dataclasses.asdict(args.bc) if space.startswith("latent-bc") else None,
                    "eval_every": args.eval_every, "eval_episodes": args.eval_episodes, **extra}  # fmt: skip
-            plan.runs[(task, space, seed)] = graph.add("ppo", f"ppo {task} {space} seed {seed}", run, inputs)
+            plan.runs[(task, name, seed)] = graph.add("ppo", f"ppo {task} {name} seed {seed}", run, inputs)
     return plan
 
 
@@ -301,20 +388,21 @@ def export_run(args: Args, plan: BenchmarkPlan, root: Path, task: str, space: st
     stage = plan.graph.stages[plan.runs[(task, space, seed)]]
     done = read_stage(root, stage)
     lam = decoder = report = None
-    if space != "physical" and args.lam is not None:
+    latent = space_of(args, space) != "physical"
+    if latent and args.lam is not None:
         from latent_gym.decoders import read_decoder_info
         from latent_gym.study.pipeline_stages import decoder_errors
 
         lam, decoder = args.lam, args.decoder
         report = decoder_errors(read_decoder_info(decoder).get("extra", {}).get("report", {}))
-    elif space != "physical":
+    elif latent:
         decoder_stage = plan.graph.stages[plan.decoders[task]]
         lam = str(output_dir(args.work_dir, plan.graph.stages[decoder_stage.inputs["lam"]]))
         decoder = str(output_dir(args.work_dir, decoder_stage))
         report = read_stage(root, decoder_stage)["result"]
     record = {
         "task": task, "space": space, "seed": seed, "settings": run_settings(args, space), **done["result"],
-        "wall_seconds": done["seconds"], "ppo": dataclasses.asdict(args.ppo), "lam": lam, "decoder": decoder,
+        "wall_seconds": done["seconds"], "ppo": dataclasses.asdict(ppo_of(args, space)), "lam": lam, "decoder": decoder,
         "decoder_report": report, "finished": time.strftime("%Y-%m-%d"), "machine": machine(args), "stage": stage.key,
     }  # fmt: skip
     path = record_path(args, task, space, seed)
@@ -363,7 +451,7 @@ def steps_to_reach(records: list[dict], target: float) -> int | None:
     return int(steps[hits[0]]) if len(hits) else None
 
 
-def plot_task(task: str, by_space: dict[str, list[dict]], out: Path) -> None:
+def plot_task(task: str, by_space: dict[str, list[dict]], out: Path, colours: dict[str, str]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -373,9 +461,9 @@ def plot_task(task: str, by_space: dict[str, list[dict]], out: Path) -> None:
     for space, records in by_space.items():
         for record in records:
             curve = record["curve"]
-            axis.plot(curve["steps"], np.array(curve["successes"]) / curve["episodes"], color=COLOURS[space], alpha=0.25, lw=0.8)
+            axis.plot(curve["steps"], np.array(curve["successes"]) / curve["episodes"], color=colours[space], alpha=0.25, lw=0.8)
         steps, rates = mean_curve(records)
-        axis.plot(steps, rates, color=COLOURS[space], lw=2, label=f"{space} ({len(records)} seed{'s' * (len(records) > 1)})")
+        axis.plot(steps, rates, color=colours[space], lw=2, label=f"{space} ({len(records)} seed{'s' * (len(records) > 1)})")
     axis.set(
         xlabel="env steps", ylabel="eval success rate", ylim=(-0.03, 1.03), title=f"PPO on {task}: physical vs latent actions"
     )
@@ -440,10 +528,12 @@ def report(args: Args, argv: list[str]) -> Path:
     """The table and the PNGs from the records of ``args``' tasks and seeds (every space on disk)."""
     table, figures, notes, shown = [], [], [], []
     speeds = read_speeds(args)
+    variants = parse_variants(args.variants, args.ppo)
+    colours = {**COLOURS, **dict(zip(variants, VARIANT_COLOURS * len(variants)))}
     for spec in args.tasks:
         task, seeds = task_seeds(spec)
         by_space = {}
-        for space in SPACES:  # every setting on disk: processes with disjoint --spaces share one report
+        for space in [*SPACES, *variants]:  # every setting on disk: processes with disjoint --spaces share one report
             records = [r for seed in seeds if (r := read_record(args, task, space, seed)) is not None]
             if records:
                 by_space[space] = records
@@ -462,7 +552,7 @@ def report(args: Args, argv: list[str]) -> Path:
                 f"{only.get('steps_per_s', 0):,.0f} | {100 * only.get('decode_share', 0):.0f}% |"
             )
         png = Path(args.results_dir) / f"{args.name}_{task}.png"
-        plot_task(task, by_space, png)
+        plot_task(task, by_space, png, colours)
         figures.append(f"![{task}]({png.name})")
         notes.append(task_note(task, by_space))
     pipeline = args.pipeline
@@ -485,9 +575,19 @@ def report(args: Args, argv: list[str]) -> Path:
         "evaluation episodes. Steps to physical's final: first evaluation where the seed-averaged curve reaches "
         "the physical agent's final mean success.",
         "",
-        f"PPO (`latent_gym.rl.PPOConfig`): {dataclasses.asdict(args.ppo)}. Latent spaces: {latent_spaces}"
+        f"PPO (`latent_gym.rl.PPOConfig`): {config_settings(args.ppo)}. Latent spaces: {latent_spaces}"
         f" latent-bc's cloning (`latent_gym.rl.BCConfig`): {dataclasses.asdict(args.bc)}.",
         "",
+        *(
+            [
+                "Variants (`--variants`, each the space named trained with these PPOConfig fields instead): "
+                + "; ".join(f"{name}: {variant.space} with {variant.overrides}" for name, variant in variants.items())
+                + ".",
+                "",
+            ]
+            if variants
+            else []
+        ),
         "| task | space | seeds | final success | 95% interval | per seed | steps to physical's final | "
         "train env steps/s | env-only steps/s | decoding share |",
         "|---|---|---|---|---|---|---|---|---|---|",

@@ -5,18 +5,25 @@
 
     env = gym.make("latent_gym/Latent-FrankaLiftCube-v0", lam="runs/lam", decoder="runs/decoder",
                    obs_type="state")
+    env = gym.make("latent_gym/Latent-FrankaLiftCube-v0", lam="runs/lam", decoder="runs/decoder",
+                   basis="runs/basis", hold_steps=4, obs_type="state")   # a PCA box, a latent held for 4 steps
 
 The task is built with the remaining keyword arguments, optionally wrapped in
-``AnnotateLatentActions``/``ScoreLatentActions`` (which see physical actions and frames), and
-then in :class:`~latent_gym.wrappers.latent_action_space.LatentActionSpace`.
+``AnnotateLatentActions``/``ScoreLatentActions`` (which see physical actions and frames), then in
+:class:`~latent_gym.wrappers.latent_action_space.LatentActionSpace` (through a
+:class:`~latent_gym.decoders.LatentBasis` if one is given) and, holding each latent for several
+steps, :class:`~latent_gym.wrappers.hold_action.HoldAction`.
 """
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+
+from latent_gym.config_checks import check_int
 
 NAMESPACE = "latent_gym"
 LATENT_PREFIX = "Latent-"
@@ -98,6 +105,8 @@ def make_latent_env(
     decoder: Any = None,
     annotate: bool = False,
     score: bool = False,
+    basis: Any = None,
+    hold_steps: int = 1,
     **task_kwargs: Any,
 ) -> gym.Env:
     """Build ``task_id`` acting in the latent action space of ``lam`` through ``decoder``.
@@ -109,14 +118,22 @@ def make_latent_env(
         decoder: a decoder checkpoint path (``latent-gym fit-decoder --out``) or a loaded decoder.
         annotate: also wrap in ``AnnotateLatentActions(env, lam)`` (info["latent_action"]).
         score: also wrap in ``ScoreLatentActions(env, lam)`` (info["lam_metrics"]).
+        basis: a :class:`~latent_gym.decoders.LatentBasis` fitted to the decoder's annotated
+            latents, or its directory: the agent acts in its ``Box(-1, 1, (k,))``.
+        hold_steps: env steps each latent action is held for (decoded again at every one), the
+            rewards summed (:class:`~latent_gym.wrappers.hold_action.HoldAction`); 1: every step.
+            The task's own time limit still counts env steps; a ``max_episode_steps`` given to
+            ``gym.make`` of the latent id counts the agent's decisions.
         task_kwargs: passed to ``gym.make(task_id, ...)`` (obs_type, image_size, ...). A decoder
             that reads o_t, or annotation/scoring, with ``obs_type="state"`` gets
             ``render_mode="rgb_array"`` so frames exist.
     """
     from latent_gym.envs.registration import check_env_kwargs, make_env
+    from latent_gym.wrappers.hold_action import HoldAction
     from latent_gym.wrappers.latent_action_space import LatentActionSpace
 
     check_env_kwargs(task_id, task_kwargs)  # before the models load
+    check_int("hold_steps", hold_steps)
     lam_model, decoder_model = _load_lam_and_decoder(f"gym.make({latent_env_id(task_id)!r})", lam, decoder)
     _render_if_state(task_kwargs, annotate or score or decoder_model.condition_on_obs)
     env = make_env(task_id, **task_kwargs)
@@ -127,7 +144,9 @@ def make_latent_env(
             env = wrappers.AnnotateLatentActions(env, lam_model)
         if score:
             env = wrappers.ScoreLatentActions(env, lam_model)
-    env = LatentActionSpace(env, decoder_model)
+    env = LatentActionSpace(env, decoder_model, basis=basis)
+    if hold_steps > 1:
+        env = HoldAction(env, hold_steps)
     env.lam = lam_model
     return env
 
@@ -139,9 +158,15 @@ def make_latent_vec_env(
     decoder: Any = None,
     vectorization_mode: str = "sync",
     vector_kwargs: dict[str, Any] | None = None,
+    basis: Any = None,
+    hold_steps: int = 1,
     **task_kwargs: Any,
 ) -> gym.vector.VectorEnv:
     """A vector env of ``task_id`` whose latent actions are decoded for all sub-envs in one batch.
+
+    ``basis`` and ``hold_steps`` as in :func:`make_latent_env`; with ``hold_steps`` > 1 each
+    sub-env repeats the physical action decoded at the start of the hold, so the decoder must not
+    read o_t (``gym.make_vec("latent_gym/Latent-...", hold_steps=...)`` decodes every step in each sub-env).
 
     ``vector_kwargs`` go to the vector env class; ``"async"`` starts its workers with
     ``context="spawn"`` unless they say otherwise, because a worker forked after this process
@@ -149,12 +174,21 @@ def make_latent_vec_env(
     (``gym.make_vec("latent_gym/Latent-...", ...)`` also works; it decodes inside each sub-env.)
     """
     from latent_gym.envs.rendering import fork_safe_vector_kwargs
+    from latent_gym.wrappers.hold_action import HoldAction
     from latent_gym.wrappers.vector import LatentActionSpace
 
-    _, decoder_model = _load_lam_and_decoder(f"make_latent_vec_env({task_id!r})", lam, decoder)
+    check_int("hold_steps", hold_steps)
+    what = f"make_latent_vec_env({task_id!r})"
+    _, decoder_model = _load_lam_and_decoder(what, lam, decoder)
+    if hold_steps > 1 and decoder_model.condition_on_obs:
+        raise ValueError(
+            f"{what}: a decoder that reads o_t decodes every held step from its frame, which a batched decoder "
+            f"cannot: use gym.make_vec({latent_env_id(task_id)!r}, ..., hold_steps={hold_steps})"
+        )
     _render_if_state(task_kwargs, decoder_model.condition_on_obs)
     if vectorization_mode == "async":
         vector_kwargs = fork_safe_vector_kwargs(vector_kwargs)
+    holds = [partial(HoldAction, hold_steps=hold_steps)] if hold_steps > 1 else []
     envs = gym.make_vec(task_id, num_envs=num_envs, vectorization_mode=vectorization_mode,
-                        vector_kwargs=vector_kwargs, **task_kwargs)  # fmt: skip
-    return LatentActionSpace(envs, decoder_model)  # one batched decoder call for all sub-envs
+                        vector_kwargs=vector_kwargs, wrappers=holds, **task_kwargs)  # fmt: skip
+    return LatentActionSpace(envs, decoder_model, basis=basis)  # one batched decoder call for all sub-envs

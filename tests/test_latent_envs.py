@@ -102,3 +102,40 @@ def test_aloha_ids_decode_into_the_true_joint_bounds(lam_dir, tmp_path):
         _, _, _, _, info = env.step(latent)
         assert physical.contains(info["physical_action"])
     env.close()
+
+
+def saved_basis(path, latent_dim=4, components=2) -> str:
+    from latent_gym.decoders import fit_latent_basis
+
+    rng = np.random.default_rng(1)
+    units = np.clip(rng.normal(0, 0.3, (200, components)) @ rng.normal(size=(components, latent_dim)), -1, 1)
+    return str(fit_latent_basis(units, components=components).save(path))
+
+
+def test_make_with_a_basis_and_a_hold_acts_in_the_basis_box_for_k_steps(lam_dir, tmp_path):
+    register_latent_envs()
+    decoder, basis = saved_decoder(tmp_path / "d"), saved_basis(tmp_path / "basis")
+    env = gym.make(LATENT, lam=lam_dir, decoder=decoder, basis=basis, hold_steps=3, obs_type="state")
+    assert env.action_space == gym.spaces.Box(-1, 1, (2,), np.float32)
+    env.reset(seed=0)
+    held, truncated = [], False
+    while not truncated:
+        _, _, _, truncated, info = env.step(env.action_space.sample())
+        held.append(info["held_steps"])
+    # the task's own time limit, 250 env steps, ends the last hold at once
+    assert held == [3] * 83 + [1] and gym.spec(TASK).max_episode_steps == 250
+    env.close()
+    with pytest.raises(ValueError, match="hold_steps must be an int >= 1"):
+        gym.make(LATENT, lam=lam_dir, decoder=decoder, hold_steps=0, obs_type="state")
+
+
+def test_vector_env_with_a_basis_and_a_hold(lam_dir, tmp_path):
+    decoder, basis = saved_decoder(tmp_path / "d"), saved_basis(tmp_path / "basis")
+    envs = make_latent_vec_env(TASK, 2, lam=lam_dir, decoder=decoder, basis=basis, hold_steps=2, obs_type="state")
+    assert envs.single_action_space.shape == (2,)
+    envs.reset(seed=0)
+    _, _, _, _, infos = envs.step(envs.action_space.sample())
+    assert infos["physical_action"].shape == (2, 7) and list(infos["held_steps"]) == [2, 2]
+    envs.close()
+    with pytest.raises(ValueError, match="reads o_t.*hold_steps=2"):
+        make_latent_vec_env(TASK, 2, lam=lam_dir, decoder=saved_decoder(tmp_path / "o", condition_on_obs=True), hold_steps=2)

@@ -8,7 +8,8 @@
 - :mod:`~latent_gym.rl.plotting`: :func:`save_training_report` (curve PNG + results.json);
 - :mod:`~latent_gym.rl.ppo`: :class:`PPOConfig` and :func:`train_ppo`, PPO from state observations in
   the ``physical``, ``latent`` or ``latent-bc`` space (``examples/ppo_latent.py``,
-  ``benchmarks/rl_latent_vs_physical.py``);
+  ``benchmarks/rl_latent_vs_physical.py``), optionally in a PCA box fitted to the demonstrations'
+  latents (``latent_box="pca"``, :func:`fit_basis`) and with actions held for ``hold_steps``;
 - :mod:`~latent_gym.rl.vec_env`: :class:`LatentActionVecEnv`, batched decoding for SB3 vector envs;
 - :mod:`~latent_gym.rl.throughput`: :func:`training_env_throughput`, the training env's steps/s without learning;
 - :mod:`~latent_gym.rl.bc`: :class:`BCConfig`, the behaviour-cloned latent policy PPO starts from;
@@ -30,6 +31,7 @@ from latent_gym.rl.ppo import (
     NormalizedAgent,
     PPOConfig,
     check_space,
+    fit_basis,
     make_ppo,
     make_training_env,
     train_ppo,
@@ -55,6 +57,7 @@ __all__ = [
     "collect_latent_demos",
     "evaluate_success_rate",
     "finish_training",
+    "fit_basis",
     "latent_env_kwargs",
     "latent_space_dirs",
     "latent_spread",

@@ -71,9 +71,9 @@ class LatentSpread:
 
     def components_for(self, fraction: float) -> int:
         """The fewest principal components that explain ``fraction`` of the variance."""
-        if not 0 < fraction <= 1:
-            raise ValueError(f"fraction must lie in (0, 1], got {fraction!r}")
-        return int(np.searchsorted(np.cumsum(self.explained_variance), fraction - 1e-12) + 1)
+        from latent_gym.decoders.basis import components_for
+
+        return components_for(self.explained_variance, fraction)
 
 
 def latent_spread(units: np.ndarray) -> LatentSpread:

@@ -15,6 +15,13 @@ The three settings of ``benchmarks/rl_latent_vs_physical.py`` and ``examples/ppo
 The env side is the same everywhere: ``obs_type="state"`` (proprioception plus the task's
 objects; no rendering on the step path), ``num_envs`` sub-envs in an SB3 ``DummyVecEnv``, then
 ``VecNormalize`` (observations and rewards).
+
+Two options reshape the space the agent explores (docs/latent-action-spaces.md, "Latent action
+spaces built for control"): ``PPOConfig.latent_box="pca"`` has the frozen-decoder spaces act in a
+:class:`~latent_gym.decoders.LatentBasis` fitted to the annotated expert latents (the cloning's
+demonstrations) instead of the decoder's unit box, and ``PPOConfig.hold_steps`` holds every
+action for several env steps (:class:`~latent_gym.wrappers.HoldAction`), in any space; budgets,
+evaluations and curves then still count env steps.
 """
 
 from __future__ import annotations
@@ -26,12 +33,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from latent_gym.config_checks import check_int, check_number, config_from_dict, is_int
+from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int, is_number
 
 SPACES = ("physical", "latent", "latent-bc", "latent-bc-online")
 """Where the agent acts; the ``latent-bc`` ones start from behaviour-cloned actor weights."""
 FROZEN_DECODER_SPACES = ("latent", "latent-bc")
 """The settings that act in the latent box through a frozen decoder."""
+LATENT_BOXES = ("unit", "pca")
+"""``PPOConfig.latent_box``: the decoder's unit box, or a LatentBasis fitted to the annotated latents."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +97,28 @@ class PPOConfig:
     binary_gripper: bool = True
     """Franka tasks: the gripper closes fully for a command above 0 and opens otherwise
     (``EndEffectorControlConfig.binary_gripper``), in every setting alike."""
+    latent_box: str = "unit"
+    """The box the frozen-decoder spaces (``latent``, ``latent-bc``) act in: ``"unit"``, the decoder's
+    ``[-1, 1]^d_z``; ``"pca"``, a :class:`~latent_gym.decoders.LatentBasis` fitted to the annotated
+    expert latents of the demonstrations (``train_ppo``'s ``demos``, or labelled with its ``lam``),
+    ``[-1, 1]^k`` over their top principal directions scaled by their spread. The annotated latents of
+    LiftCube use about 10 of the unit box's 32 directions, and PPO's noise in the other 22 acts where
+    the decoder was never fitted."""
+    basis_explained_variance: float = 0.95
+    """``latent_box="pca"``: keep the fewest principal directions that explain this share of the
+    annotated latents' variance (unless ``basis_components``). On LiftCube 0.95 keeps 14 of 32
+    directions, and decoding the annotated latents' projections on them misses the expert's actions
+    by MSE 0.069 (0.9, 10 directions: 0.112; the decoder on the latents themselves: 0.041)."""
+    basis_components: int = 0
+    """``latent_box="pca"``: keep this many principal directions (0: by ``basis_explained_variance``)."""
+    basis_stds: float = 2.0
+    """``latent_box="pca"``: standard deviations of the annotated latents along a direction that a unit
+    action spans (PPO's initial std 0.37 is then 0.74 of the data's std along every kept direction)."""
+    hold_steps: int = 1
+    """Env steps every action is held for, the rewards summed (:class:`~latent_gym.wrappers.HoldAction`);
+    the agent decides every ``hold_steps`` env steps. Budgets and evaluation points stay in env steps.
+    ``gamma`` and ``gae_lambda`` then discount per decision, and a rollout of ``n_steps`` decisions is
+    ``n_steps * hold_steps`` env steps: scale them for the same horizon and update rate."""
 
     def __post_init__(self) -> None:
         for name in ("num_envs", "n_steps", "batch_size", "n_epochs", "max_episode_steps"):
@@ -104,6 +135,13 @@ class PPOConfig:
             raise ValueError(f"log_std_init must be finite, got {self.log_std_init!r}")
         if not self.net_arch or not all(is_int(width, 1) for width in self.net_arch):
             raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
+        check_choice("latent_box", self.latent_box, LATENT_BOXES)
+        if not is_number(self.basis_explained_variance, 0.0) or not 0 < self.basis_explained_variance <= 1:
+            raise ValueError(f"basis_explained_variance must lie in (0, 1], got {self.basis_explained_variance!r}")
+        check_int("basis_components", self.basis_components, 0)
+        if not is_number(self.basis_stds, 0.0) or self.basis_stds <= 0:
+            raise ValueError(f"basis_stds must be a positive finite number, got {self.basis_stds!r}")
+        check_int("hold_steps", self.hold_steps)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PPOConfig:
@@ -125,8 +163,19 @@ class PPOConfig:
         return kwargs
 
 
-FIELDS_ADDED = {"target_kl": None, "use_sde": False, "sde_sample_freq": 4, "translation_cost": 0.0}
+OPTIONAL_FIELDS = {"latent_box": "unit", "basis_explained_variance": 0.95, "basis_components": 0, "basis_stds": 2.0,
+                   "hold_steps": 1}  # fmt: skip
+"""``PPOConfig`` fields that :func:`config_settings` leaves out at these values (the behaviour from
+before they existed), so a run that does not use them keeps the settings and stage key it had."""
+FIELDS_ADDED = {"target_kl": None, "use_sde": False, "sde_sample_freq": 4, "translation_cost": 0.0, **OPTIONAL_FIELDS}
 """``PPOConfig`` fields added after runs were saved, each with the value that reproduces such a run."""
+
+
+def config_settings(config: PPOConfig) -> dict[str, Any]:
+    """``dataclasses.asdict(config)`` without the :data:`OPTIONAL_FIELDS` at their old values: what a
+    record or a stage key holds (``PPOConfig.from_dict`` reads it back, the defaults filling in)."""
+    settings = dataclasses.asdict(config)
+    return {key: value for key, value in settings.items() if key not in OPTIONAL_FIELDS or value != OPTIONAL_FIELDS[key]}
 
 
 def fill_fields_added(saved: dict, added: dict | None = None) -> dict:
@@ -141,30 +190,58 @@ def check_space(space: str) -> None:
         raise ValueError(f"space must be one of {SPACES}, got {space!r}")
 
 
-def make_training_env(task_id: str, config: PPOConfig, seed: int, decoder=None):
+def make_training_env(task_id: str, config: PPOConfig, seed: int, decoder=None, basis=None):
     """``VecNormalize(DummyVecEnv)`` of ``config.num_envs`` state-observation ``task_id`` envs, seeded.
 
-    With ``decoder`` the agent acts in its latent box (:class:`~latent_gym.rl.vec_env.LatentActionVecEnv`).
+    With ``decoder`` the agent acts in its latent box (:class:`~latent_gym.rl.vec_env.LatentActionVecEnv`),
+    through ``basis`` (a :class:`~latent_gym.decoders.LatentBasis`, needed with ``config.latent_box="pca"``).
+    With ``config.hold_steps`` > 1 each sub-env holds the decoded (or physical) action that many steps.
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import latent_gym  # noqa: F401  (registers the ids)
     from latent_gym.rl.vec_env import LatentActionVecEnv
+    from latent_gym.wrappers.hold_action import HoldAction
 
     kwargs = config.env_kwargs()
+    basis = _check_basis(config, decoder, basis)
 
     def make_env():
         env = gym.make(task_id, **kwargs)
         if config.translation_cost:
             env = TranslationCost(env, config.translation_cost)
+        if config.hold_steps > 1:
+            # Under the batched decoding: its decoder reads no frames, so holding the physical action holds the latent.
+            env = HoldAction(env, config.hold_steps)
         return Monitor(env, info_keywords=("is_success",))
 
     venv = DummyVecEnv([make_env] * config.num_envs)
     venv.seed(seed)
     if decoder is not None:
-        venv = LatentActionVecEnv(venv, decoder)
+        venv = LatentActionVecEnv(venv, decoder, basis)
     return VecNormalize(venv, gamma=config.gamma)
+
+
+def _check_basis(config: PPOConfig, decoder, basis):
+    """The basis a latent env acts through: given with ``latent_box="pca"``, absent otherwise."""
+    if decoder is None or config.latent_box == "unit":
+        if basis is not None:
+            raise ValueError(f"a basis is for latent spaces with latent_box='pca', got latent_box={config.latent_box!r}")
+        return None
+    if basis is None:
+        raise ValueError(
+            "latent_box='pca' needs the LatentBasis of the annotated latents: fit_latent_basis(decoder.unit_from_latent(latents)) "
+            "(train_ppo fits it from its demonstrations)"
+        )
+    return basis
+
+
+def fit_basis(config: PPOConfig, units: np.ndarray):
+    """The :class:`~latent_gym.decoders.LatentBasis` of unit-box latents ``units`` with ``config``'s ``basis_*`` settings."""
+    from latent_gym.decoders.basis import fit_latent_basis
+
+    return fit_latent_basis(units, config.basis_explained_variance, config.basis_components or None, config.basis_stds)
 
 
 class TranslationCost(gym.Wrapper):
@@ -236,11 +313,13 @@ class NormalizedAgent:
         return self.model.predict(self.vec_normalize.normalize_obs(observation), state, episode_start, deterministic)
 
 
-def _eval_envs(task_id: str, config: PPOConfig, decoder):
+def _eval_envs(task_id: str, config: PPOConfig, decoder, basis=None):
     from latent_gym.evaluation import make_eval_envs
-    from latent_gym.wrappers import LatentActionSpace
+    from latent_gym.wrappers import HoldAction, LatentActionSpace
 
-    wrappers = None if decoder is None else [lambda env: LatentActionSpace(env, decoder)]
+    wrappers = [] if decoder is None else [lambda env: LatentActionSpace(env, decoder, basis=basis)]
+    if config.hold_steps > 1:
+        wrappers.append(lambda env: HoldAction(env, config.hold_steps))
     return make_eval_envs(task_id, config.num_envs, "sync", config.env_kwargs(), wrappers)
 
 
@@ -284,21 +363,28 @@ def train_ppo(
     demos: tuple[np.ndarray, np.ndarray, float] | None = None,
     tracking: str = "none",
     tracking_dir=None,
+    basis=None,
 ) -> tuple[Any, Any, LearningCurve, dict[str, Any]]:
     """Train PPO in ``space`` and evaluate it every ``eval_every`` env steps (and before training).
 
     ``decoder`` (a loaded model) is needed by the latent spaces; ``bc`` (a
     :class:`~latent_gym.rl.bc.BCConfig`, default ``BCConfig()``) by the ``latent-bc`` ones, with
     ``demos`` (what :func:`~latent_gym.rl.bc.collect_latent_demos` returns for ``bc``) or ``lam``
-    (a loaded LAM) to label them here.
+    (a loaded LAM) to label them here. With ``config.latent_box="pca"`` the latent agent acts
+    through ``basis`` (a :class:`~latent_gym.decoders.LatentBasis`), by default one fitted
+    (:func:`fit_basis`) to the demonstrations' annotated latents (``demos`` or labelled with
+    ``lam``), and the cloning regresses on the demonstrations' actions in its box.
     Returns the model, its VecNormalize, the learning curve and what the behaviour cloning
     measured (empty for the other spaces). Evaluations run in ``config.num_envs`` sync sub-envs
     (autoreset off, each seed exactly once) and are not counted in ``curve.train_seconds``.
+    ``total_timesteps``, ``eval_every`` and the curve's steps count env steps, also when
+    ``config.hold_steps`` makes one agent decision several of them.
 
     With ``checkpoint_dir`` the agent, its VecNormalize statistics and the curve so far are saved
     there after every evaluation, and a run started again with the same arguments continues from
     the last one (the remaining steps, not bit-identical: SB3 saves no RNG or rollout state).
-    A run with ``bc.regularization_steps`` also keeps its demonstrations there (``demos.npz``).
+    A run with ``bc.regularization_steps`` also keeps its demonstrations there (``demos.npz``), a
+    run in a basis its basis (``latent_basis/``, for acting with the agent later).
     ``tracking`` (``tensorboard``, ``wandb``) logs the evaluation success (``eval/success``) and
     SB3's values (``sb3/...``) at their env steps into ``tracking_dir`` (default: ``checkpoint_dir``).
     """
@@ -322,23 +408,48 @@ def train_ppo(
 
         bc = BCConfig()
     frozen = space in FROZEN_DECODER_SPACES
-    envs = make_training_env(task_id, config, seed, decoder if frozen else None)
+    if frozen and config.latent_box == "pca" and basis is None:
+        if demos is None and lam is None:
+            raise ValueError("latent_box='pca' fits its basis to annotated latents: pass demos=..., lam=... or basis=...")
+        from latent_gym.rl.bc import BCConfig
+
+        demos = (
+            demos
+            or _load_demos(checkpoint_dir)
+            or _collect_demos(task_id, lam, decoder, bc or BCConfig(), config, checkpoint_dir)
+        )
+        basis = fit_basis(config, demos[1])
+    elif not frozen and config.latent_box != "unit":
+        raise ValueError(
+            f"latent_box={config.latent_box!r} is for the frozen-decoder spaces {FROZEN_DECODER_SPACES}, not {space!r}"
+        )
+    if basis is not None and checkpoint_dir is not None:
+        from pathlib import Path
+
+        basis.save(Path(checkpoint_dir) / _BASIS)
+
+    def in_box(labelled: tuple[np.ndarray, np.ndarray, float]) -> tuple[np.ndarray, np.ndarray, float]:
+        """Demonstrations whose unit-box latents are the agent's actions in its box."""
+        states, units, expert_success = labelled
+        return states, units if basis is None else basis.action_from_unit(units), expert_success
+
+    envs = make_training_env(task_id, config, seed, decoder if frozen else None, basis)
     identity = {"task_id": task_id, "space": space, "total_timesteps": total_timesteps, "seed": seed,
                 "config": dataclasses.asdict(config), "bc": None if bc is None else dataclasses.asdict(bc),
                 "eval_every": eval_every, "eval_episodes": eval_episodes}  # fmt: skip
     resumed = _load_progress(checkpoint_dir, identity, envs, log)
     cloning = space.startswith("latent-bc")
     if resumed is not None:
-        model, envs, curve, bc_info = resumed
+        model, envs, curve, bc_info, env_steps = resumed
     else:
         model = make_ppo(envs, config, seed, online_decoder=decoder if space == "latent-bc-online" else None)
-        curve, bc_info = LearningCurve([], [], eval_episodes), {}
+        curve, bc_info, env_steps = LearningCurve([], [], eval_episodes), {}, 0
         if cloning:
             from latent_gym.rl.bc import pretrain_actor
 
             started = time.perf_counter()
             demos = demos or _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
-            states, targets, expert_success = demos
+            states, targets, expert_success = in_box(demos)
             mse = pretrain_actor(model, envs, states, targets, bc)
             bc_info = {"pairs": len(states), "expert_success": expert_success, "train_mse": mse,
                        "seconds": time.perf_counter() - started}  # fmt: skip
@@ -353,7 +464,7 @@ def train_ppo(
         tracker = open_tracker(tracking, folder, config={"identity": identity})
         model.set_logger(sb3_logger(0, tracker))
     seeds = eval_seeds(eval_episodes)
-    eval_envs = _eval_envs(task_id, config, decoder if frozen else None)
+    eval_envs = _eval_envs(task_id, config, decoder if frozen else None, basis)
     agent = NormalizedAgent(model, envs)
     # This session's training time = its wall time minus its evaluations, added to what was saved.
     session_started, train_before, eval_before = time.perf_counter(), curve.train_seconds, curve.eval_seconds
@@ -361,7 +472,7 @@ def train_ppo(
     def save_progress() -> None:
         curve.train_seconds = train_before + time.perf_counter() - session_started - (curve.eval_seconds - eval_before)
         if checkpoint_dir is not None:
-            _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info)
+            _save_progress(checkpoint_dir, identity, model, envs, curve, bc_info, env_steps)
 
     def evaluate(steps: int) -> None:
         started = time.perf_counter()
@@ -381,18 +492,23 @@ def train_ppo(
 
         # A resumed run reads the demonstrations it saved (labels them again if it saved none).
         demos = demos or _load_demos(checkpoint_dir) or _collect_demos(task_id, lam, decoder, bc, config, checkpoint_dir)
-        regression = CloneRegression(model.policy, envs, demos[0], demos[1], bc)
+        states, targets, _ = in_box(demos)
+        regression = CloneRegression(model.policy, envs, states, targets, bc)
 
     class EvaluateEvery(BaseCallback):
-        regularized_at = model.num_timesteps
+        """Counts env steps (SB3's ``num_timesteps`` counts decisions: fewer with ``hold_steps``), evaluates, stops."""
+
+        regularized_at = env_steps
+        budget_spent = False
 
         def _on_rollout_start(self) -> None:  # SB3 calls it after every update (and before the first rollout)
-            steps = self.num_timesteps
-            if regression is not None and steps > max(warmup, self.regularized_at):
-                rate = regularization_rate(bc, steps)
+            if regression is not None and env_steps > max(warmup, self.regularized_at):
+                rate = regularization_rate(bc, env_steps)
                 if rate > 0:
                     regression.fit(bc.regularization_steps, rate)
-                self.regularized_at = steps
+                self.regularized_at = env_steps
+            # SB3 stops on its own count, never before ours: the rollout that crosses the budget was the last.
+            self.budget_spent = env_steps >= total_timesteps
 
         def _on_rollout_end(self) -> None:  # SB3 calls it between collecting a rollout and training on it
             if warmup:
@@ -400,25 +516,29 @@ def train_ppo(
 
                 # Rollouts within the warm-up give the actor no gradient, and Adam skips it.
                 for parameter in actor_parameters(self.model.policy):
-                    parameter.requires_grad_(self.num_timesteps > warmup)
+                    parameter.requires_grad_(env_steps > warmup)
 
         def _on_step(self) -> bool:
-            if self.num_timesteps >= len(curve.steps) * eval_every:
-                evaluate(self.num_timesteps)
-            return stops.signal_name is None  # False ends learn() after this env step
+            nonlocal env_steps
+            env_steps += sum(int(info.get("held_steps", 1)) for info in self.locals["infos"])
+            point = len(curve.steps) * eval_every
+            if env_steps >= point and point <= total_timesteps:  # past the budget, the last rollout ends in one evaluation
+                evaluate(env_steps)
+            return stops.signal_name is None and not self.budget_spent  # False ends learn() after this env step
 
     try:
         with StopRequests() as stops:
             if not curve.steps:
                 evaluate(0)
-            remaining = total_timesteps - model.num_timesteps
+            # Every decision takes at least one env step: SB3's budget in decisions is never the first to run out.
+            remaining = total_timesteps - env_steps
             if remaining > 0:
                 model.learn(total_timesteps=remaining, callback=EvaluateEvery(), reset_num_timesteps=resumed is None)
             if stops.signal_name is not None:
                 save_progress()
-                raise stops.stop(f"PPO ({space}) at {model.num_timesteps:,} of {total_timesteps:,} steps")
+                raise stops.stop(f"PPO ({space}) at {env_steps:,} of {total_timesteps:,} steps")
         if curve.steps[-1] < total_timesteps:  # SB3 finishes its last rollout: evaluate once at the end
-            evaluate(model.num_timesteps)
+            evaluate(env_steps)
     finally:
         eval_envs.close()
         if tracker is not None:
@@ -426,11 +546,12 @@ def train_ppo(
     return model, envs, curve, bc_info
 
 
+_BASIS = "latent_basis"
 _PROGRESS = "progress.json"
 
 
-def _save_progress(folder, identity: dict, model, envs, curve: LearningCurve, bc_info: dict) -> None:
-    """The agent, its VecNormalize and the curve so far, written together (progress.json last)."""
+def _save_progress(folder, identity: dict, model, envs, curve: LearningCurve, bc_info: dict, env_steps: int) -> None:
+    """The agent, its VecNormalize, the curve and the env steps so far, written together (progress.json last)."""
     import json
     from pathlib import Path
 
@@ -441,7 +562,8 @@ def _save_progress(folder, identity: dict, model, envs, curve: LearningCurve, bc
             model.save(handle)
 
     folder = Path(folder)
-    progress = {"identity": identity, "num_timesteps": int(model.num_timesteps), "curve": curve.as_dict(), "bc": bc_info}
+    progress = {"identity": identity, "num_timesteps": int(model.num_timesteps), "env_steps": int(env_steps),
+                "curve": curve.as_dict(), "bc": bc_info}  # fmt: skip
     write_files_together({
         folder / "model.zip": save_model,
         folder / "vecnormalize.pkl": lambda path: envs.save(str(path)),
@@ -475,15 +597,14 @@ def _load_demos(folder):
     """The demonstrations a run saved beside its checkpoint, else None."""
     from pathlib import Path
 
-    path = Path(folder) / _DEMOS
-    if not path.is_file():
+    if folder is None or not (path := Path(folder) / _DEMOS).is_file():
         return None
     with np.load(path) as saved:
         return saved["states"], saved["targets"], float(saved["expert_success"])
 
 
 def _load_progress(folder, identity: dict, envs, log):
-    """(model, envs, curve, bc_info) saved in ``folder`` by a run with ``identity``, else None."""
+    """(model, envs, curve, bc_info, env steps) saved in ``folder`` by a run with ``identity``, else None."""
     import json
     from pathlib import Path
 
@@ -508,5 +629,6 @@ def _load_progress(folder, identity: dict, envs, log):
     model = PPO.load(folder / "model.zip", env=envs, device="cpu")
     model.set_logger(sb3_logger())  # SB3 saves no logger
     curve = LearningCurve(**progress["curve"])
-    log(f"  resumed from {folder} at {model.num_timesteps:,} steps")
-    return model, envs, curve, progress["bc"]
+    env_steps = int(progress.get("env_steps", model.num_timesteps))  # saved before hold_steps existed: one per decision
+    log(f"  resumed from {folder} at {env_steps:,} steps")
+    return model, envs, curve, progress["bc"], env_steps

@@ -182,7 +182,8 @@ def run_ppo(context: StageContext) -> dict:
     return {
         "curve": curve.as_dict(),
         "bc": bc_info,
-        "train_steps_per_s": model.num_timesteps / max(curve.train_seconds, 1e-9),
+        # env steps (a held latent is several env steps per agent decision, which SB3 counts)
+        "train_steps_per_s": curve.steps[-1] / max(curve.train_seconds, 1e-9),
     }
 
 

@@ -12,6 +12,7 @@ _WRAPPER_MODULES = {
     "AnnotateLatentActions": "annotate_latent_actions",
     "ScoreLatentActions": "score_latent_actions",
     "LatentActionSpace": "latent_action_space",
+    "HoldAction": "hold_action",
 }
 
 __all__ = sorted(_WRAPPER_MODULES)

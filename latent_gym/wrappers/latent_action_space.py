@@ -3,7 +3,9 @@
 The agent picks a latent action u in the unit box [-1, 1]^d_z (in the paper's LAP strategy,
 the policy's latent head plays the agent; here any agent may), the wrapper maps it onto the latent range the
 decoder saw in training, decodes it (optionally with the current frame o_t) into a physical
-action, clips that to the env's action bounds and steps the env.
+action, clips that to the env's action bounds and steps the env. With a ``basis``
+(:class:`~latent_gym.decoders.LatentBasis`) the agent acts in ``[-1, 1]^k`` over the principal
+directions of the annotated latents instead, and the basis maps its action into the unit box first.
 
 :class:`LatentActionSpace` wraps one env; :class:`latent_gym.wrappers.vector.LatentActionSpace`
 wraps a vector env and decodes the actions of all sub-envs in one batch.
@@ -18,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from latent_gym.decoders.basis import LatentBasis, load_latent_basis
 from latent_gym.decoders.checkpoint import load_decoder
 from latent_gym.decoders.modeling import check_latent_batch
 from latent_gym.decoders.protocol import Decoder
@@ -37,11 +40,29 @@ def _as_decoder(decoder: Decoder | str | Path) -> Decoder:
     return decoder
 
 
-class _Decoding:
-    """What both wrappers share: the decoder, the physical bounds, and o_t when it is read."""
+def _as_basis(basis: LatentBasis | str | Path | None, decoder: Decoder) -> LatentBasis | None:
+    if isinstance(basis, (str, Path)):
+        basis = load_latent_basis(basis)
+    if basis is None:
+        return None
+    if not isinstance(basis, LatentBasis):
+        raise TypeError(f"basis must be a LatentBasis or its checkpoint directory, got {type(basis).__name__}")
+    if basis.latent_dim != decoder.latent_dim:
+        raise ValueError(
+            f"the basis maps into a {basis.latent_dim}-dim unit box but the decoder reads {decoder.latent_dim}-dim latents: "
+            "fit the basis on this decoder's unit-box latents (decoder.unit_from_latent)"
+        )
+    return basis.eval()
 
-    def __init__(self, env, decoder, physical_space: spaces.Space, pixels_key: str, camera: str | None, vector: bool):
+
+class _Decoding:
+    """What the latent wrappers share: the decoder (behind the basis, if any), the physical bounds, and o_t when it is read."""
+
+    def __init__(self, env, decoder, physical_space: spaces.Space, pixels_key: str, camera: str | None, vector: bool, basis=None):
         self.decoder = _as_decoder(decoder)
+        self.basis = _as_basis(basis, self.decoder)
+        # What the agent acts in: the basis' k directions, or every latent dimension.
+        self.action_dim = self.decoder.latent_dim if self.basis is None else self.basis.dimension
         if not isinstance(physical_space, spaces.Box) or len(physical_space.shape) != 1:
             raise ValueError(f"LatentActionSpace needs an env with a 1-D Box action space, got {physical_space}")
         if physical_space.shape[0] != self.decoder.action_dim:
@@ -55,8 +76,17 @@ class _Decoding:
         self.vector = vector
         self.last_obs: Any = None
 
+    @property
+    def latent_action_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (self.action_dim,), np.float32)
+
+    def check(self, latent_actions, what: str = "latent action") -> tuple[np.ndarray, bool]:
+        """``latent_actions`` as a float32 (B, action_dim) batch (see ``check_latent_batch``)."""
+        return check_latent_batch(latent_actions, self.action_dim, what)
+
     def physical(self, latent_batch: np.ndarray) -> np.ndarray:
-        """Decoded, bound-clipped physical actions for unit-box latents (B, d_z)."""
+        """Decoded, bound-clipped physical actions for latent actions (B, action_dim): unit-box
+        latents, or box actions that the basis maps into the unit box first."""
         frames = None
         if self.frame_source is not None:
             if self.last_obs is None:
@@ -64,7 +94,8 @@ class _Decoding:
             frames = self.frame_source.frames(self.last_obs)
             if not self.vector:
                 frames = frames[None]  # the Decoder protocol decodes batches: one frame per latent
-        actions = self.decoder.decode(latent_batch, frames)
+        units = latent_batch if self.basis is None else self.basis.unit_from_action(latent_batch)
+        actions = self.decoder.decode(units, frames)
         space = self.physical_space
         return np.clip(actions, space.low, space.high).astype(space.dtype)
 
@@ -81,19 +112,30 @@ class LatentActionSpace(gym.Wrapper):
             observation that is itself an image, or ``render_mode="rgb_array"``, also work
             (the same frame sources as :class:`~latent_gym.wrappers.AnnotateLatentActions`).
         camera: with several cameras in ``obs[pixels_key]``, the one the decoder reads.
+        basis: a :class:`~latent_gym.decoders.LatentBasis` fitted to the decoder's annotated
+            latents (or its directory): the agent then acts in its ``Box(-1, 1, (k,))`` over their
+            top principal directions, scaled by their spread, instead of the decoder's unit box.
 
-    ``action_space`` is ``Box(-1, 1, (d_z,), float32)``; latent actions outside it are clipped,
-    wrong shapes or NaN raise ValueError. ``info["physical_action"]`` holds the decoded action.
+    ``action_space`` is ``Box(-1, 1, (d_z,), float32)`` (with a basis ``(k,)``); latent actions
+    outside it are clipped, wrong shapes or NaN raise ValueError. ``info["physical_action"]`` holds
+    the decoded action.
     For a ``gymnasium.vector.VectorEnv`` use :class:`latent_gym.wrappers.vector.LatentActionSpace`.
     """
 
-    def __init__(self, env: gym.Env, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None):
+    def __init__(
+        self,
+        env: gym.Env,
+        decoder: Decoder | str | Path,
+        pixels_key: str = "pixels",
+        camera: str | None = None,
+        basis: LatentBasis | str | Path | None = None,
+    ):
         reject_vector_env(env, "LatentActionSpace")
         super().__init__(env)
-        self._decoding = _Decoding(env, decoder, env.action_space, pixels_key, camera, vector=False)
-        self.decoder = self._decoding.decoder
+        self._decoding = _Decoding(env, decoder, env.action_space, pixels_key, camera, vector=False, basis=basis)
+        self.decoder, self.basis = self._decoding.decoder, self._decoding.basis
         self.physical_action_space = env.action_space
-        self.action_space = spaces.Box(-1.0, 1.0, (self.decoder.latent_dim,), np.float32)
+        self.action_space = self._decoding.latent_action_space
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -103,8 +145,8 @@ class LatentActionSpace(gym.Wrapper):
     def physical_action(self, latent_action) -> np.ndarray:
         """The physical action the wrapper would send for ``latent_action`` in the current state."""
         if np.ndim(latent_action) != 1:
-            raise ValueError(f"latent action must have shape ({self.decoder.latent_dim},), got shape {np.shape(latent_action)}")
-        batch, _ = check_latent_batch(latent_action, self.decoder.latent_dim, "latent action")
+            raise ValueError(f"latent action must have shape ({self._decoding.action_dim},), got shape {np.shape(latent_action)}")
+        batch, _ = self._decoding.check(latent_action)
         return self._decoding.physical(batch)[0]
 
     def step(self, action):

@@ -43,6 +43,14 @@ def test_a_tiny_run_writes_the_tables_and_the_plot_and_reuses_its_pipeline(tmp_p
     assert [row.split("|")[1].strip() for row in text.splitlines() if "expert gripper closed" in row] == [
         "latent, expert gripper closed", "physical, expert gripper closed"] * 2  # fmt: skip
     assert "| physical box, uniform | 1.00 1.00 1.00 1.00 1.00 1.00 1.00 |" in text  # 200 uniform points fill 20 bins
+    assert "## 4. The PCA box" in text
+    names = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| PCA box ")]
+    assert [name for name in names if "(" not in name] == ["PCA box 90%", "PCA box 95%", "PCA box 99%"]  # one basis each
+    assert sum(name.endswith(", uniform") for name in names) == 3  # and its reach
+    step_lines = [line for line in text.splitlines() if line.count("|") == 11]
+    steps = [line.split("|")[1:3] for line in step_lines if line.startswith(("| unit box", "| PCA"))]
+    assert [box.split("(")[0].strip() for box, _ in steps] == ["unit box", "PCA box 90%", "PCA box 95%", "PCA box 99%"] * 2
+    assert [sigma.strip() for _, sigma in steps] == ["0.37"] * 4 + ["0.05"] * 4
     assert (results / "tiny.png").stat().st_size > 10_000
 
     again = run_script(BENCHMARK, *TINY, "--work-dir", str(work), "--results-dir", str(results))

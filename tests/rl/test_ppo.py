@@ -80,6 +80,11 @@ def test_latent_vec_env_refuses_a_decoder_that_reads_frames():
         ("log_std_init", float("nan")),
         ("target_kl", -0.1),
         ("sde_sample_freq", 0),
+        ("latent_box", "whitened"),
+        ("basis_explained_variance", 0.0),
+        ("basis_components", -1),
+        ("basis_stds", 0.0),
+        ("hold_steps", 0),
     ],
 )
 def test_ppo_config_rejects_bad_values_quoting_them(field, value):
@@ -207,10 +212,11 @@ def test_train_ppo_resumes_an_interrupted_run_from_its_last_evaluation(tmp_path)
     with pytest.raises(Interrupted):
         train_ppo(TASK, "physical", 96, config=TINY, eval_every=32, eval_episodes=2, log=stop_at_64, checkpoint_dir=tmp_path)
     saved = json.loads((tmp_path / "progress.json").read_text())
-    assert saved["num_timesteps"] == 32 and saved["curve"]["steps"] == [0, 32]
+    assert saved["num_timesteps"] == saved["env_steps"] == 32 and saved["curve"]["steps"] == [0, 32]
     # A run saved before a config field existed resumes under a config that keeps its behaviour.
-    for field in ("use_sde", "sde_sample_freq"):
+    for field in ("use_sde", "sde_sample_freq", "latent_box", "basis_stds", "hold_steps"):
         del saved["identity"]["config"][field]
+    del saved["env_steps"]  # saved before hold_steps: one env step per decision
     (tmp_path / "progress.json").write_text(json.dumps(saved))
     without_cost = json.loads(json.dumps(saved))
     del without_cost["identity"]["config"]["translation_cost"]  # such a run had none; TINY's default charges 0.05
@@ -365,3 +371,78 @@ def test_train_ppo_logs_its_evaluations_and_sb3_values_to_tensorboard(tmp_path):
     assert any(tag.startswith("sb3/train/") for tag in events.Tags()["scalars"])  # SB3's update statistics
     with pytest.raises(ValueError, match="needs a folder"):
         train_ppo(TASK, "physical", 64, config=TINY, tracking="tensorboard")
+
+
+# ------------------------------------------------------------------------------ the PCA box and held actions
+def test_optional_fields_stay_out_of_the_settings_at_their_old_values():
+    from latent_gym.rl.ppo import OPTIONAL_FIELDS, config_settings
+
+    assert not set(OPTIONAL_FIELDS) & set(config_settings(PPOConfig()))  # a run that uses none keeps its settings and key
+    defaults = {field.name: field.default for field in dataclasses.fields(PPOConfig)}
+    assert {name: defaults[name] for name in OPTIONAL_FIELDS} == OPTIONAL_FIELDS
+    pca = dataclasses.replace(TINY, latent_box="pca", hold_steps=2)
+    settings = config_settings(pca)
+    assert (settings["latent_box"], settings["hold_steps"]) == ("pca", 2) and "basis_stds" not in settings
+    assert PPOConfig.from_dict(settings) == pca
+
+
+def counted_basis(latent_dim: int, components: int = 2):
+    from latent_gym.decoders import fit_latent_basis
+
+    rng = np.random.default_rng(0)
+    return fit_latent_basis(np.clip(rng.normal(0, 0.3, (200, latent_dim)), -1, 1), components=components)
+
+
+def test_the_pca_box_needs_a_basis_and_decodes_all_sub_envs_through_it_in_one_call():
+    decoder, basis, pca = CountingDecoder(), counted_basis(3), dataclasses.replace(TINY, latent_box="pca")
+    with pytest.raises(ValueError, match="needs the LatentBasis"):
+        make_training_env(TASK, pca, seed=0, decoder=decoder)
+    with pytest.raises(ValueError, match="a basis is for latent spaces with latent_box='pca'"):
+        make_training_env(TASK, TINY, seed=0, decoder=decoder, basis=basis)
+    envs = make_training_env(TASK, pca, seed=0, decoder=decoder, basis=basis)
+    try:
+        assert envs.action_space == spaces.Box(-1.0, 1.0, (2,), np.float32)
+        envs.reset()
+        envs.step(np.zeros((2, 2), dtype=np.float32))
+        assert decoder.batches == [2]
+    finally:
+        envs.close()
+
+
+def test_latent_ppo_in_the_pca_box_fits_its_basis_to_the_demonstrations_and_clones_in_it(tmp_path):
+    from latent_gym.decoders import load_latent_basis
+
+    lam, decoder = FakeLAM(image_size=16), make_decoder()
+    demos = collect_latent_demos(TASK, lam, decoder, BCConfig(episodes=2), max_episode_steps=TINY.max_episode_steps)
+    pca = dataclasses.replace(TINY, latent_box="pca", basis_components=2)
+    with pytest.raises(ValueError, match="fits its basis to annotated latents"):
+        train_ppo(TASK, "latent", 32, config=pca, decoder=decoder)
+    with pytest.raises(ValueError, match="for the frozen-decoder spaces"):
+        train_ppo(TASK, "latent-bc-online", 32, config=pca, decoder=decoder, demos=demos)
+    cloned = []
+    model, envs, curve, bc_info = train_ppo(TASK, "latent-bc", 32, config=pca, decoder=decoder, demos=demos,
+                                            bc=BCConfig(episodes=2, steps=200, learning_rate=3e-3), eval_every=32,
+                                            eval_episodes=1, log=cloned.append, checkpoint_dir=tmp_path)  # fmt: skip
+    assert envs.action_space.shape == (2,) and curve.steps == [0, 32] and bc_info["pairs"] == len(demos[0])
+    basis = load_latent_basis(tmp_path / "latent_basis")
+    assert basis.dimension == 2
+    from latent_gym.rl.ppo import fit_basis
+
+    np.testing.assert_allclose(basis.components.numpy(), fit_basis(pca, demos[1]).components.numpy(), atol=1e-6)
+    # the clone regressed the demonstrations' actions in the box, not their unit-box latents
+    targets = basis.action_from_unit(demos[1])
+    assert bc_info["train_mse"] < float(np.mean((targets - targets.mean(0)) ** 2))
+
+
+def test_held_actions_count_env_steps_in_the_budget_and_the_curve(tmp_path):
+    import json
+
+    held = dataclasses.replace(TINY, hold_steps=2)  # 8-step episodes: every decision is 2 env steps
+    model, envs, curve, _ = train_ppo(TASK, "physical", 64, config=held, eval_every=32, eval_episodes=2,
+                                      log=lambda line: None, checkpoint_dir=tmp_path)  # fmt: skip
+    assert curve.steps == [0, 32, 64]
+    # one rollout of 16 decisions x 2 sub-envs is the 64 env steps; the next rollout's first step ends learn()
+    assert model.num_timesteps == 32 + 2
+    saved = json.loads((tmp_path / "progress.json").read_text())
+    assert (saved["num_timesteps"], saved["env_steps"]) == (32, 64)
+    envs.close()

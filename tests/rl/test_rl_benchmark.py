@@ -131,3 +131,47 @@ def test_the_table_command_keeps_the_settings_and_drops_how_processes_split_the_
     argv = ["--spaces", "latent", "physical", "--steps", "500", "--tasks", "FrankaLiftCube:3", "--seeds", "1", "2",
             "--bc.episodes", "600", "--bc.log-std", "-3", "--threads", "1", "--workers", "2", "--name", "x"]  # fmt: skip
     assert benchmark.settings_flags(argv) == ["--steps", "500", "--bc.episodes", "600", "--bc.log-std", "-3", "--name", "x"]
+
+
+PCA = "latent-pca=latent:latent_box=pca,log_std_init=-2,hold_steps=2"
+
+
+def test_a_variant_adds_its_own_runs_and_leaves_the_spaces_stages_and_settings_alone(tmp_path):
+    benchmark = load_script(BENCHMARK, "rl_benchmark")
+    plain = benchmark.Args(tasks=("FrankaLiftCube:1",), spaces=("physical", "latent"), results_dir=str(tmp_path))
+    with_variant = benchmark.dataclasses.replace(plain, variants=(PCA,), spaces=("physical", "latent", "latent-pca"))
+    before = benchmark.build_plan(plain, log=lambda _: None).graph.stages
+    after = benchmark.build_plan(with_variant, log=lambda _: None)
+    assert set(before) < set(after.graph.stages)  # every stage of the spaces keeps its key
+    stage = after.graph.stages[after.runs[("FrankaLiftCube", "latent-pca", 0)]]
+    assert stage.config["space"] == "latent" and "demos" in stage.inputs  # the PCA box is fitted to the labelled states
+    assert {key: stage.config["ppo"][key] for key in ("latent_box", "log_std_init", "hold_steps")} == {
+        "latent_box": "pca", "log_std_init": -2.0, "hold_steps": 2}  # fmt: skip
+    settings = benchmark.run_settings(with_variant, "latent-pca")
+    assert settings["space"] == "latent" and settings["ppo"]["log_std_init"] == -2.0
+    assert benchmark.run_settings(with_variant, "latent") == benchmark.run_settings(plain, "latent")
+    assert not benchmark.matches({"settings": benchmark.run_settings(plain, "latent")}, settings, "latent")
+    for bad, message in (("latent=latent:hold_steps=2", "new NAME"), ("x=joint:hold_steps=2", "SPACE one of"),
+                         ("x=latent:hold=2", "not a PPOConfig field"), ("x=latent:hold_steps=two", "where a int belongs"),
+                         ("x=latent:latent_box=ica", "latent_box must be one of")):  # fmt: skip
+        with benchmark_raises(message):
+            benchmark.Args(variants=(bad,))
+
+
+def benchmark_raises(message: str):
+    import pytest
+
+    return pytest.raises(ValueError, match=message)
+
+
+def test_a_variant_trains_through_the_pca_box_and_reports_its_own_row(tmp_path):
+    work, results = tmp_path / "work", tmp_path / "results"
+    run_benchmark(work, results, "--variants", PCA, "--spaces", "physical", "latent-pca")
+    record = json.loads((results / "tiny_runs" / "FrankaLiftCube" / "latent-pca" / "seed0.json").read_text())
+    assert record["space"] == "latent-pca" and record["settings"]["space"] == "latent"
+    # env steps: one rollout of 8 decisions x 8 sub-envs, 2 env steps each, passes the budget (64) and ends the run
+    assert record["curve"]["steps"] == [0, 32, 64]
+    output = work / "stages" / "ppo" / record["stage"] / "output"
+    assert (output / "latent_basis" / "model.safetensors").is_file()
+    assert table_spaces(results) == ["physical", "latent-pca"]
+    assert "Variants (`--variants`" in (results / "tiny.md").read_text()

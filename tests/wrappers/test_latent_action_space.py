@@ -191,3 +191,59 @@ def test_single_env_wrappers_name_their_vector_versions(name):
     wrapped = getattr(wrappers.vector, name)(envs, argument)
     assert isinstance(wrapped, gym.vector.VectorWrapper) and isinstance(wrapped, getattr(wrappers.vector, name))
     envs.close()
+
+
+# ------------------------------------------------------------------------------ through a LatentBasis
+def fitted_basis(components: int = 2, seed: int = 0):
+    """A LatentBasis of unit-box latents that vary along ``components`` directions of the 4-D box."""
+    from latent_gym.decoders import fit_latent_basis
+
+    rng = np.random.default_rng(seed)
+    directions = np.linalg.qr(rng.normal(size=(LATENT_DIM, LATENT_DIM)))[0][:, :components]
+    units = np.clip(0.1 + rng.normal(0, 0.3, (500, components)) @ directions.T, -1, 1)
+    return fit_latent_basis(units, components=components)
+
+
+@pytest.mark.parametrize("condition_on_obs", [False, True])
+def test_a_basis_makes_the_agent_act_in_its_box_and_the_zero_action_decodes_the_mean(condition_on_obs):
+    decoder, basis = make_decoder(condition_on_obs=condition_on_obs), fitted_basis()
+    env = LatentActionSpace(spied_patch_env(), decoder, basis=basis)
+    assert env.action_space == spaces.Box(-1.0, 1.0, (2,), np.float32) and env.basis is basis
+    obs, _ = env.reset(seed=0)
+    frames = obs["pixels"] if condition_on_obs else None
+    obs, _, _, _, info = env.step(np.zeros(2, np.float32))
+    np.testing.assert_allclose(info["physical_action"], np.clip(decoder.decode(basis.mean.numpy(), frames), -1, 1), atol=1e-6)
+    action = np.array([0.5, -1.0], np.float32)
+    expected = np.clip(decoder.decode(basis.unit_from_action(action), obs["pixels"] if condition_on_obs else None), -1, 1)
+    np.testing.assert_allclose(env.physical_action(action), expected, atol=1e-6)
+    with pytest.raises(ValueError, match=r"shape \(2,\)"):
+        env.step(np.zeros(LATENT_DIM, np.float32))  # a unit-box latent is not an action of the basis' box
+
+
+def test_a_basis_of_another_latent_size_or_kind_is_refused(tmp_path):
+    from latent_gym.decoders import fit_latent_basis
+
+    other = fit_latent_basis(np.random.default_rng(0).normal(size=(50, LATENT_DIM + 1)), components=2)
+    with pytest.raises(ValueError, match="5-dim unit box but the decoder reads 4-dim"):
+        LatentActionSpace(spied_patch_env(), make_decoder(), basis=other)
+    with pytest.raises(TypeError, match="LatentBasis or its checkpoint directory"):
+        LatentActionSpace(spied_patch_env(), make_decoder(), basis=np.eye(LATENT_DIM))
+    basis = fitted_basis()
+    loaded = LatentActionSpace(spied_patch_env(), make_decoder(), basis=basis.save(tmp_path / "basis"))
+    np.testing.assert_array_equal(loaded.basis.components.numpy(), basis.components.numpy())
+
+
+def test_the_vector_variant_maps_and_decodes_all_sub_envs_through_the_basis_in_one_batch():
+    decoder, basis = make_decoder(), fitted_basis()
+    calls = []
+    decode = decoder.decode
+    decoder.decode = lambda units, frames=None: calls.append(np.shape(units)) or decode(units, frames)
+    batched = vector.LatentActionSpace(gym.vector.SyncVectorEnv([spied_patch_env for _ in range(3)]), decoder, basis=basis)
+    assert batched.single_action_space.shape == (2,) and batched.action_space.shape == (3, 2)
+    batched.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (3, 2)).astype(np.float32)
+    calls.clear()
+    _, _, _, _, infos = batched.step(actions)
+    assert calls == [(3, LATENT_DIM)]  # one decoder call for all sub-envs, in the unit box
+    np.testing.assert_allclose(infos["physical_action"], np.clip(decode(basis.unit_from_action(actions)), -1, 1), atol=1e-6)
+    batched.close()

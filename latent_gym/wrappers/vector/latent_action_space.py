@@ -6,10 +6,9 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import VectorWrapper
 
-from latent_gym.decoders.modeling import check_latent_batch
+from latent_gym.decoders.basis import LatentBasis
 from latent_gym.decoders.protocol import Decoder
 from latent_gym.wrappers.latent_action_space import _Decoding
 
@@ -18,19 +17,24 @@ class LatentActionSpace(VectorWrapper):
     """:class:`latent_gym.wrappers.LatentActionSpace` for vector envs, decoding all sub-envs' actions in one batch.
 
     Same arguments as the single-env wrapper. ``single_action_space`` is
-    ``Box(-1, 1, (d_z,))`` and ``action_space`` its batch of ``num_envs``. Under
+    ``Box(-1, 1, (d_z,))`` (with a ``basis``, ``(k,)``) and ``action_space`` its batch of ``num_envs``. Under
     ``AutoresetMode.NEXT_STEP`` the action of a sub-env that is resetting is decoded as well
     and ignored by the vector env, as any physical action would be.
     """
 
     def __init__(
-        self, env: gym.vector.VectorEnv, decoder: Decoder | str | Path, pixels_key: str = "pixels", camera: str | None = None
+        self,
+        env: gym.vector.VectorEnv,
+        decoder: Decoder | str | Path,
+        pixels_key: str = "pixels",
+        camera: str | None = None,
+        basis: LatentBasis | str | Path | None = None,
     ):
         super().__init__(env)
-        self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True)
-        self.decoder = self._decoding.decoder
+        self._decoding = _Decoding(env, decoder, env.single_action_space, pixels_key, camera, vector=True, basis=basis)
+        self.decoder, self.basis = self._decoding.decoder, self._decoding.basis
         self.physical_action_space = env.single_action_space
-        self.single_action_space = spaces.Box(-1.0, 1.0, (self.decoder.latent_dim,), np.float32)
+        self.single_action_space = self._decoding.latent_action_space
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -39,11 +43,11 @@ class LatentActionSpace(VectorWrapper):
         return obs, info
 
     def physical_actions(self, latent_actions) -> np.ndarray:
-        """Physical actions (num_envs, d_a) for latent actions (num_envs, d_z), batched."""
-        batch, single = check_latent_batch(latent_actions, self.decoder.latent_dim, "latent actions")
+        """Physical actions (num_envs, d_a) for latent actions (num_envs, d_z or k), batched."""
+        batch, single = self._decoding.check(latent_actions, "latent actions")
         if single or batch.shape[0] != self.num_envs:
             raise ValueError(
-                f"latent actions must have shape ({self.num_envs}, {self.decoder.latent_dim}), got shape {np.shape(latent_actions)}"
+                f"latent actions must have shape ({self.num_envs}, {self._decoding.action_dim}), got shape {np.shape(latent_actions)}"
             )
         return self._decoding.physical(batch)
 

@@ -146,7 +146,7 @@ def train_stage(
 ) -> StageResult:
     """Train ``policy`` in place on ``losses`` (``"latent"`` on ``videos``, ``"act"`` on ``demos``)
     into ``out``; resumes a checkpoint there, returns a finished one unchanged (loaded into ``policy``)."""
-    from latent_gym.training.distributed import setup_distributed, teardown_distributed
+    from latent_gym.training.distributed import barrier, setup_distributed, teardown_distributed
 
     unknown = [name for name in losses if name not in LOSSES]
     if unknown or not losses:
@@ -164,7 +164,9 @@ def train_stage(
         torch.set_num_threads(stage.num_threads)
     context = setup_distributed(stage.device)
     try:
-        return _train(policy, stage, out, losses, videos, demos, dict(extra or {}), title, context)
+        result = _train(policy, stage, out, losses, videos, demos, dict(extra or {}), title, context)
+        barrier(context)  # no rank tears the group down while another is still in a collective
+        return result
     finally:
         teardown_distributed(context)
 

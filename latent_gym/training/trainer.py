@@ -20,7 +20,7 @@ from latent_gym.training.data_loading import (
     make_train_loader,
     prepare_batch,
 )
-from latent_gym.training.distributed import DistContext, setup_distributed, teardown_distributed
+from latent_gym.training.distributed import DistContext, barrier, setup_distributed, teardown_distributed
 from latent_gym.training.loop import (
     Metrics,
     Schedule,
@@ -187,7 +187,9 @@ class Trainer:
         context = setup_distributed(cfg.device)
         try:
             with StopRequests() as stops:
-                return self._fit(context, stops)
+                result = self._fit(context, stops)
+            barrier(context)  # no rank tears the group down while another is still in a collective
+            return result
         finally:
             teardown_distributed(context)
             torch.set_num_threads(threads_before)

@@ -22,12 +22,16 @@ def make_expert(env: gym.Env, noise: float = 0.0, style: str = "human"):
     simulator state from ``env.unwrapped``. ``noise`` is the standard deviation of Gaussian
     noise added to each action in the normalized action range (clipped to the action space),
     for diverse data. ``style`` is one of ``EXPERT_STYLES``.
+
+    The ``make_expert(noise, style)`` that builds it is looked up through the wrappers: on the
+    task (latent_gym's tasks) or on a wrapper (the Meta-World adapter of ``latent_gym.third_party``).
     """
     if noise < 0 or noise != noise:
         raise ValueError(f"noise must be a non-negative number, got {noise!r}")
     check_choice("style", style, EXPERT_STYLES)
-    base = env.unwrapped
-    factory = getattr(base, "make_expert", None)
-    if factory is None:
-        raise TypeError(f"{type(base).__name__} has no scripted expert; latent_gym tasks define make_expert(noise, style)")
+    try:
+        factory = env.get_wrapper_attr("make_expert")
+    except AttributeError:
+        name = type(env.unwrapped).__name__
+        raise TypeError(f"{name} has no scripted expert; latent_gym tasks define make_expert(noise, style)") from None
     return factory(noise=noise, style=style)

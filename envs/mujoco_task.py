@@ -16,10 +16,9 @@ from gymnasium import spaces
 
 from latent_gym.envs import perturbations as pert
 from latent_gym.envs.rendering import TaskRenderer
+from latent_gym.observations import PIXEL_OBS_TYPES, STATE_KEY_BY_OBS_TYPE
 
-OBS_TYPES = ("pixels", "pixels_state", "pixels_agent_pos", "state")
-STATE_KEYS = {"pixels_state": "state", "pixels_agent_pos": "agent_pos"}
-"""The dict key of the state vector per obs_type: ``agent_pos`` is LeRobot's and gym-aloha's name."""
+OBS_TYPES = (*PIXEL_OBS_TYPES, "state")
 
 
 @dataclass(frozen=True)
@@ -272,7 +271,7 @@ class MujocoTaskEnv(gym.Env):
         state = spaces.Box(-np.inf, np.inf, (self._state_vector().shape[0],), np.float64)
         if self.obs_type == "pixels":
             return spaces.Dict({"pixels": pixels})
-        return spaces.Dict({"pixels": pixels, STATE_KEYS[self.obs_type]: state})
+        return spaces.Dict({"pixels": pixels, STATE_KEY_BY_OBS_TYPE[self.obs_type]: state})
 
     def _low_dim_state(self) -> np.ndarray:
         """The ``obs_type="state"`` observation: proprioception followed by the task objects' state."""
@@ -317,8 +316,8 @@ class MujocoTaskEnv(gym.Env):
         if self.obs_type == "state":
             return self._low_dim_state()
         obs = {"pixels": self._pixels()}
-        if self.obs_type in STATE_KEYS:
-            obs[STATE_KEYS[self.obs_type]] = self._state_vector().copy()
+        if self.obs_type in STATE_KEY_BY_OBS_TYPE:
+            obs[STATE_KEY_BY_OBS_TYPE[self.obs_type]] = self._state_vector().copy()
         return obs
 
     # ---------------------------------------------------------------------------- gym API

@@ -42,16 +42,21 @@ def register_all_envs() -> None:
     _register(ALOHA_TASKS)
 
 
+def env_creator(env_id: str) -> Any:
+    """The class or function ``gym.make(env_id)`` calls (an unknown id raises ``gym.error.Error``)."""
+    module, _, name = env_id.rpartition(":")  # "module:Id" registers Id by importing module, as in gym.make
+    if module:
+        importlib.import_module(module)
+    entry_point = gym.spec(name).entry_point
+    return gym.envs.registration.load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+
+
 def env_kwarg_names(env_id: str) -> tuple[str, ...] | None:
     """The kwargs ``gym.make(env_id, ...)`` accepts, sorted; None when that cannot be told (an entry point taking ``**kwargs``).
 
     A class's ``**kwargs`` are followed up its bases (a task passes them on to ``MujocoTaskEnv``).
     """
-    module, _, name = env_id.rpartition(":")  # "module:Id" registers Id by importing module, as in gym.make
-    if module:
-        importlib.import_module(module)
-    entry_point = gym.spec(name).entry_point  # an unknown id fails here
-    creator = gym.envs.registration.load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    creator = env_creator(env_id)
     if inspect.isclass(creator):
         functions = [vars(klass)["__init__"] for klass in creator.__mro__[:-1] if "__init__" in vars(klass)]  # [:-1]: not object
     else:

@@ -43,7 +43,7 @@ def run_suite(suite: str, image_size: int = 32, steps: int = 20, lam_dir: str | 
 
     # 1. Annotate a scripted (Meta-World) or random rollout with z_t = IDM(o_t, o_t+1).
     env = AnnotateLatentActions(make_third_party_env(suite, image_size=image_size), lam)
-    policy = scripted_or_random_policy(suite, env, seed)
+    policy = scripted_or_random_policy(env, seed)
     obs, _ = env.reset(seed=seed)
     latents, actions = [], []
     for _ in range(steps):

@@ -1,6 +1,7 @@
 """latent_gym: latent action spaces in ordinary Gymnasium loops.
 
-Importing the package registers every environment id under the ``latent_gym/`` namespace.
+Importing the package registers every environment id under the ``latent_gym/`` namespace, and the
+adapters of third-party suites under ``latent_gym_third_party/`` (none of the suites is imported).
 """
 
 import os as _os
@@ -28,11 +29,13 @@ _os.register_at_fork(after_in_child=_one_torch_thread_in_forked_children)
 from latent_gym._lazy import lazy_exports  # noqa: E402
 from latent_gym.envs import make_expert, register_all_envs  # noqa: E402
 from latent_gym.latent_envs import register_latent_envs  # noqa: E402
+from latent_gym.third_party import register_third_party_envs  # noqa: E402
 
 register_all_envs()
 register_latent_envs()  # after the tasks: one latent_gym/Latent-<Task> id per task id
+register_third_party_envs()
 
 # latent_gym.load(path): any checkpoint; on first use, so `import latent_gym` loads no torch.
 __getattr__ = lazy_exports(__name__, {"load": "loading"})
 
-__all__ = ["__version__", "load", "make_expert", "register_all_envs", "register_latent_envs"]
+__all__ = ["__version__", "load", "make_expert", "register_all_envs", "register_latent_envs", "register_third_party_envs"]

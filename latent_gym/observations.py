@@ -12,7 +12,11 @@ from typing import Any
 
 import numpy as np
 
-STATE_KEYS = ("state", "agent_pos")
+STATE_KEY_BY_OBS_TYPE = {"pixels_state": "state", "pixels_agent_pos": "agent_pos"}
+"""The dict key of the state vector per ``obs_type`` that observes one beside the pixels."""
+PIXEL_OBS_TYPES = ("pixels", *STATE_KEY_BY_OBS_TYPE)
+"""The ``obs_type`` values whose observation is a dict with ``pixels`` (and perhaps a state vector)."""
+STATE_KEYS = tuple(STATE_KEY_BY_OBS_TYPE.values())
 """Keys of the proprioceptive state in a dict observation, in the order they are looked up."""
 
 

@@ -16,6 +16,16 @@ and ``RecordFramePairs`` treat it like a latent_gym task:
   under OSC_POSE, 7-dim end-effector deltas; the robot's proprioception as state; success from
   the task's own check; frames drawn upright by our renderer (robosuite's own camera
   observations are bottom row first). robosuite is installed apart, see :data:`ROBOSUITE_INSTALL`.
+
+Every adapter takes ``obs_type`` (``"pixels"``: the frame alone; ``"pixels_state"``, the default:
+the state under ``state``; ``"pixels_agent_pos"``: under ``agent_pos``, LeRobot's name) and puts
+the task's name as the suite writes it in ``info["instruction"]`` at reset (``"reach-v3"``,
+``"microwave and kettle"``, ``"transfer_cube"``, ``"Lift"``).
+
+Importing latent_gym registers the adapters as Gymnasium ids under ``latent_gym_third_party/``
+(:func:`register_third_party_envs`; :data:`THIRD_PARTY_IDS` lists them), so evaluation, ``latent-gym
+collect`` and a study's ``[tasks]`` can name them. Registering imports none of the suites: an id whose
+package is missing fails at ``gym.make`` with the command that installs it.
 """
 
 from __future__ import annotations
@@ -28,8 +38,10 @@ import numpy as np
 from gymnasium import spaces
 
 from latent_gym.config_checks import is_int
-from latent_gym.envs.rendering import forget_at_exit, gymnasium_mujoco_renderer, gymnasium_render, release_at_exit
-from latent_gym.frames import resize_frames
+from latent_gym.observations import PIXEL_OBS_TYPES, STATE_KEY_BY_OBS_TYPE
+
+# MuJoCo, OpenCV and the suites are imported where an adapter is made: importing latent_gym imports this
+# module to register the ids, and must stay fast.
 
 
 def _import(module: str, package: str, install: str | None = None):
@@ -44,18 +56,34 @@ def _import(module: str, package: str, install: str | None = None):
         raise ImportError(f"{module} is not importable ({error}); install it with `{command}`") from error
 
 
-def _check_arguments(maker: str, image_size: Any, **named: tuple[Any, type | tuple[type, ...]]) -> None:
+def _check_arguments(
+    maker: str,
+    image_size: Any,
+    obs_type: Any = "pixels_state",
+    render_mode: Any = None,
+    **named: tuple[Any, type | tuple[type, ...]],
+) -> None:
     """Name a bad argument of ``maker`` here, before the suite fails on it somewhere deep inside."""
     if not is_int(image_size, 8):
         raise ValueError(f"{maker}: image_size must be an integer >= 8, got {image_size!r}")
+    if obs_type not in PIXEL_OBS_TYPES:
+        raise ValueError(f"{maker}: obs_type must be one of {PIXEL_OBS_TYPES} (the adapters observe pixels), got {obs_type!r}")
+    if render_mode not in (None, "rgb_array"):
+        # The frames are drawn every step whatever render_mode says: they are the observation.
+        raise ValueError(f"{maker}: render_mode must be 'rgb_array' or None, got {render_mode!r}")
     for name, (value, kind) in named.items():
         if isinstance(value, bool) or not isinstance(value, kind):
             expected = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
             raise TypeError(f"{maker}: {name} must be {expected}, got {value!r} ({type(value).__name__})")
 
 
+SuitePolicy = Callable[[Any], np.ndarray]
+"""A scripted policy of a suite: its own observation (the ``state`` entry) -> action."""
+
+
 class SquarePixelObservation(gym.Wrapper):
-    """Observation -> ``{"pixels": square uint8 frame, "state": state}``, info gains ``is_success``.
+    """Observation -> ``{"pixels": square uint8 frame}`` plus the state under the key of ``obs_type``;
+    info gains ``is_success`` and, at reset, ``instruction``.
 
     Args:
         env: the suite's env.
@@ -63,20 +91,35 @@ class SquarePixelObservation(gym.Wrapper):
         frame: obs -> HxWx3 frame of the current state (may call ``env.render()``).
         state: obs -> the state entry, with ``state_space`` its space.
         success: info -> bool.
+        instruction: the task's instruction (``info["instruction"]`` at reset).
+        obs_type: ``"pixels"``, ``"pixels_state"`` (the state under ``state``) or ``"pixels_agent_pos"``
+            (under ``agent_pos``).
+        expert: ``(noise, seed) ->`` the suite's scripted policy of its own observation, or None
+            where it has none; :meth:`make_expert` drives it.
     """
 
     def __init__(self, env: gym.Env, image_size: int, frame: Callable[[Any], np.ndarray], state: Callable[[Any], Any],
-                 state_space: spaces.Space, success: Callable[[dict], bool]):  # fmt: skip
+                 state_space: spaces.Space, success: Callable[[dict], bool], instruction: str,
+                 obs_type: str = "pixels_state", expert: Callable[[float, int | None], SuitePolicy] | None = None):  # fmt: skip
         super().__init__(env)
-        _check_arguments("SquarePixelObservation", image_size)
-        self.image_size = image_size
-        self._frame, self._state, self._success = frame, state, success
-        pixels = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-        self.observation_space = spaces.Dict({"pixels": pixels, "state": state_space})
+        _check_arguments("SquarePixelObservation", image_size, obs_type, instruction=(instruction, str))
+        self.image_size, self.instruction = image_size, instruction
+        self._frame, self._state, self._success, self._expert = frame, state, success, expert
+        self._state_key = STATE_KEY_BY_OBS_TYPE.get(obs_type)
+        observed = {"pixels": spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)}
+        if self._state_key is not None:
+            observed[self._state_key] = state_space
+        self.observation_space = spaces.Dict(observed)
+        self.metadata = {**env.metadata, "render_modes": ["rgb_array"]}  # render() returns the observed frame
         self._last_frame: np.ndarray | None = None
+        self.suite_state: Any = None
+        """The state entry of the latest observation (also where ``obs_type`` leaves it out)."""
         self._gl_owner = None
 
     def _observe(self, obs) -> dict:
+        from latent_gym.envs.rendering import gymnasium_mujoco_renderer, release_at_exit
+        from latent_gym.frames import resize_frames
+
         self._last_frame = resize_frames(np.ascontiguousarray(self._frame(obs)), self.image_size)[0]
         if self._gl_owner is None:
             # Gymnasium's renderer makes its GL context on the first frame; freeing it during interpreter
@@ -84,11 +127,15 @@ class SquarePixelObservation(gym.Wrapper):
             self._gl_owner = gymnasium_mujoco_renderer(self.env)
             if self._gl_owner is not None:
                 release_at_exit(self._gl_owner)
-        return {"pixels": self._last_frame, "state": self._state(obs)}
+        self.suite_state = self._state(obs)
+        observed = {"pixels": self._last_frame}
+        if self._state_key is not None:
+            observed[self._state_key] = self.suite_state
+        return observed
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
-        return self._observe(obs), {**info, "is_success": bool(self._success(info))}
+        return self._observe(obs), {**info, "is_success": bool(self._success(info)), "instruction": self.instruction}
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -98,32 +145,79 @@ class SquarePixelObservation(gym.Wrapper):
         """The current square frame (what ``obs["pixels"]`` holds)."""
         return self._last_frame
 
+    @property
+    def spec(self):
+        """The spec ``gym.make`` gave the suite's base env: made from a ``latent_gym_third_party/`` id,
+        that id with its kwargs, so ``spec.make()`` makes the adapter again. The suite's own wrappers
+        inside are the adapter's workings, not wrappers to add once more (Gymnasium cannot remake them)."""
+        return self.unwrapped.spec
+
+    def make_expert(self, noise: float = 0.0, style: str = "human") -> ScriptedSuiteExpert:
+        """The suite's scripted policy (``latent_gym.envs.make_expert`` and collection's
+        ``policy="expert"`` find it through the wrappers), fed the suite's own observation
+        whatever ``obs_type`` shows. ``style`` is unused: a suite's policy has one pace.
+
+        Raises:
+            TypeError: the suite has no scripted policy.
+        """
+        if self._expert is None:
+            raise TypeError(f"{type(self.unwrapped).__name__} has no scripted expert")
+        return ScriptedSuiteExpert(self, self._expert, noise)
+
     def close(self):
         if self._gl_owner is not None:
+            from latent_gym.envs.rendering import forget_at_exit
+
             forget_at_exit(self._gl_owner)
         super().close()
 
 
-def make_metaworld(task: str = "pick-place-v3", image_size: int = 64, camera: str = "corner", seed: int = 0) -> gym.Env:
-    """Meta-World MT1 ``task``; ``seed`` fixes MT1's 50 task variations (see data.policies)."""
-    _check_arguments("make_metaworld", image_size, task=(task, str), camera=(camera, str), seed=(seed, int))
+class ScriptedSuiteExpert:
+    """A suite's scripted policy acting on an adapter: ``__call__(obs)`` ignores ``obs`` and reads the
+    adapter's :attr:`~SquarePixelObservation.suite_state`; ``reset(seed=...)`` starts a new episode
+    with its action noise seeded."""
+
+    def __init__(self, adapter: SquarePixelObservation, make_policy: Callable[[float, int | None], SuitePolicy],
+                 noise: float):  # fmt: skip
+        self.adapter, self.make_policy, self.noise = adapter, make_policy, noise
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self.policy = self.make_policy(self.noise, seed)
+
+    def __call__(self, obs) -> np.ndarray:
+        return self.policy(self.adapter.suite_state)
+
+
+def make_metaworld(task: str = "pick-place-v3", image_size: int = 64, camera: str = "corner", seed: int = 0,
+                   obs_type: str = "pixels_state", render_mode: str | None = None) -> gym.Env:  # fmt: skip
+    """Meta-World MT1 ``task``; ``seed`` fixes MT1's 50 task variations (see data.policies). Its
+    scripted policy (``metaworld.policies``) is the env's expert: ``latent_gym.envs.make_expert(env)``."""
+    _check_arguments("make_metaworld", image_size, obs_type, render_mode, task=(task, str), camera=(camera, str),
+                     seed=(seed, int))  # fmt: skip
     _import("metaworld", "metaworld==3.1.1")
-    from latent_gym.data.policies import MetaworldConventions
+    from latent_gym.data.policies import MetaworldConventions, MetaworldExpert
 
     env = MetaworldConventions(gym.make("Meta-World/MT1", env_name=task, seed=seed, render_mode="rgb_array",
                                         camera_name=camera, width=image_size, height=image_size))  # fmt: skip
     return SquarePixelObservation(
         env, image_size, frame=lambda _: env.render(), state=lambda obs: np.array(obs, copy=True),
-        state_space=env.observation_space, success=lambda info: bool(info.get("success", 0.0)),
+        # Unbounded: Meta-World's states leave the bounds of its own observation space.
+        state_space=spaces.Box(-np.inf, np.inf, env.observation_space.shape, env.observation_space.dtype),
+        success=lambda info: bool(info.get("success", 0.0)), instruction=task,
+        obs_type=obs_type, expert=lambda noise, seed: MetaworldExpert(task, noise, seed),
     )  # fmt: skip
 
 
-def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int = 64) -> gym.Env:
-    """gymnasium-robotics FrankaKitchen-v1 with ``tasks_to_complete=tasks``."""
-    _check_arguments("make_franka_kitchen", image_size, tasks=(tasks, (tuple, list)))
+def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int = 64, obs_type: str = "pixels_state",
+                        render_mode: str | None = None) -> gym.Env:  # fmt: skip
+    """gymnasium-robotics FrankaKitchen-v1 with ``tasks_to_complete=tasks`` (no scripted expert)."""
+    _check_arguments("make_franka_kitchen", image_size, obs_type, render_mode, tasks=(tasks, (tuple, list)))
     if not tasks or not all(isinstance(task, str) for task in tasks):
         raise TypeError(f"make_franka_kitchen: tasks must be a non-empty sequence of task names, got {tasks!r}")
     robotics = _import("gymnasium_robotics", "gymnasium-robotics==1.4.2")
+    from latent_gym.envs.rendering import gymnasium_render
+
     gym.register_envs(robotics)
     env = gym.make("FrankaKitchen-v1", tasks_to_complete=list(tasks), render_mode="rgb_array",
                    width=image_size, height=image_size)  # fmt: skip
@@ -134,17 +228,20 @@ def make_franka_kitchen(tasks: tuple[str, ...] = ("microwave",), image_size: int
         env, image_size, frame=lambda _: gymnasium_render(env), state=lambda obs: np.array(obs["observation"], copy=True),
         state_space=env.observation_space["observation"],
         success=lambda info: "tasks_to_complete" in info and len(info["tasks_to_complete"]) == 0,
+        instruction=" and ".join(tasks), obs_type=obs_type,
     )  # fmt: skip
 
 
-def make_gym_aloha(env_id: str = "gym_aloha/AlohaTransferCube-v0", image_size: int = 64) -> gym.Env:
-    """gym-aloha with its ``top`` camera as square pixels and the 14 joint positions as state."""
-    _check_arguments("make_gym_aloha", image_size, env_id=(env_id, str))
+def make_gym_aloha(env_id: str = "gym_aloha/AlohaTransferCube-v0", image_size: int = 64, obs_type: str = "pixels_state",
+                   render_mode: str | None = None) -> gym.Env:  # fmt: skip
+    """gym-aloha with its ``top`` camera as square pixels and the 14 joint positions as state (no scripted expert)."""
+    _check_arguments("make_gym_aloha", image_size, obs_type, render_mode, env_id=(env_id, str))
     _import("gym_aloha", "gym-aloha==0.1.5")
     env = gym.make(env_id, obs_type="pixels_agent_pos")
     return SquarePixelObservation(
         env, image_size, frame=lambda obs: obs["pixels"]["top"], state=lambda obs: np.array(obs["agent_pos"], copy=True),
         state_space=env.observation_space["agent_pos"], success=lambda info: bool(info.get("is_success", False)),
+        instruction=env.unwrapped.task, obs_type=obs_type,
     )  # fmt: skip
 
 
@@ -255,7 +352,8 @@ class RobosuiteEnv(gym.Env):
 
 
 def make_robosuite(env_name: str = "Lift", robots: str = "Panda", image_size: int = 64, camera: str = "agentview",
-                   horizon: int = 1000, model_seed: int = 0, **robosuite_kwargs: Any) -> gym.Env:  # fmt: skip
+                   horizon: int = 1000, model_seed: int = 0, obs_type: str = "pixels_state", render_mode: str | None = None,
+                   **robosuite_kwargs: Any) -> gym.Env:  # fmt: skip
     """robosuite ``env_name`` with one single-arm robot under OSC_POSE: ``Box(-1, 1, (7,))`` actions
     [dx, dy, dz, droll, dpitch, dyaw, gripper], a full-scale delta moving the goal 0.05 m or 0.5 rad.
 
@@ -265,7 +363,7 @@ def make_robosuite(env_name: str = "Lift", robots: str = "Panda", image_size: in
     ``robosuite.make`` (``reward_shaping=True``, ``control_freq``, ...) except the ones this adapter
     sets (controller, cameras, rendering, reset mode, seed).
     """
-    _check_arguments("make_robosuite", image_size, env_name=(env_name, str), robots=(robots, str),
+    _check_arguments("make_robosuite", image_size, obs_type, render_mode, env_name=(env_name, str), robots=(robots, str),
                      camera=(camera, str), horizon=(horizon, int), model_seed=(model_seed, int))  # fmt: skip
     if horizon < 1:
         raise ValueError(f"make_robosuite: horizon must be >= 1, got {horizon!r}")
@@ -297,7 +395,7 @@ def make_robosuite(env_name: str = "Lift", robots: str = "Panda", image_size: in
         raise
     return SquarePixelObservation(
         env, image_size, frame=lambda _: env.render(), state=lambda obs: obs, state_space=env.observation_space,
-        success=lambda info: info["is_success"],
+        success=lambda info: info["is_success"], instruction=env_name, obs_type=obs_type,
     )  # fmt: skip
 
 
@@ -318,15 +416,64 @@ def make_third_party_env(suite: str, image_size: int = 64, **kwargs: Any) -> gym
     return _MAKERS[suite](image_size=image_size, **kwargs)
 
 
-def scripted_or_random_policy(
-    suite: str, env: gym.Env, seed: int = 0, task: str = "pick-place-v3"
-) -> Callable[[dict], np.ndarray]:
-    """Meta-World's scripted policy for ``task`` (it reads obs["state"]); uniform actions elsewhere."""
-    if suite == "metaworld":
-        from latent_gym.data.policies import MetaworldExpert
+def scripted_or_random_policy(env: gym.Env, seed: int = 0, noise: float = 0.1) -> Callable[[dict], np.ndarray]:
+    """The suite's scripted policy where it has one (Meta-World's, with action noise ``noise``);
+    uniform actions elsewhere."""
+    from latent_gym.data.policies import seed_expert
+    from latent_gym.envs import make_expert
 
-        expert = MetaworldExpert(task, noise=0.1, seed=seed)
-        return lambda obs: expert(obs["state"])
-    space = env.action_space
-    space.seed(seed)
-    return lambda obs: space.sample()
+    try:
+        return seed_expert(make_expert(env, noise), seed)
+    except TypeError:  # the suite has no scripted policy
+        space = env.action_space
+        space.seed(seed)
+        return lambda obs: space.sample()
+
+
+THIRD_PARTY_NAMESPACE = "latent_gym_third_party"
+"""The namespace of the adapters' Gymnasium ids (apart from ``latent_gym/``, whose ids are latent_gym's own tasks)."""
+
+METAWORLD_TASKS = (
+    "assembly-v3", "basketball-v3", "bin-picking-v3", "box-close-v3", "button-press-topdown-v3",
+    "button-press-topdown-wall-v3", "button-press-v3", "button-press-wall-v3", "coffee-button-v3", "coffee-pull-v3",
+    "coffee-push-v3", "dial-turn-v3", "disassemble-v3", "door-close-v3", "door-lock-v3", "door-open-v3",
+    "door-unlock-v3", "hand-insert-v3", "drawer-close-v3", "drawer-open-v3", "faucet-open-v3", "faucet-close-v3",
+    "hammer-v3", "handle-press-side-v3", "handle-press-v3", "handle-pull-side-v3", "handle-pull-v3", "lever-pull-v3",
+    "pick-place-wall-v3", "pick-out-of-hole-v3", "pick-place-v3", "plate-slide-v3", "plate-slide-side-v3",
+    "plate-slide-back-v3", "plate-slide-back-side-v3", "peg-insert-side-v3", "peg-unplug-side-v3", "soccer-v3",
+    "stick-push-v3", "stick-pull-v3", "push-v3", "push-wall-v3", "push-back-v3", "reach-v3", "reach-wall-v3",
+    "shelf-place-v3", "sweep-into-v3", "sweep-v3", "window-open-v3", "window-close-v3",
+)  # fmt: skip
+"""Meta-World 3.1's 50 tasks (``metaworld.env_dict.ALL_V3_ENVIRONMENTS``), written out so that
+registering their ids imports no Meta-World; a test checks the list against Meta-World's."""
+
+ROBOSUITE_TASKS = ("Lift", "Door")
+"""robosuite tasks with an id: those the adapter is tested on (register others with ``gym.register``)."""
+
+
+def _third_party_specs() -> dict[str, tuple[str, dict[str, Any]]]:
+    """Id -> (its suite in :data:`SUITES`, the kwargs its maker gets)."""
+    names = {f"MetaWorld-{task}": ("metaworld", {"task": task}) for task in METAWORLD_TASKS}
+    names["FrankaKitchen-v1"] = ("franka_kitchen", {})  # tasks=[...] picks the tasks to complete
+    for task in ("TransferCube", "Insertion"):
+        names[f"Aloha{task}-v0"] = ("gym_aloha", {"env_id": f"gym_aloha/Aloha{task}-v0"})
+    for task in ROBOSUITE_TASKS:
+        names[f"Robosuite-{task}-v0"] = ("robosuite", {"env_name": task})
+    return {f"{THIRD_PARTY_NAMESPACE}/{name}": spec for name, spec in names.items()}
+
+
+THIRD_PARTY_IDS = tuple(_third_party_specs())
+"""The ids :func:`register_third_party_envs` registers."""
+
+
+def register_third_party_envs() -> None:
+    """Register :data:`THIRD_PARTY_IDS` (idempotent; imports none of the suites).
+
+    The entry point is the suite's ``make_*``, so ``gym.make(id, ...)`` takes its arguments
+    (``image_size``, ``obs_type``, ``render_mode``, ...). No time limit is registered: an episode
+    ends at the suite's own (Meta-World 500 steps, FrankaKitchen 280, gym-aloha 300, robosuite's
+    ``horizon``), and ``max_episode_steps`` shortens it.
+    """
+    for env_id, (suite, kwargs) in _third_party_specs().items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point=f"{__name__}:{_MAKERS[suite].__name__}", kwargs=kwargs)

@@ -27,7 +27,7 @@ class CollectConfig:
     """Settings of one ``latent-gym collect`` run."""
 
     env_id: str
-    """Gymnasium id, e.g. ``latent_gym/FrankaLiftCube-v0`` or ``Meta-World/MT1``."""
+    """Gymnasium id, e.g. ``latent_gym/FrankaLiftCube-v0``, ``latent_gym_third_party/MetaWorld-reach-v3`` or ``Meta-World/MT1``."""
     out: str
     """Recording folder to write."""
     episodes: int

@@ -115,6 +115,26 @@ class EnvFamily:
         return seed_expert(expert, seed)
 
 
+def has_scripted_expert(env_id: str) -> bool:
+    """Whether ``policy="expert"`` can collect on ``env_id``: :func:`latent_gym.envs.make_expert` finds
+    a ``make_expert`` on its env (latent_gym's tasks, the Meta-World adapter). An env class is asked
+    without making an env; an env made by a function (the third-party adapters) is made once."""
+    from latent_gym.envs import make_expert
+    from latent_gym.envs.registration import env_creator
+
+    creator = env_creator(env_id)
+    if inspect.isclass(creator):
+        return callable(getattr(creator, "make_expert", None))
+    env = gym.make(env_id)
+    try:
+        make_expert(env)
+    except TypeError:
+        return False
+    finally:
+        env.close()
+    return True
+
+
 def seed_expert(expert: Callable, seed: int) -> Callable:
     """Reset ``expert`` for a new episode, seeding its action noise where its reset takes a seed
     (so reruns and --resume reproduce the episode); returns it."""

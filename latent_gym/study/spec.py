@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -503,6 +505,15 @@ def parse_data(values: dict) -> DataSettings:
     return DataSettings(**paths)
 
 
+@contextmanager
+def _install_errors_named(env_id: str) -> Iterator[None]:
+    """An env that cannot be made for a missing package (a third-party suite): one line naming the id and the install."""
+    try:
+        yield
+    except ImportError as error:
+        _fail("[tasks] envs", f"{env_id!r} cannot be made: {error}")
+
+
 def _check_demo_actions(path: str, env_ids: tuple[str, ...]) -> None:
     """The demos act like the tasks: Stage III clones their actions and the evaluation steps the tasks with its own."""
     from latent_gym.data.minari_io import read_episode_record, recorded_episode_dirs
@@ -510,12 +521,28 @@ def _check_demo_actions(path: str, env_ids: tuple[str, ...]) -> None:
 
     action_dim = int(read_episode_record(recorded_episode_dirs(path)[0])["action_dim"])
     for env_id in env_ids:
-        shape = env_action_shape(env_id)
+        with _install_errors_named(env_id):
+            shape = env_action_shape(env_id)
         if shape != (action_dim,):
             _fail(
                 "[data] demos",
                 f"{path!r} holds {action_dim}-d actions but {env_id} takes actions of shape {shape}: "
                 "the policies learn from the demos and act in the tasks",
+            )
+
+
+def _check_experts(env_ids: tuple[str, ...], collected: list[str]) -> None:
+    """The kinds ``[data]`` leaves out are collected by each task's scripted expert, which it must have."""
+    from latent_gym.data.policies import has_scripted_expert
+
+    for env_id in env_ids if collected else ():
+        with _install_errors_named(env_id):
+            has_expert = has_scripted_expert(env_id)
+        if not has_expert:
+            _fail(
+                "[tasks] envs",
+                f"{env_id!r} has no scripted expert to collect {', '.join(collected)}; name recordings of them in [data] "
+                "(latent-gym collect --policy random, or latent-gym import)",
             )
 
 
@@ -660,6 +687,7 @@ def parse_spec(document: dict, source: str = "", text: str = "") -> StudySpec:
     data = parse_data(_table(document, "data"))
     if data.demos is not None and tasks.envs:
         _check_demo_actions(data.demos, tasks.envs)
+    _check_experts(tasks.envs, [kind for kind in DATA_KINDS if kind not in data.named()])
     if not tasks.envs:
         missing = [kind for kind in ("videos", "probe") if kind not in data.named()]
         if missing:

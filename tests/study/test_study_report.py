@@ -121,9 +121,11 @@ def test_every_section_compares_with_the_paper(made_up):
     # context per strength pair: 4 units (2 heads x 2 d_z) cannot reach p <= 0.05.
     assert "vae: our composite picks λ=1e-07 and our success peaks at λ=1e-07; the paper picks 1e-07" in report
     assert "- **vae λ=1e-07 - λ=0.01** (the paper: its recommended λ=1e-07 is best for vae): **cannot say**" in report
-    # Q3: LAP > DAP in every one of the 3 LAMs of one seed: too few units for a verdict.
-    assert "- **LAP - DAP** (the paper: LAP > DAP): **cannot say**: difference +2.0 points" in report
-    assert "with 3 units p cannot go below 0.25" in report
+    # Q3: LAP > DAP by 2 points in every LAM context that ran both (19 units of one seed, not only
+    # the 3 LAMs that ran every strategy): a constant effect over enough units agrees.
+    assert "- **LAP - DAP** (the paper: LAP > DAP): **agrees**: difference +2.0 points" in report
+    assert "n = 19 units" in report.split("**LAP - DAP**")[1].split("\n")[0]
+    assert "with 3 units p cannot go below 0.25" in report  # the JAP family ran in 3 LAMs only
     assert "Cells: random shift 4 px (NOT the paper's setting: it uses none)" in report
     # Q4: the 16 sweep configurations split into 4 tables of one d_z and one head.
     for group in ("d_z=8, gated head", "d_z=8, plain head", "d_z=32, gated head", "d_z=32, plain head"):

@@ -63,7 +63,8 @@ def _strategies(rows: list[dict], findings: list[Finding]) -> list[str]:
     for higher, lower in zip(paper.FAMILY_RANKING, paper.FAMILY_RANKING[1:]):
         if not (families[higher] and families[lower]):
             continue
-        a, b = _matched_units(kept, "strategy", families[higher], families[lower])
+        # Every LAM context that ran both families is a unit (not only those that ran every strategy).
+        a, b = _matched_units(lam_rows, "strategy", families[higher], families[lower])
         name = " / ".join(_strategy(s).label for s in families[higher])
         lines += _record(
             findings,

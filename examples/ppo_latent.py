@@ -37,7 +37,7 @@ from latent_gym.rl import (
     train_ppo,
 )
 from latent_gym.stops import run_until_stopped
-from latent_gym.training.tracking import TRACKERS
+from latent_gym.tracking import TRACKERS
 
 
 @dataclass

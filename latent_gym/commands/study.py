@@ -50,7 +50,7 @@ class RunConfig:
         from latent_gym.config_checks import check_choice
         from latent_gym.study.backends import check_backend
         from latent_gym.study.plan import parse_shard
-        from latent_gym.training.tracking import TRACKERS
+        from latent_gym.tracking import TRACKERS
 
         check_backend(self.backend, self.workers, self.address, self.threads)
         parse_shard(self.shard)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from latent_gym.config_checks import check_choice, check_int, check_number, config_from_dict, is_int
-from latent_gym.training.tracking import TRACKERS
+from latent_gym.tracking import TRACKERS
 
 HEAD_LAYOUTS = ("latent", "action", "latent-action", "joint", "frame")
 """What a policy predicts from h_t: ``latent`` ẑ (Stage II), ``action`` a chunk of actions (DAP,

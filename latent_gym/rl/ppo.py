@@ -285,7 +285,7 @@ def make_ppo(envs, config: PPOConfig, seed: int, verbose: int = 0, online_decode
 
 def sb3_logger(verbose: int = 0, tracker=None):
     """A stable-baselines3 logger that writes no files of its own (stdout with ``verbose``; SB3's
-    values to ``tracker``, a :mod:`latent_gym.training.tracking` tracker, as ``sb3/<key>``), for
+    values to ``tracker``, a :mod:`latent_gym.tracking` tracker, as ``sb3/<key>``), for
     ``model.set_logger``.
 
     Without one, every ``learn()`` makes an empty ``SB3-<date>`` folder in the system temp directory
@@ -456,7 +456,7 @@ def train_ppo(
             log(f"  behaviour cloning: {len(states)} labelled states (expert success {expert_success:.0%}), MSE {mse:.4f}")
     tracker = None
     if tracking != "none":
-        from latent_gym.training.tracking import open_tracker
+        from latent_gym.tracking import open_tracker
 
         folder = tracking_dir or checkpoint_dir
         if folder is None:

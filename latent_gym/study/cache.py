@@ -32,7 +32,7 @@ from pathlib import Path
 from latent_gym.atomic_files import write_text
 from latent_gym.study.fingerprints import output_fingerprint
 from latent_gym.study.plan import Stage
-from latent_gym.training.tracking import labelled_runs
+from latent_gym.tracking import labelled_runs
 
 STAGES_DIR = "stages"
 RECORD_FILE = "stage.json"

@@ -14,7 +14,7 @@ import hashlib
 import os
 from pathlib import Path
 
-from latent_gym.training.tracking import TRACKING_DIRS
+from latent_gym.tracking import TRACKING_DIRS
 
 RUN_FILES = frozenset({"metrics.jsonl", "trainer_state.json", "trainer_state.safetensors", "training_curve.png", "log.txt"})
 """Files that describe a run (its curve, optimizer and RNG state, timings), not what it made."""

@@ -581,12 +581,12 @@ class Resources:
     num_gpus: float = 0
     """GPUs (fractions allowed); > 0 runs the stage's torch work on ``cuda``."""
     log: str = "none"
-    """Tracker of its training (``tensorboard``, ``wandb``: see :mod:`latent_gym.training.tracking`);
+    """Tracker of its training (``tensorboard``, ``wandb``: see :mod:`latent_gym.tracking`);
     ``latent-gym study run --log`` sets it for every kind. Not part of any stage's key."""
 
     def __post_init__(self) -> None:
         from latent_gym.config_checks import check_choice, check_number
-        from latent_gym.training.tracking import TRACKERS
+        from latent_gym.tracking import TRACKERS
 
         check_number("num_cpus", self.num_cpus, minimum=0.0)
         check_number("num_gpus", self.num_gpus, minimum=0.0)

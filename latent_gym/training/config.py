@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from latent_gym.config_checks import check_choice, check_int, check_number, is_int, is_number
-from latent_gym.training.tracking import TRACKERS
+from latent_gym.tracking import TRACKERS
 
 LR_SCHEDULES = ("constant", "cosine")
 

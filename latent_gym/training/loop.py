@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from latent_gym.stops import StopRequests
+from latent_gym.tracking import Tracker, open_tracker
 from latent_gym.training import trainer_state as ckpt
 from latent_gym.training.distributed import DistContext, any_rank_true, barrier, gather_to_main, sum_across_ranks
-from latent_gym.training.tracking import Tracker, open_tracker
 
 METRICS_FILE = "metrics.jsonl"
 CURVE_FILE = "training_curve.png"
@@ -160,7 +160,7 @@ def resume_run(out: Path, state: dict, tensors: dict, optimizer: torch.optim.Opt
 class Metrics:
     """The records of a run: kept in :attr:`history` and, given a ``path``, appended to that
     JSON-lines file (which starts as the history, so a resumed run drops what came after its
-    checkpoint); a ``tracker`` (:mod:`latent_gym.training.tracking`) gets every new record too."""
+    checkpoint); a ``tracker`` (:mod:`latent_gym.tracking`) gets every new record too."""
 
     def __init__(self, path: Path | None = None, history: Iterable[dict] = (), tracker: Tracker | None = None):
         self.path, self.history, self.tracker = None if path is None else Path(path), list(history), tracker

@@ -1,12 +1,20 @@
-"""Tracking beside metrics.jsonl: TensorBoard event files a tensorboard reader reads back, an
+"""latent_gym.tracking beside metrics.jsonl: TensorBoard event files a tensorboard reader reads back, an
 offline W&B run, and neither counted in a stage's fingerprint."""
 
 import json
 
 import pytest
 
+from fakes import write_square_recording
+from latent_gym.tracking import open_tracker, scalars
 from latent_gym.training import TrainConfig, train
-from latent_gym.training.tracking import open_tracker, scalars
+
+
+@pytest.fixture(scope="module")
+def square_data(tmp_path_factory):
+    """A tiny recorded dataset (the training tests' own, made here as this module sits beside the package)."""
+    return str(write_square_recording(tmp_path_factory.mktemp("square") / "rec"))
+
 
 TINY_LAM = {"paradigm": "lapo", "regularizer": "vae", "latent_dim": 4, "width": 8, "depth": 2}
 
@@ -71,7 +79,7 @@ def test_an_unknown_tracker_is_named():
 
 def test_an_orchestrator_names_groups_and_tags_the_runs_opened_inside(tmp_path, monkeypatch):
     pytest.importorskip("wandb")
-    from latent_gym.training.tracking import labelled_runs
+    from latent_gym.tracking import labelled_runs
 
     monkeypatch.setenv("WANDB_SILENT", "true")
     with labelled_runs(name="lam lapo d32", group="study-x", tags=("lam",)):

@@ -107,57 +107,54 @@ def action_chunks(actions: np.ndarray, chunk_size: int) -> tuple[np.ndarray, np.
     return actions[np.minimum(index, steps - 1)], mask
 
 
+def _recording(path, what: str, check) -> list[dict]:
+    """The episodes of a recording after ``check(path, what)`` (its labels); a named error if it has none."""
+    from latent_gym.data.episodes import load_episodes
+
+    check(path, what)
+    episodes = load_episodes(path)
+    if not episodes:
+        raise ValueError(f"{what} {path} holds no episodes")
+    return episodes
+
+
+def _observed(episodes: list[dict], image_size: int, proprio: bool, what: str, path) -> dict:
+    """The fields every sample of a recording has: o_t (all frames but each episode's last) at
+    ``image_size``, its instruction, s_t with ``proprio``, the tasks and the recorded frame side."""
+    texts = [episode.get("instruction", "") for episode in episodes]
+    instructions, index = _instruction_table(texts)
+    pixels = [episode["pixels"] for episode in episodes]
+    return dict(
+        frames=torch.from_numpy(np.concatenate([resize_frames(p[:-1], image_size) for p in pixels])),
+        instruction_ids=torch.from_numpy(np.concatenate([np.full(len(p) - 1, index[t]) for p, t in zip(pixels, texts)])).long(),
+        instructions=instructions,
+        states=_states([episode.get("state") for episode in episodes], proprio, what, path),
+        task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
+        data_image_size=int(pixels[0].shape[1]),
+    )
+
+
 def load_demo_samples(path, image_size: int, chunk_size: int, proprio: bool = False) -> Samples:
     """(o_t, a_t:t+k, l) of every step of an action-labelled recording (and s_t with ``proprio``)."""
     from latent_gym.data.action_labels import require_labelled
-    from latent_gym.data.episodes import load_episodes
 
-    require_labelled(path, "--demos")
-    episodes = load_episodes(path)
-    if not episodes:
-        raise ValueError(f"--demos {path} holds no episodes")
-    texts = [episode.get("instruction", "") for episode in episodes]
-    instructions, index = _instruction_table(texts)
-    frames, chunks, masks, ids = [], [], [], []
-    for episode, text in zip(episodes, texts):
-        actions = np.asarray(episode["actions"], dtype=np.float32)
-        chunk, mask = action_chunks(actions, chunk_size)
-        frames.append(resize_frames(episode["pixels"][:-1], image_size))
-        chunks.append(chunk)
-        masks.append(mask)
-        ids.append(np.full(len(actions), index[text]))
+    episodes = _recording(path, "--demos", require_labelled)
+    chunks = [action_chunks(np.asarray(episode["actions"], dtype=np.float32), chunk_size) for episode in episodes]
     return Samples(
-        frames=torch.from_numpy(np.concatenate(frames)),
-        instruction_ids=torch.from_numpy(np.concatenate(ids)).long(),
-        instructions=instructions,
-        actions=torch.from_numpy(np.concatenate(chunks)),
-        mask=torch.from_numpy(np.concatenate(masks)),
-        states=_states([episode.get("state") for episode in episodes], proprio, "--demos", path),
-        task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
-        data_image_size=int(episodes[0]["pixels"].shape[1]),
+        **_observed(episodes, image_size, proprio, "--demos", path),
+        actions=torch.from_numpy(np.concatenate([chunk for chunk, _ in chunks])),
+        mask=torch.from_numpy(np.concatenate([mask for _, mask in chunks])),
     )
 
 
 def load_frame_samples(path, image_size: int, frame_size: int, proprio: bool = False) -> Samples:
     """(o_t, o_t+1, l) of every step of an action-free recording, o_t+1 resized to ``frame_size``."""
     from latent_gym.data.action_labels import require_action_free
-    from latent_gym.data.episodes import load_episodes
 
-    require_action_free(path, "--videos")
-    episodes = load_episodes(path)
-    if not episodes:
-        raise ValueError(f"--videos {path} holds no episodes")
-    texts = [episode.get("instruction", "") for episode in episodes]
-    instructions, index = _instruction_table(texts)
-    pixels = [episode["pixels"] for episode in episodes]
+    episodes = _recording(path, "--videos", require_action_free)
     return Samples(
-        frames=torch.from_numpy(np.concatenate([resize_frames(p[:-1], image_size) for p in pixels])),
-        instruction_ids=torch.from_numpy(np.concatenate([np.full(len(p) - 1, index[t]) for p, t in zip(pixels, texts)])).long(),
-        instructions=instructions,
-        next_frames=torch.from_numpy(np.concatenate([resize_frames(p[1:], frame_size) for p in pixels])),
-        states=_states([episode.get("state") for episode in episodes], proprio, "--videos", path),
-        task_ids=tuple(sorted({episode["task_id"] for episode in episodes})),
-        data_image_size=int(pixels[0].shape[1]),
+        **_observed(episodes, image_size, proprio, "--videos", path),
+        next_frames=torch.from_numpy(np.concatenate([resize_frames(e["pixels"][1:], frame_size) for e in episodes])),
     )
 
 
